@@ -1,0 +1,13 @@
+//! The contract between the vessel's processes: the fixed-layout samples they exchange,
+//! the service names they meet under, and the checks every receiver applies.
+//!
+//! Nothing here does control or physics; nothing here opens IPC ports either. Both
+//! sides of every service depend on this crate, so a change here changes the contract.
+
+pub mod error;
+pub mod samples;
+pub mod service_names;
+
+pub use error::{NamespaceError, ValidationError};
+pub use samples::*;
+pub use service_names::ServiceNames;

@@ -1,1 +1,374 @@
-fn main() {}
+//! `vessel`: the user's front door.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{bail, Context, Result};
+use clap::{Args, Parser, Subcommand, ValueEnum};
+use indicatif::{ProgressBar, ProgressStyle};
+use tracing::{info, warn};
+
+use controller_proc::ControllerConfig;
+use plant_proc::{DampingSet, VesselParams};
+use reference_proc::TrajectoryConfig;
+use vessel::metrics::{self, Metrics};
+use vessel::sim::{simulate, SimConfig};
+use vessel::{output, scenario, table2};
+
+#[derive(Parser)]
+#[command(
+    name = "vessel",
+    version,
+    about = "Trajectory tracking for an under-actuated surface vessel (CyberShip II, MNL-TLC)"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run reference, controller and vessel in one process (no IPC), deterministically,
+    /// and write trace.csv, metrics.json and plots.
+    Sim(SimArgs),
+}
+
+#[derive(Clone, Copy, Debug, ValueEnum, PartialEq, Eq)]
+enum ScenarioArg {
+    /// The paper's circle: R = 11 m at 0.13 m/s.
+    Circle,
+    /// The paper's sine: amplitude 12 m, wavelength 74 m, 0.13 m/s along the path.
+    Sine,
+    /// A straight line northwards at 0.13 m/s.
+    Line,
+    /// A user path from a TOML file (--path).
+    Path,
+}
+
+#[derive(Clone, Copy, Debug, ValueEnum)]
+enum DampingArg {
+    /// Skjetne, Smogeli, Fossen (2004).
+    A,
+    /// The widely used variant (default; gives the paper's 11 deg sideslip).
+    B,
+}
+
+#[derive(Args)]
+struct SimArgs {
+    /// Trajectory to track.
+    #[arg(long, value_enum, default_value_t = ScenarioArg::Circle)]
+    scenario: ScenarioArg,
+    /// User path file (TOML with a [path] table); implies --scenario path.
+    #[arg(long, value_name = "FILE")]
+    path: Option<PathBuf>,
+    /// Simulated time, s. The slowest loop needs about 2000 s to settle.
+    #[arg(long, default_value_t = 2000.0, value_name = "SECONDS")]
+    duration: f64,
+    /// Factor on the simulated vessel's I_z; the controller keeps its own model.
+    #[arg(long, default_value_t = 1.0, value_name = "K")]
+    iz_scale: f64,
+    /// Damping set of the simulated vessel; the controller keeps its own model.
+    #[arg(long, value_enum, default_value_t = DampingArg::B)]
+    damping: DampingArg,
+    /// CG position x_g of the simulated vessel, m (the paper: 0; measured: 0.046).
+    #[arg(long, default_value_t = 0.0, value_name = "METRES")]
+    x_g: f64,
+    /// Add the |delta| delta lift and delta^2 drag terms to the simulated rudder.
+    #[arg(long)]
+    quadratic_rudder: bool,
+    /// Constant ocean current on the simulated vessel: speed m/s and the direction it
+    /// flows towards, deg from north.
+    #[arg(long, value_name = "SPEED,DIR_DEG", value_parser = parse_current)]
+    current: Option<(f64, f64)>,
+    /// Switch off steps 1-5 of the lateral-force generation (beta_nom = 0).
+    #[arg(long)]
+    no_lateral_force: bool,
+    /// Nominal controller alone, feedback off (the tuning study of Figs. 6-7).
+    #[arg(long)]
+    open_loop: bool,
+    /// Controller configuration TOML (default: Table I, config/controller/table1.toml).
+    #[arg(long, value_name = "FILE")]
+    config: Option<PathBuf>,
+    /// Duration of the C2 speed ramp from rest, s (0: full speed from t = 0, as the paper).
+    #[arg(long, default_value_t = 0.0, value_name = "SECONDS")]
+    ramp: f64,
+    /// Largest RK4 step of the plant, s; it sub-steps each controller period.
+    #[arg(long, default_value_t = 0.01, value_name = "SECONDS")]
+    plant_step: f64,
+    /// Write every N-th controller step to trace.csv (metrics always use every step).
+    #[arg(long, default_value_t = 10, value_name = "N")]
+    trace_every: usize,
+    /// Skip the PNG plots.
+    #[arg(long)]
+    no_plots: bool,
+    /// Run the paper's Table II cases and print ours beside the paper's.
+    #[arg(long)]
+    table2: bool,
+    /// Output folder (default: out/<scenario>, or out/table2).
+    #[arg(long, value_name = "DIR")]
+    out: Option<PathBuf>,
+}
+
+fn parse_current(text: &str) -> Result<(f64, f64), String> {
+    let parts: Vec<&str> = text.split(',').collect();
+    if parts.len() != 2 {
+        return Err("expected SPEED,DIR_DEG, e.g. 0.05,90".into());
+    }
+    let speed: f64 = parts[0]
+        .trim()
+        .parse()
+        .map_err(|_| format!("bad speed `{}`", parts[0]))?;
+    let dir: f64 = parts[1]
+        .trim()
+        .parse()
+        .map_err(|_| format!("bad direction `{}`", parts[1]))?;
+    if !(speed.is_finite() && speed >= 0.0) || !dir.is_finite() {
+        return Err("current speed must be >= 0 m/s and the direction finite".into());
+    }
+    Ok((speed, dir))
+}
+
+fn main() {
+    tracing_subscriber::fmt()
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_default_env()
+                .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info")),
+        )
+        .with_writer(std::io::stderr)
+        .init();
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Sim(args) => run_sim(args),
+    };
+    if let Err(e) = result {
+        eprintln!("error: {e:#}");
+        std::process::exit(1);
+    }
+}
+
+fn load_controller(args: &SimArgs) -> Result<ControllerConfig> {
+    let mut config = match &args.config {
+        Some(path) => {
+            let text = std::fs::read_to_string(path)
+                .with_context(|| format!("cannot read controller config {}", path.display()))?;
+            ControllerConfig::from_toml(&text).with_context(|| format!("in {}", path.display()))?
+        }
+        None => ControllerConfig::default(),
+    };
+    if args.no_lateral_force {
+        config.lateral_force.enabled = false;
+    }
+    if args.open_loop {
+        config.feedback_enabled = false;
+    }
+    Ok(config)
+}
+
+fn plant(args: &SimArgs, iz_scale: f64) -> Result<VesselParams> {
+    if !(iz_scale.is_finite() && iz_scale > 0.0) {
+        bail!("--iz-scale must be a positive number, got {iz_scale}");
+    }
+    let mut vessel = VesselParams::cybership2(match args.damping {
+        DampingArg::A => DampingSet::A,
+        DampingArg::B => DampingSet::B,
+    });
+    vessel.rigid_body.I_z *= iz_scale;
+    vessel.rigid_body.x_g = args.x_g;
+    vessel.propeller_rudder.quadratic_rudder_terms = args.quadratic_rudder;
+    if let Some((speed, dir_deg)) = args.current {
+        vessel.current.speed = speed;
+        vessel.current.direction = dir_deg.to_radians();
+    }
+    vessel.validate().context("simulated vessel")?;
+    Ok(vessel)
+}
+
+fn trajectory(args: &SimArgs, scenario: ScenarioArg) -> Result<TrajectoryConfig> {
+    let mut config = match scenario {
+        ScenarioArg::Circle => TrajectoryConfig::paper_circle(),
+        ScenarioArg::Sine => TrajectoryConfig::paper_sine(),
+        ScenarioArg::Line => TrajectoryConfig::line(),
+        ScenarioArg::Path => {
+            let Some(path) = &args.path else {
+                bail!("--scenario path needs --path FILE");
+            };
+            let text = std::fs::read_to_string(path)
+                .with_context(|| format!("cannot read path file {}", path.display()))?;
+            TrajectoryConfig::from_path_toml(&text)
+                .with_context(|| format!("in {}", path.display()))?
+        }
+    };
+    if args.ramp != 0.0 || scenario != ScenarioArg::Path {
+        config.ramp_duration = args.ramp;
+    }
+    Ok(config)
+}
+
+fn progress_bar(len: u64, message: &str) -> ProgressBar {
+    let bar = ProgressBar::new(len);
+    bar.set_style(
+        ProgressStyle::with_template("{msg:28} [{bar:40}] {pos:>3}/{len} {elapsed}")
+            .expect("valid template")
+            .progress_chars("=> "),
+    );
+    bar.set_message(message.to_owned());
+    bar
+}
+
+fn run_case(
+    config: &SimConfig,
+    bar: &ProgressBar,
+    offset: u64,
+) -> Result<(Vec<vessel::trace::TraceRow>, Metrics)> {
+    let rows = simulate(config, |fraction| {
+        bar.set_position(offset + (fraction * 100.0) as u64)
+    })
+    .with_context(|| format!("simulating {}", config.scenario))?;
+    let window = scenario::steady_window(&config.trajectory, config.duration);
+    let metrics = metrics::compute(&config.scenario, &rows, window);
+    Ok((rows, metrics))
+}
+
+fn write_run(
+    dir: &Path,
+    args: &SimArgs,
+    config: &SimConfig,
+    rows: &[vessel::trace::TraceRow],
+    metrics: &Metrics,
+) -> Result<()> {
+    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    output::write_trace(dir, rows, args.trace_every)?;
+    output::write_metrics(dir, metrics)?;
+    if !args.no_plots {
+        let limits = (config.vessel.shaft.limit, config.vessel.rudder.limit);
+        for failure in output::write_plots(dir, &config.scenario, rows, limits.0, limits.1) {
+            warn!("plot not written: {failure}");
+        }
+    }
+    Ok(())
+}
+
+fn print_metrics(m: &Metrics) {
+    let e = &m.errors;
+    println!("{} ({:.0} s):", m.scenario, m.duration_s);
+    println!("  error        inf        rms");
+    for (name, n) in [
+        ("x_b [m]", e.x_b),
+        ("y_b [m]", e.y_b),
+        ("psi [rad]", e.psi),
+        ("psi_nom [rad]", e.psi_nom),
+        ("u [m/s]", e.u),
+        ("v [m/s]", e.v),
+        ("r [rad/s]", e.r),
+    ] {
+        println!("  {name:<13}{:<11.4}{:.4}", n.inf, n.rms);
+    }
+    let a = &m.actuators;
+    println!(
+        "  steady sideslip {:.2} deg; peak rudder {:.2} deg ({:.2} after {:.0} s); peak shaft {:.2} rad/s; rudder saturated {:.2} s ({:.2} after {:.0} s)",
+        m.steady_sideslip_deg,
+        a.peak_rudder_deg,
+        a.peak_rudder_after_transient_deg,
+        a.transient_s,
+        a.peak_shaft_speed_rad_s,
+        a.rudder_saturated_s,
+        a.rudder_saturated_after_transient_s,
+        a.transient_s
+    );
+}
+
+fn run_sim(args: SimArgs) -> Result<()> {
+    if !(args.duration.is_finite() && args.duration > 0.0) {
+        bail!(
+            "--duration must be a positive number of seconds, got {}",
+            args.duration
+        );
+    }
+    if !(args.plant_step.is_finite() && args.plant_step > 0.0) {
+        bail!(
+            "--plant-step must be a positive number of seconds, got {}",
+            args.plant_step
+        );
+    }
+    if args.table2 {
+        return run_table2(&args);
+    }
+    let scenario = if args.path.is_some() {
+        ScenarioArg::Path
+    } else {
+        args.scenario
+    };
+    let name = format!("{scenario:?}").to_lowercase();
+    let config = SimConfig {
+        scenario: name.clone(),
+        trajectory: trajectory(&args, scenario)?,
+        controller: load_controller(&args)?,
+        vessel: plant(&args, args.iz_scale)?,
+        duration: args.duration,
+        plant_step: args.plant_step,
+    };
+    let dir = args
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("out").join(&name));
+    let bar = progress_bar(100, &format!("simulating {name}"));
+    let started = std::time::Instant::now();
+    let (rows, metrics) = run_case(&config, &bar, 0)?;
+    bar.finish_and_clear();
+    let wall = started.elapsed().as_secs_f64();
+    write_run(&dir, &args, &config, &rows, &metrics)?;
+    print_metrics(&metrics);
+    info!(
+        "{:.0} simulated seconds in {:.2} s wall; results in {}",
+        args.duration,
+        wall,
+        dir.display()
+    );
+    Ok(())
+}
+
+fn run_table2(args: &SimArgs) -> Result<()> {
+    let controller = load_controller(args)?;
+    let dir = args
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("out/table2"));
+    let bar = progress_bar(100 * table2::CASES.len() as u64, "Table II");
+    let mut results = Vec::new();
+    for (i, case) in table2::CASES.iter().enumerate() {
+        bar.set_message(case.name.to_owned());
+        let mut controller = controller;
+        controller.lateral_force.enabled = controller.lateral_force.enabled && case.lateral_force;
+        let scenario = if case.sine {
+            ScenarioArg::Sine
+        } else {
+            ScenarioArg::Circle
+        };
+        let config = SimConfig {
+            scenario: case.name.to_owned(),
+            trajectory: trajectory(args, scenario)?,
+            controller,
+            vessel: plant(args, args.iz_scale * case.iz_scale)?,
+            duration: args.duration,
+            plant_step: args.plant_step,
+        };
+        let (rows, metrics) = run_case(&config, &bar, 100 * i as u64)?;
+        let case_dir = dir.join(case.name.replace([',', ' '], "_").replace("__", "_"));
+        write_run(&case_dir, args, &config, &rows, &metrics)?;
+        results.push((*case, metrics));
+    }
+    bar.finish_and_clear();
+    let table = table2::build(args.duration, &results);
+    let markdown = table2::markdown(&table);
+    std::fs::create_dir_all(&dir)?;
+    std::fs::write(dir.join("table2.md"), &markdown)?;
+    std::fs::write(
+        dir.join("table2.json"),
+        serde_json::to_string_pretty(&table)? + "\n",
+    )?;
+    println!("{markdown}");
+    info!(
+        "Table II and every case's trace and plots in {}",
+        dir.display()
+    );
+    Ok(())
+}

@@ -1,0 +1,10 @@
+//! The `vessel` front door as a library: the in-process closed loop, metrics, traces,
+//! plots and the Table II reproduction. `main.rs` is the command line over it.
+
+pub mod metrics;
+pub mod output;
+pub mod plots;
+pub mod scenario;
+pub mod sim;
+pub mod table2;
+pub mod trace;

@@ -1,0 +1,294 @@
+//! PNG plots of a run, like the paper's Figs. 8-11: the 2-D track against the reference,
+//! position errors, velocity tracking, actuator commands with their limits.
+//! Angles are shown in degrees, and labelled so.
+
+use std::path::Path;
+
+use plotters::prelude::*;
+
+use crate::trace::TraceRow;
+
+/// Most points drawn per series; longer series are thinned evenly.
+const MAX_POINTS: usize = 4000;
+
+struct Series {
+    label: &'static str,
+    color: RGBColor,
+    points: Vec<(f64, f64)>,
+}
+
+struct Panel {
+    y_label: &'static str,
+    series: Vec<Series>,
+    /// Horizontal lines (limits), drawn dashed in red.
+    limits: Vec<f64>,
+}
+
+const REFERENCE: RGBColor = RGBColor(40, 40, 40);
+const VESSEL: RGBColor = RGBColor(31, 119, 180);
+const COMMAND: RGBColor = RGBColor(255, 127, 14);
+const THIRD: RGBColor = RGBColor(44, 160, 44);
+const LIMIT: RGBColor = RGBColor(214, 39, 40);
+
+fn thin(rows: &[TraceRow], f: impl Fn(&TraceRow) -> (f64, f64)) -> Vec<(f64, f64)> {
+    let stride = rows.len().div_ceil(MAX_POINTS).max(1);
+    let mut points: Vec<(f64, f64)> = rows.iter().step_by(stride).map(&f).collect();
+    if let Some(last) = rows.last() {
+        points.push(f(last));
+    }
+    points
+}
+
+fn series(
+    rows: &[TraceRow],
+    label: &'static str,
+    color: RGBColor,
+    f: impl Fn(&TraceRow) -> f64,
+) -> Series {
+    Series {
+        label,
+        color,
+        points: thin(rows, |r| (r.t, f(r))),
+    }
+}
+
+fn range(values: impl Iterator<Item = f64>) -> (f64, f64) {
+    let (lo, hi) = values.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
+        (lo.min(v), hi.max(v))
+    });
+    if !lo.is_finite() || !hi.is_finite() {
+        return (-1.0, 1.0);
+    }
+    let pad = ((hi - lo) * 0.06).max(1e-6);
+    (lo - pad, hi + pad)
+}
+
+fn stacked(path: &Path, title: &str, panels: &[Panel]) -> Result<(), Box<dyn std::error::Error>> {
+    let height = 260 * panels.len() as u32 + 40;
+    let root = BitMapBackend::new(path, (1100, height)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let root = root.titled(title, ("sans-serif", 22))?;
+    let areas = root.split_evenly((panels.len(), 1));
+    for (area, panel) in areas.iter().zip(panels) {
+        let (t0, t1) = range(
+            panel
+                .series
+                .iter()
+                .flat_map(|s| s.points.iter().map(|p| p.0)),
+        );
+        let (y0, y1) = range(
+            panel
+                .series
+                .iter()
+                .flat_map(|s| s.points.iter().map(|p| p.1))
+                .chain(panel.limits.iter().copied()),
+        );
+        let mut chart = ChartBuilder::on(area)
+            .margin(8)
+            .x_label_area_size(36)
+            .y_label_area_size(70)
+            .build_cartesian_2d(t0..t1, y0..y1)?;
+        chart
+            .configure_mesh()
+            .x_desc("mission time [s]")
+            .y_desc(panel.y_label)
+            .label_style(("sans-serif", 14))
+            .draw()?;
+        for s in &panel.series {
+            let color = s.color;
+            chart
+                .draw_series(LineSeries::new(
+                    s.points.iter().copied(),
+                    color.stroke_width(2),
+                ))?
+                .label(s.label)
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2))
+                });
+        }
+        for &limit in &panel.limits {
+            chart.draw_series(DashedLineSeries::new(
+                vec![(t0, limit), (t1, limit)],
+                6,
+                4,
+                LIMIT.stroke_width(1),
+            ))?;
+        }
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .label_font(("sans-serif", 14))
+            .position(SeriesLabelPosition::UpperRight)
+            .draw()?;
+    }
+    root.present()?;
+    Ok(())
+}
+
+/// The vessel's track against the reference, north up, equal scales.
+pub fn trajectory(
+    path: &Path,
+    title: &str,
+    rows: &[TraceRow],
+) -> Result<(), Box<dyn std::error::Error>> {
+    let root = BitMapBackend::new(path, (900, 900)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let (e0, e1) = range(rows.iter().flat_map(|r| [r.y, r.y_nom]));
+    let (n0, n1) = range(rows.iter().flat_map(|r| [r.x, r.x_nom]));
+    let half = 0.5 * (e1 - e0).max(n1 - n0);
+    let (ec, nc) = (0.5 * (e0 + e1), 0.5 * (n0 + n1));
+    let mut chart = ChartBuilder::on(&root)
+        .caption(title, ("sans-serif", 22))
+        .margin(12)
+        .x_label_area_size(40)
+        .y_label_area_size(60)
+        .build_cartesian_2d(ec - half..ec + half, nc - half..nc + half)?;
+    chart
+        .configure_mesh()
+        .x_desc("east y [m]")
+        .y_desc("north x [m]")
+        .label_style(("sans-serif", 14))
+        .draw()?;
+    chart
+        .draw_series(LineSeries::new(
+            thin(rows, |r| (r.y_nom, r.x_nom)),
+            REFERENCE.stroke_width(2),
+        ))?
+        .label("reference P_nom")
+        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], REFERENCE.stroke_width(2)));
+    chart
+        .draw_series(LineSeries::new(
+            thin(rows, |r| (r.y, r.x)),
+            VESSEL.stroke_width(2),
+        ))?
+        .label("vessel")
+        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], VESSEL.stroke_width(2)));
+    if let Some(first) = rows.first() {
+        chart.draw_series(std::iter::once(Circle::new(
+            (first.y, first.x),
+            5,
+            VESSEL.filled(),
+        )))?;
+    }
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .label_font(("sans-serif", 14))
+        .draw()?;
+    root.present()?;
+    Ok(())
+}
+
+pub fn position_errors(
+    path: &Path,
+    title: &str,
+    rows: &[TraceRow],
+) -> Result<(), Box<dyn std::error::Error>> {
+    stacked(
+        path,
+        title,
+        &[
+            Panel {
+                y_label: "along-track x_b [m]",
+                series: vec![series(rows, "x_b error", VESSEL, |r| r.e_xb)],
+                limits: vec![],
+            },
+            Panel {
+                y_label: "cross-track y_b [m]",
+                series: vec![series(rows, "y_b error", VESSEL, |r| r.e_yb)],
+                limits: vec![],
+            },
+            Panel {
+                y_label: "heading error [deg]",
+                series: vec![
+                    series(rows, "psi - psi_com", VESSEL, |r| r.e_psi.to_degrees()),
+                    series(rows, "psi - psi_nom", COMMAND, |r| r.e_psi_nom.to_degrees()),
+                ],
+                limits: vec![],
+            },
+        ],
+    )
+}
+
+pub fn velocities(
+    path: &Path,
+    title: &str,
+    rows: &[TraceRow],
+) -> Result<(), Box<dyn std::error::Error>> {
+    stacked(
+        path,
+        title,
+        &[
+            Panel {
+                y_label: "surge u [m/s]",
+                series: vec![
+                    series(rows, "u", VESSEL, |r| r.u),
+                    series(rows, "u_com", COMMAND, |r| r.u_com),
+                ],
+                limits: vec![],
+            },
+            Panel {
+                y_label: "sway v [m/s]",
+                series: vec![
+                    series(rows, "v", VESSEL, |r| r.v),
+                    series(rows, "v_com", COMMAND, |r| r.v_com),
+                ],
+                limits: vec![],
+            },
+            Panel {
+                y_label: "yaw rate r [deg/s]",
+                series: vec![
+                    series(rows, "r", VESSEL, |r| r.r.to_degrees()),
+                    series(rows, "r_com", COMMAND, |r| r.r_com.to_degrees()),
+                ],
+                limits: vec![],
+            },
+        ],
+    )
+}
+
+pub fn actuators(
+    path: &Path,
+    title: &str,
+    rows: &[TraceRow],
+    shaft_limit: f64,
+    rudder_limit: f64,
+) -> Result<(), Box<dyn std::error::Error>> {
+    stacked(
+        path,
+        title,
+        &[
+            Panel {
+                y_label: "shaft speed [rad/s]",
+                series: vec![
+                    series(rows, "command", COMMAND, |r| r.shaft_speed_cmd),
+                    series(rows, "actual", VESSEL, |r| r.shaft_speed),
+                ],
+                limits: vec![shaft_limit, -shaft_limit],
+            },
+            Panel {
+                y_label: "rudder angle [deg]",
+                series: vec![
+                    series(rows, "command", COMMAND, |r| {
+                        r.rudder_angle_cmd.to_degrees()
+                    }),
+                    series(rows, "actual", VESSEL, |r| r.rudder_angle.to_degrees()),
+                ],
+                limits: vec![rudder_limit.to_degrees(), -rudder_limit.to_degrees()],
+            },
+            Panel {
+                y_label: "sideslip [deg]",
+                series: vec![
+                    series(rows, "beta = atan2(v, u)", VESSEL, |r| {
+                        r.sideslip().to_degrees()
+                    }),
+                    series(rows, "beta_nom", COMMAND, |r| r.beta_nom.to_degrees()),
+                    series(rows, "beta_ctrl", THIRD, |r| r.beta_ctrl.to_degrees()),
+                ],
+                limits: vec![],
+            },
+        ],
+    )
+}

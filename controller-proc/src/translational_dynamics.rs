@@ -63,8 +63,8 @@ impl TranslationalDynamics {
     }
 
     pub fn reset(&mut self, velocity: [f64; 2]) {
-        for i in 0..2 {
-            self.differentiators[i].reset(velocity[i], 0.0);
+        for (d, v) in self.differentiators.iter_mut().zip(velocity) {
+            d.reset(v, 0.0);
         }
         self.integral = 0.0;
     }
@@ -87,8 +87,8 @@ impl TranslationalDynamics {
         freeze: bool,
     ) -> TranslationalDynamicsOutput {
         if !freeze {
-            for i in 0..2 {
-                self.differentiators[i].update(v_com[i]); // (22)
+            for (d, v) in self.differentiators.iter_mut().zip(v_com) {
+                d.update(v); // (22)
             }
         }
         let v_com_rate = [

@@ -51,8 +51,8 @@ impl TranslationalKinematics {
 
     /// Starts the filters at the commanded position moving at the measured NED velocity.
     pub fn reset(&mut self, p_com: [f64; 2], velocity_ned: [f64; 2]) {
-        for i in 0..2 {
-            self.differentiators[i].reset(p_com[i], velocity_ned[i]);
+        for ((d, p), v) in self.differentiators.iter_mut().zip(p_com).zip(velocity_ned) {
+            d.reset(p, v);
         }
         self.integral = Vector2::zeros();
     }
@@ -80,8 +80,8 @@ impl TranslationalKinematics {
         freeze: bool,
     ) -> TranslationalKinematicsOutput {
         if !freeze {
-            for i in 0..2 {
-                self.differentiators[i].update(p_com[i]); // (22)
+            for (d, p) in self.differentiators.iter_mut().zip(p_com) {
+                d.update(p); // (22)
             }
         }
         let p_dot = [

@@ -12,7 +12,10 @@ use nalgebra::{Complex, DMatrix};
 
 fn designed(zeta: f64, w: f64) -> [Complex<f64>; 2] {
     let d = Complex::new(zeta * zeta - 1.0, 0.0).sqrt() * w;
-    [Complex::new(-zeta * w, 0.0) + d, Complex::new(-zeta * w, 0.0) - d]
+    [
+        Complex::new(-zeta * w, 0.0) + d,
+        Complex::new(-zeta * w, 0.0) - d,
+    ]
 }
 
 fn eigenvalues(a: DMatrix<f64>) -> Vec<Complex<f64>> {
@@ -20,11 +23,15 @@ fn eigenvalues(a: DMatrix<f64>) -> Vec<Complex<f64>> {
 }
 
 fn assert_same_set(mut got: Vec<Complex<f64>>, mut want: Vec<Complex<f64>>, what: &str) {
-    let key = |c: &Complex<f64>| (c.re * 1e9).round() as i64 * 1_000_000 + (c.im * 1e6).round() as i64;
+    let key =
+        |c: &Complex<f64>| (c.re * 1e9).round() as i64 * 1_000_000 + (c.im * 1e6).round() as i64;
     got.sort_by_key(key);
     want.sort_by_key(key);
     for (g, w) in got.iter().zip(want.iter()) {
-        assert!((g - w).norm() < 1e-7 * (1.0 + w.norm()), "{what}: got {got:?}, want {want:?}");
+        assert!(
+            (g - w).norm() < 1e-7 * (1.0 + w.norm()),
+            "{what}: got {got:?}, want {want:?}"
+        );
     }
     println!("{what}: {got:?}");
 }
@@ -60,7 +67,8 @@ fn loop1_translational_kinematics() {
     // State [int e; e]: d/dt int e = e, edot = S e + V_ctrl, S = [[0, r], [-r, 0]] (38).
     let s = DMatrix::from_row_slice(2, 2, &[0.0, r_nom, -r_nom, 0.0]);
     let mut a = DMatrix::zeros(4, 4);
-    a.view_mut((0, 2), (2, 2)).copy_from(&DMatrix::identity(2, 2));
+    a.view_mut((0, 2), (2, 2))
+        .copy_from(&DMatrix::identity(2, 2));
     a.view_mut((2, 0), (2, 2)).copy_from(&(-&ki));
     a.view_mut((2, 2), (2, 2)).copy_from(&(s - &kp));
     let f = &c.guidance_outer.feedback;
@@ -162,6 +170,10 @@ fn time_varying_bandwidth_keeps_the_designed_error_dynamics() {
     let inertia = c.yaw_gain_inertia();
     let ki = -(b.moment_ctrl - a.moment_ctrl) / (inertia * c.step);
     let (w, wd) = c.steering_inner.feedback.omega_n.at(t);
-    assert!((ki - (w * w - wd / w)).abs() < 1e-9, "K_I {ki} vs {}", w * w - wd / w);
+    assert!(
+        (ki - (w * w - wd / w)).abs() < 1e-9,
+        "K_I {ki} vs {}",
+        w * w - wd / w
+    );
     assert!(wd > 0.0);
 }

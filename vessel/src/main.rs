@@ -121,7 +121,7 @@ fn parse_current(text: &str) -> Result<(f64, f64), String> {
         .trim()
         .parse()
         .map_err(|_| format!("bad direction `{}`", parts[1]))?;
-    if !(speed.is_finite() && speed >= 0.0) || !dir.is_finite() {
+    if !(speed.is_finite() && speed >= 0.0 && dir.is_finite()) {
         return Err("current speed must be >= 0 m/s and the direction finite".into());
     }
     Ok((speed, dir))

@@ -1,0 +1,93 @@
+//! Speed of the in-process simulation: simulated seconds per wall second for the paper's
+//! 2000 s circle, and the time of one controller step against one plant step (RK4 of the
+//! 10-state vessel) measured in the same run, so the ratio survives a noisy machine.
+//!
+//! `cargo bench -p vessel --bench sim_speed`
+
+use std::hint::black_box;
+use std::time::Instant;
+
+use controller_proc::{ControllerConfig, Measurement, MnlTlc, Reference};
+use hdrhistogram::Histogram;
+use plant_proc::{ActuatorInput, Vessel, VesselParams};
+use reference_proc::{Trajectory, TrajectoryConfig};
+use vessel::sim::{simulate, SimConfig};
+
+fn main() {
+    let config = SimConfig {
+        scenario: "circle".into(),
+        trajectory: TrajectoryConfig::paper_circle(),
+        controller: ControllerConfig::default(),
+        vessel: VesselParams::default(),
+        duration: 2000.0,
+        plant_step: 0.01,
+    };
+    let mut rates = Vec::new();
+    for _ in 0..5 {
+        let started = Instant::now();
+        let rows = simulate(&config, |_| {}).unwrap();
+        let wall = started.elapsed().as_secs_f64();
+        black_box(rows.len());
+        rates.push(config.duration / wall);
+    }
+    rates.sort_by(|a, b| a.partial_cmp(b).unwrap());
+    println!(
+        "vessel sim, circle 2000 s (controller + plant + trace rows): median {:.0} simulated s per wall s (min {:.0}, max {:.0}, 5 runs)",
+        rates[2], rates[0], rates[4]
+    );
+
+    // One controller step and one plant step, interleaved so both see the same machine.
+    let trajectory = Trajectory::new(&TrajectoryConfig::paper_circle()).unwrap();
+    let mut controller = MnlTlc::new(ControllerConfig::default()).unwrap();
+    let mut plant = Vessel::new(VesselParams::default(), Default::default()).unwrap();
+    let mut controller_ns = Histogram::<u64>::new_with_bounds(1, 10_000_000, 3).unwrap();
+    let mut plant_ns = Histogram::<u64>::new_with_bounds(1, 10_000_000, 3).unwrap();
+    for k in 0..200_000u64 {
+        let t = k as f64 * 0.01;
+        let reference = Reference::from(&trajectory.at(t).to_sample(k));
+        let s = *plant.state();
+        let measured = Measurement {
+            x: s.x,
+            y: s.y,
+            psi: s.psi,
+            u: s.u,
+            v: s.v,
+            r: s.r,
+        };
+        let started = Instant::now();
+        let out = black_box(controller.step(black_box(&reference), black_box(&measured)));
+        let controller_elapsed = started.elapsed();
+        let input = ActuatorInput {
+            shaft_speed: out.allocation.shaft_speed,
+            rudder_angle: out.allocation.rudder_angle,
+        };
+        let started = Instant::now();
+        black_box(plant.step(black_box(input), 0.01).unwrap());
+        let plant_elapsed = started.elapsed();
+        if k >= 1000 {
+            controller_ns
+                .record(controller_elapsed.as_nanos().max(1) as u64)
+                .unwrap();
+            plant_ns
+                .record(plant_elapsed.as_nanos().max(1) as u64)
+                .unwrap();
+        }
+    }
+    for (name, h) in [
+        ("controller step (MnlTlc::step)", &controller_ns),
+        ("plant RK4 step (baseline)", &plant_ns),
+    ] {
+        println!(
+            "{name:32} p50 {:>6} ns  p99 {:>6} ns  p99.9 {:>6} ns  max {:>8} ns  ({} samples)",
+            h.value_at_quantile(0.5),
+            h.value_at_quantile(0.99),
+            h.value_at_quantile(0.999),
+            h.max(),
+            h.len()
+        );
+    }
+    println!(
+        "controller / plant step, p50: {:.2}",
+        controller_ns.value_at_quantile(0.5) as f64 / plant_ns.value_at_quantile(0.5) as f64
+    );
+}

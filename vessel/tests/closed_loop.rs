@@ -1,0 +1,175 @@
+//! Shortened closed-loop runs of the in-process simulation. The bounds are the issue's
+//! requirements for the paper's scenarios; they are not fitted to our results.
+
+use controller_proc::ControllerConfig;
+use plant_proc::VesselParams;
+use reference_proc::TrajectoryConfig;
+use vessel::metrics::{compute, Metrics};
+use vessel::sim::{simulate, SimConfig};
+use vessel::trace::TraceRow;
+
+fn run(
+    trajectory: TrajectoryConfig,
+    controller: ControllerConfig,
+    vessel: VesselParams,
+    duration: f64,
+) -> (Vec<TraceRow>, Metrics) {
+    let config = SimConfig {
+        scenario: "test".into(),
+        trajectory,
+        controller,
+        vessel,
+        duration,
+        plant_step: 0.01,
+    };
+    let rows = simulate(&config, |_| {}).unwrap();
+    let metrics = compute("test", &rows, 100.0);
+    (rows, metrics)
+}
+
+fn circle(duration: f64) -> (Vec<TraceRow>, Metrics) {
+    run(
+        TrajectoryConfig::paper_circle(),
+        ControllerConfig::default(),
+        VesselParams::default(),
+        duration,
+    )
+}
+
+#[test]
+fn circle_tracking_errors_stay_bounded_over_300_s() {
+    let (_, m) = circle(300.0);
+    let e = &m.errors;
+    println!(
+        "circle 300 s: {e:?}, steady sideslip {:.2} deg",
+        m.steady_sideslip_deg
+    );
+    assert!(e.x_b.inf <= 1.1 && e.x_b.rms <= 0.5, "x_b {:?}", e.x_b);
+    assert!(e.y_b.inf <= 0.45, "y_b {:?}", e.y_b);
+    assert!(
+        (9.0..=13.0).contains(&-m.steady_sideslip_deg),
+        "sideslip {}",
+        m.steady_sideslip_deg
+    );
+    assert_eq!(m.actuators.rudder_saturated_after_transient_s, 0.0);
+    assert!(m.actuators.peak_shaft_speed_rad_s < 16.0);
+}
+
+#[test]
+fn sine_tracking_errors_stay_bounded_over_300_s() {
+    let (_, m) = run(
+        TrajectoryConfig::paper_sine(),
+        ControllerConfig::default(),
+        VesselParams::default(),
+        300.0,
+    );
+    let e = &m.errors;
+    println!("sine 300 s: {e:?}");
+    assert!(e.x_b.inf <= 1.1, "x_b {:?}", e.x_b);
+    assert!(e.y_b.inf <= 0.45, "y_b {:?}", e.y_b);
+    assert!(e.psi.inf <= 0.06, "psi {:?}", e.psi);
+    assert_eq!(m.actuators.rudder_saturated_after_transient_s, 0.0);
+}
+
+#[test]
+fn the_same_mission_gives_the_same_trace_bit_for_bit() {
+    let (a, _) = circle(60.0);
+    let (b, _) = circle(60.0);
+    assert_eq!(a.len(), b.len());
+    for (x, y) in a.iter().zip(&b) {
+        assert_eq!(x.x.to_bits(), y.x.to_bits());
+        assert_eq!(x.rudder_angle_cmd.to_bits(), y.rudder_angle_cmd.to_bits());
+    }
+}
+
+#[test]
+fn lateral_force_generation_and_the_sideslip_feedback_each_reduce_cross_track_error() {
+    let duration = 600.0;
+    let (_, on) = circle(duration);
+    let mut no_lfg = ControllerConfig::default();
+    no_lfg.lateral_force.enabled = false;
+    let (_, off) = run(
+        TrajectoryConfig::paper_circle(),
+        no_lfg,
+        VesselParams::default(),
+        duration,
+    );
+    let mut no_ssf = ControllerConfig::default();
+    no_ssf.sideslip_feedback.enabled = false;
+    let (_, no_feedback) = run(
+        TrajectoryConfig::paper_circle(),
+        no_ssf,
+        VesselParams::default(),
+        duration,
+    );
+    println!(
+        "y_b rms over {duration} s: full {:.3}, lateral force off {:.3}, sideslip feedback off {:.3}",
+        on.errors.y_b.rms, off.errors.y_b.rms, no_feedback.errors.y_b.rms
+    );
+    assert!(off.errors.y_b.rms > 2.0 * on.errors.y_b.rms);
+    // The sign chosen for beta_ctrl in (44) must shrink the cross-track error.
+    assert!(no_feedback.errors.y_b.rms > 1.2 * on.errors.y_b.rms);
+}
+
+#[test]
+fn yaw_inertia_mismatch_barely_changes_cross_track_error() {
+    let mut heavy = VesselParams::default();
+    heavy.rigid_body.I_z *= 6.0;
+    let (_, nominal) = circle(600.0);
+    let (_, perturbed) = run(
+        TrajectoryConfig::paper_circle(),
+        ControllerConfig::default(),
+        heavy,
+        600.0,
+    );
+    println!(
+        "y_b rms: nominal {:.3}, I_z x6 {:.3}",
+        nominal.errors.y_b.rms, perturbed.errors.y_b.rms
+    );
+    assert!(perturbed.errors.y_b.rms <= 1.25 * nominal.errors.y_b.rms);
+}
+
+#[test]
+fn open_loop_drifts_but_stays_finite() {
+    let open = ControllerConfig {
+        feedback_enabled: false,
+        ..Default::default()
+    };
+    let (rows, m) = run(
+        TrajectoryConfig::paper_circle(),
+        open,
+        VesselParams::default(),
+        1000.0,
+    );
+    println!(
+        "open loop 1000 s: x_b inf {:.2} m, y_b inf {:.2} m",
+        m.errors.x_b.inf, m.errors.y_b.inf
+    );
+    assert!(rows.iter().all(|r| r.x.is_finite() && r.y.is_finite()));
+    assert!(
+        m.errors.x_b.inf.max(m.errors.y_b.inf) > 3.0,
+        "open loop cannot hold the track"
+    );
+}
+
+#[test]
+fn user_path_is_tracked() {
+    let text = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../config/paths/harbour-loop.toml"
+    ))
+    .unwrap();
+    let path = TrajectoryConfig::from_path_toml(&text).unwrap();
+    let (_, m) = run(
+        path,
+        ControllerConfig::default(),
+        VesselParams::default(),
+        1200.0,
+    );
+    println!("harbour loop: {:?}", m.errors);
+    assert!(
+        m.errors.y_b.inf < 1.0 && m.errors.x_b.inf < 1.5,
+        "{:?}",
+        m.errors
+    );
+}

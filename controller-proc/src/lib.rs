@@ -22,6 +22,8 @@ pub mod config;
 pub mod controller;
 pub mod gains;
 pub mod lateral_force;
+pub mod mission;
+pub mod node;
 pub mod pseudo_differentiator;
 pub mod rotational_dynamics;
 pub mod rotational_kinematics;
@@ -30,6 +32,7 @@ pub mod translational_kinematics;
 
 pub use config::{ConfigError, ControllerConfig};
 pub use controller::{ControllerSignals, MnlTlc};
+pub use node::{ControllerNode, CycleOutput};
 
 /// The nominal trajectory at one instant, as the planner publishes it.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]

@@ -3,6 +3,7 @@
 //! calls the same [`Vessel::step`].
 
 pub mod actuator;
+pub mod mission;
 pub mod model;
 pub mod params;
 pub mod steady_turn;

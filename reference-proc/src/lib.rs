@@ -3,6 +3,7 @@
 //! [`Trajectory::at`]; `vessel sim` calls the same function.
 
 pub mod geometry;
+pub mod mission;
 pub mod quadrature;
 pub mod speed_profile;
 pub mod trajectory;

@@ -4,10 +4,14 @@
 //! Nothing here does control or physics; nothing here opens IPC ports either. Both
 //! sides of every service depend on this crate, so a change here changes the contract.
 
+pub mod clock;
 pub mod error;
+pub mod mission;
 pub mod samples;
 pub mod service_names;
 
+pub use clock::MissionClock;
 pub use error::{NamespaceError, ValidationError};
+pub use mission::{MissionConfig, MissionError, Mode};
 pub use samples::*;
 pub use service_names::ServiceNames;

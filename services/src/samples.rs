@@ -286,6 +286,75 @@ impl ControllerStatus {
     }
 }
 
+/// Flags of a [`ControllerTelemetry`].
+pub mod telemetry_flags {
+    /// The allocation asked for more rudder than the limit.
+    pub const RUDDER_SATURATED: u32 = 1 << 0;
+    /// The allocation asked for more shaft speed than the limit.
+    pub const SHAFT_SATURATED: u32 = 1 << 1;
+    pub const ALL: u32 = RUDDER_SATURATED | SHAFT_SATURATED;
+}
+
+/// One controller cycle in full: the inputs it used, the commands it gave, and the
+/// loop commands and errors of (33)-(37). Recorded, it is what `vessel report` judges a
+/// run by, exactly as `vessel sim` judges its own.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[type_name("vessel.ControllerTelemetry.v1")]
+pub struct ControllerTelemetry {
+    pub header: Header,
+    pub state_sequence: u64,
+    pub reference_sequence: u64,
+    pub x_nom: f64,
+    pub y_nom: f64,
+    pub chi_nom: f64,
+    pub x: f64,
+    pub y: f64,
+    pub psi: f64,
+    pub u: f64,
+    pub v: f64,
+    pub r: f64,
+    pub shaft_speed: f64,
+    pub rudder_angle: f64,
+    pub shaft_speed_cmd: f64,
+    pub rudder_angle_cmd: f64,
+    pub psi_nom: f64,
+    pub psi_com: f64,
+    pub beta_nom: f64,
+    pub beta_ctrl: f64,
+    pub u_com: f64,
+    pub v_com: f64,
+    pub r_com: f64,
+    /// Along-track error in the nominal body frame (37), m.
+    pub e_xb: f64,
+    /// Cross-track error in the nominal body frame (37), m.
+    pub e_yb: f64,
+    /// psi - psi_com wrapped (35), rad.
+    pub e_psi: f64,
+    /// psi - psi_nom wrapped, rad.
+    pub e_psi_nom: f64,
+    pub e_u: f64,
+    pub e_v: f64,
+    pub e_r: f64,
+    /// Bit set of [`telemetry_flags`].
+    pub flags: u32,
+    /// [`ControllerMode`] as u32.
+    pub mode: u32,
+}
+
+impl ControllerTelemetry {
+    pub fn validate(&self) -> Result<(), ValidationError> {
+        self.header.validate()?;
+        check_flags("flags", self.flags, telemetry_flags::ALL)?;
+        ControllerMode::from_u32(self.mode)
+            .map(|_| ())
+            .ok_or(ValidationError::UnknownEnum {
+                field: "mode",
+                value: self.mode,
+            })
+    }
+}
+
 fn check(field: &'static str, value: f64, min: f64, max: f64) -> Result<(), ValidationError> {
     if !value.is_finite() {
         return Err(ValidationError::NonFinite { field, value });
@@ -329,6 +398,7 @@ mod tests {
             type_name::<ActuatorCommand>(),
             type_name::<TimingFigures>(),
             type_name::<ControllerStatus>(),
+            type_name::<ControllerTelemetry>(),
         ] {
             assert!(name.ends_with(&suffix), "{name} lacks {suffix}");
             assert!(name.starts_with("vessel."), "{name}");
@@ -378,6 +448,18 @@ mod tests {
         assert_eq!(offset_of!(ControllerStatus, cycles), 24);
         assert_eq!(offset_of!(ControllerStatus, wakeup_lateness), 64);
         assert_eq!(offset_of!(ControllerStatus, state_age), 128);
+
+        assert_eq!(
+            (
+                size_of::<ControllerTelemetry>(),
+                align_of::<ControllerTelemetry>()
+            ),
+            (256, 8)
+        );
+        assert_eq!(offset_of!(ControllerTelemetry, x_nom), 32);
+        assert_eq!(offset_of!(ControllerTelemetry, shaft_speed_cmd), 120);
+        assert_eq!(offset_of!(ControllerTelemetry, e_xb), 192);
+        assert_eq!(offset_of!(ControllerTelemetry, flags), 248);
     }
 
     fn good_state() -> VesselState {

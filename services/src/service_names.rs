@@ -58,13 +58,24 @@ impl ServiceNames {
         self.name("controller_status")
     }
 
+    /// Per-cycle controller telemetry, published by `controller-proc`.
+    pub fn controller_telemetry(&self) -> String {
+        self.name("controller_telemetry")
+    }
+
+    /// Event service that wakes a process when one of its inputs has new data.
+    pub fn wakeup(&self, process: &str) -> String {
+        self.name(&format!("wakeup/{process}"))
+    }
+
     /// Every publish-subscribe service of the set, for recorders and clean-up checks.
-    pub fn all(&self) -> [String; 4] {
+    pub fn all(&self) -> [String; 5] {
         [
             self.reference(),
             self.vessel_state(),
             self.actuator_command(),
             self.controller_status(),
+            self.controller_telemetry(),
         ]
     }
 

@@ -1,9 +1,10 @@
 //! The in-process closed loop: reference, controller and vessel in one process, no IPC,
 //! deterministic. The same step functions the processes call.
 
-use controller_proc::{ControllerConfig, Measurement, MnlTlc, Reference};
+use controller_proc::{ControllerConfig, ControllerNode, MnlTlc};
 use plant_proc::{ActuatorInput, PlantState, Vessel, VesselParams};
 use reference_proc::{Trajectory, TrajectoryConfig};
+use services::{Header, MissionConfig};
 
 use crate::trace::TraceRow;
 
@@ -29,8 +30,24 @@ pub enum SimError {
     Controller(#[from] controller_proc::ConfigError),
     #[error("vessel: {0}")]
     Plant(#[from] plant_proc::PlantError),
+    #[error(transparent)]
+    PlantConfig(#[from] plant_proc::mission::PlantConfigError),
     #[error("duration must be a positive number of seconds, got {0}")]
     BadDuration(f64),
+}
+
+impl SimConfig {
+    /// The simulation of a mission file: the same configs the processes build from it.
+    pub fn from_mission(mission: &MissionConfig) -> Result<Self, SimError> {
+        Ok(Self {
+            scenario: mission.name.clone(),
+            trajectory: reference_proc::mission::trajectory_from_mission(mission)?,
+            controller: controller_proc::mission::config_from_mission(mission)?,
+            vessel: plant_proc::mission::params_from_mission(mission)?,
+            duration: mission.steps() as f64 * mission.controller_step(),
+            plant_step: mission.plant.integration_step,
+        })
+    }
 }
 
 /// The vessel's initial state: at rest at the trajectory's start, bow along its course.
@@ -54,33 +71,25 @@ pub fn simulate(
         return Err(SimError::BadDuration(config.duration));
     }
     let trajectory = Trajectory::new(&config.trajectory)?;
-    let mut controller = MnlTlc::new(config.controller)?;
+    let controller = MnlTlc::new(config.controller)?;
     let mut vessel = Vessel::new(config.vessel, initial_state(&trajectory))?;
     let dt = config.controller.step;
     let steps = (config.duration / dt).round() as usize;
     let mut rows = Vec::with_capacity(steps + 1);
+    let mut node = ControllerNode::new(controller);
     for k in 0..=steps {
-        // Mission time from the step index, not by accumulation: lockstep reproduces it.
+        // Mission time from the step index, not by accumulation: lockstep does the same.
         let t = k as f64 * dt;
-        let point = trajectory.at(t);
-        let reference = Reference::from(&point.to_sample(k as u64));
-        let state = *vessel.state();
-        let measured = Measurement {
-            x: state.x,
-            y: state.y,
-            psi: state.psi,
-            u: state.u,
-            v: state.v,
-            r: state.r,
-        };
-        let signals = controller.step(&reference, &measured);
-        rows.push(TraceRow::new(t, &reference, &state, &signals));
+        let reference = trajectory.at(t).to_sample(k as u64);
+        let state = vessel.state().to_sample(Header::new(k as u64, t), 0);
+        let out = node.cycle(t, &state, &reference);
+        rows.push(TraceRow::from(&out.telemetry));
         if k == steps {
             break;
         }
         let input = ActuatorInput {
-            shaft_speed: signals.allocation.shaft_speed,
-            rudder_angle: signals.allocation.rudder_angle,
+            shaft_speed: out.command.shaft_speed,
+            rudder_angle: out.command.rudder_angle,
         };
         vessel.advance(input, dt, config.plant_step)?;
         if k % 2000 == 0 {

@@ -1,9 +1,9 @@
 //! One row of a closed-loop trace: reference, state, commands and errors at one step.
-//! `vessel sim` and `vessel report` both reduce such rows to metrics and plots.
+//! It is the controller's telemetry sample, so `vessel sim` and `vessel report` (on a
+//! recorded live run) reduce the very same rows to metrics and plots.
 
-use controller_proc::{ControllerSignals, Reference};
-use plant_proc::PlantState;
 use serde::{Deserialize, Serialize};
+use services::{telemetry_flags, ControllerTelemetry};
 
 /// Column names are the CSV header; units in the names where not SI-obvious.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
@@ -44,43 +44,44 @@ pub struct TraceRow {
     pub shaft_saturated: bool,
 }
 
-impl TraceRow {
-    pub fn new(t: f64, reference: &Reference, state: &PlantState, s: &ControllerSignals) -> Self {
-        let wrap = controller_proc::rotational_kinematics::wrap_angle;
+impl From<&ControllerTelemetry> for TraceRow {
+    fn from(c: &ControllerTelemetry) -> Self {
         Self {
-            t,
-            x_nom: reference.position[0],
-            y_nom: reference.position[1],
-            chi_nom: reference.course,
-            x: state.x,
-            y: state.y,
-            psi: state.psi,
-            u: state.u,
-            v: state.v,
-            r: state.r,
-            shaft_speed: state.shaft.position,
-            rudder_angle: state.rudder.position,
-            shaft_speed_cmd: s.allocation.shaft_speed,
-            rudder_angle_cmd: s.allocation.rudder_angle,
-            psi_nom: s.heading.psi_nom,
-            psi_com: s.loop3.psi_com,
-            beta_nom: s.heading.beta_nom,
-            beta_ctrl: s.loop3.beta_ctrl,
-            u_com: s.loop1.v_com[0],
-            v_com: s.loop1.v_com[1],
-            r_com: s.loop3.r_com,
-            e_xb: s.loop1.error_body[0],
-            e_yb: s.loop1.error_body[1],
-            e_psi: s.loop3.psi_error,
-            e_psi_nom: wrap(state.psi - s.heading.psi_nom),
-            e_u: s.loop2.velocity_error[0],
-            e_v: s.loop2.velocity_error[1],
-            e_r: s.loop4.r_error,
-            rudder_saturated: s.allocation.rudder_saturated,
-            shaft_saturated: s.allocation.shaft_saturated,
+            t: c.header.mission_time_s,
+            x_nom: c.x_nom,
+            y_nom: c.y_nom,
+            chi_nom: c.chi_nom,
+            x: c.x,
+            y: c.y,
+            psi: c.psi,
+            u: c.u,
+            v: c.v,
+            r: c.r,
+            shaft_speed: c.shaft_speed,
+            rudder_angle: c.rudder_angle,
+            shaft_speed_cmd: c.shaft_speed_cmd,
+            rudder_angle_cmd: c.rudder_angle_cmd,
+            psi_nom: c.psi_nom,
+            psi_com: c.psi_com,
+            beta_nom: c.beta_nom,
+            beta_ctrl: c.beta_ctrl,
+            u_com: c.u_com,
+            v_com: c.v_com,
+            r_com: c.r_com,
+            e_xb: c.e_xb,
+            e_yb: c.e_yb,
+            e_psi: c.e_psi,
+            e_psi_nom: c.e_psi_nom,
+            e_u: c.e_u,
+            e_v: c.e_v,
+            e_r: c.e_r,
+            rudder_saturated: c.flags & telemetry_flags::RUDDER_SATURATED != 0,
+            shaft_saturated: c.flags & telemetry_flags::SHAFT_SATURATED != 0,
         }
     }
+}
 
+impl TraceRow {
     /// Sideslip of the vessel, atan2(v, u), rad.
     pub fn sideslip(&self) -> f64 {
         self.v.atan2(self.u)

@@ -1,0 +1,381 @@
+//! The mission file: what a launch runs. Every process reads the same file and takes
+//! its own section; the launcher reads the rest. User-facing units: SI, angles in
+//! degrees where labelled `_deg`.
+
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+use thiserror::Error;
+
+#[derive(Debug, Error)]
+pub enum MissionError {
+    #[error("cannot read mission file {path}: {source}")]
+    Read {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("mission file {path}: {message}")]
+    Parse { path: PathBuf, message: String },
+    #[error("mission file {path}: `{field}` {problem}")]
+    Invalid {
+        path: PathBuf,
+        field: &'static str,
+        problem: String,
+    },
+}
+
+/// How the processes keep time.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum Mode {
+    /// The plant is the clock: state k, then reference and command k, then step.
+    /// Deterministic, as fast as IPC allows: tests and batch runs.
+    #[default]
+    Lockstep,
+    /// Every process on its own schedule against the mission clock: the vessel.
+    Realtime,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum Scenario {
+    #[default]
+    Circle,
+    Sine,
+    Line,
+    Path,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ReferenceSection {
+    #[serde(default)]
+    pub scenario: Scenario,
+    /// Path file (the `[path]` TOML) for `scenario = "path"`, relative to the mission file.
+    pub path_file: Option<PathBuf>,
+    /// C2 speed ramp from rest, s; 0 is the paper's full speed from t = 0.
+    #[serde(default)]
+    pub ramp_duration: f64,
+    /// Publication rate in realtime mode, Hz.
+    #[serde(default = "default_rate")]
+    pub rate_hz: f64,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ControllerSection {
+    /// Controller TOML (the library's `ControllerConfig`), relative to the mission file;
+    /// none: Table I.
+    pub config_file: Option<PathBuf>,
+    /// Control rate, Hz; sets the controller step to 1 / rate.
+    #[serde(default = "default_rate")]
+    pub rate_hz: f64,
+    #[serde(default)]
+    pub open_loop: bool,
+    #[serde(default = "yes")]
+    pub lateral_force: bool,
+    /// Realtime: release of each cycle after the plant's tick, as a fraction of the period.
+    #[serde(default = "default_phase")]
+    pub phase: f64,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlantSection {
+    /// Vessel parameter TOML (the library's `VesselParams`), relative to the mission file;
+    /// none: CyberShip II with the options below.
+    pub params_file: Option<PathBuf>,
+    /// "A" or "B".
+    #[serde(default = "default_damping")]
+    pub damping: String,
+    #[serde(default = "one")]
+    pub iz_scale: f64,
+    #[serde(default)]
+    pub x_g: f64,
+    #[serde(default)]
+    pub quadratic_rudder: bool,
+    #[serde(default)]
+    pub current_speed: f64,
+    #[serde(default)]
+    pub current_direction_deg: f64,
+    /// Largest RK4 step, s.
+    #[serde(default = "default_step")]
+    pub integration_step: f64,
+    /// State publication rate in realtime mode, Hz.
+    #[serde(default = "default_rate")]
+    pub rate_hz: f64,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SupervisorSection {
+    /// Restarts allowed per process before the mission is declared failed.
+    #[serde(default = "default_restarts")]
+    pub max_restarts: u32,
+    /// First restart delay, s; doubles per restart up to `backoff_max`.
+    #[serde(default = "default_backoff")]
+    pub backoff_initial: f64,
+    #[serde(default = "default_backoff_max")]
+    pub backoff_max: f64,
+}
+
+/// A whole mission.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MissionConfig {
+    pub name: String,
+    /// Service namespace; two sets on one machine need two namespaces.
+    #[serde(default = "default_namespace")]
+    pub namespace: String,
+    #[serde(default)]
+    pub mode: Mode,
+    /// Mission length, s of mission time.
+    pub duration: f64,
+    /// Realtime: mission seconds per wall second (1 on the vessel).
+    #[serde(default = "one")]
+    pub time_scale: f64,
+    /// MCAP recording, relative to the working directory; none: out/<name>/run.mcap.
+    pub record: Option<PathBuf>,
+    pub reference: ReferenceSection,
+    pub controller: ControllerSection,
+    pub plant: PlantSection,
+    #[serde(default)]
+    pub supervisor: SupervisorSection,
+    /// Folder of the mission file, for relative paths; not part of the file.
+    #[serde(skip)]
+    pub base_dir: PathBuf,
+}
+
+fn default_rate() -> f64 {
+    100.0
+}
+fn default_phase() -> f64 {
+    0.25
+}
+fn yes() -> bool {
+    true
+}
+fn one() -> f64 {
+    1.0
+}
+fn default_damping() -> String {
+    "B".into()
+}
+fn default_step() -> f64 {
+    0.01
+}
+fn default_restarts() -> u32 {
+    5
+}
+fn default_backoff() -> f64 {
+    0.1
+}
+fn default_backoff_max() -> f64 {
+    2.0
+}
+fn default_namespace() -> String {
+    crate::service_names::DEFAULT_NAMESPACE.into()
+}
+
+impl Default for SupervisorSection {
+    fn default() -> Self {
+        Self {
+            max_restarts: default_restarts(),
+            backoff_initial: default_backoff(),
+            backoff_max: default_backoff_max(),
+        }
+    }
+}
+
+/// The mission `vessel launch` runs with no argument: the paper's circle for 300 s in
+/// lockstep, which finishes in seconds and shows the start-up and the first lap.
+pub const DEFAULT_MISSION: &str = r#"
+name = "default-circle"
+mode = "lockstep"
+duration = 300.0
+
+[reference]
+scenario = "circle"
+
+[controller]
+rate_hz = 100.0
+
+[plant]
+damping = "B"
+"#;
+
+impl MissionConfig {
+    pub fn builtin_default() -> Self {
+        Self::parse(DEFAULT_MISSION, Path::new("<built-in default mission>"))
+            .expect("the built-in mission is valid")
+    }
+
+    pub fn load(path: &Path) -> Result<Self, MissionError> {
+        let text = std::fs::read_to_string(path).map_err(|source| MissionError::Read {
+            path: path.to_owned(),
+            source,
+        })?;
+        let mut mission = Self::parse(&text, path)?;
+        mission.base_dir = path
+            .parent()
+            .map(Path::to_path_buf)
+            .unwrap_or_else(|| PathBuf::from("."));
+        Ok(mission)
+    }
+
+    pub fn parse(text: &str, path: &Path) -> Result<Self, MissionError> {
+        let mission: Self = toml::from_str(text).map_err(|e| MissionError::Parse {
+            path: path.to_owned(),
+            message: e.message().to_owned()
+                + &e.span()
+                    .map(|s| {
+                        let line = text[..s.start].lines().count().max(1);
+                        format!(" (line {line})")
+                    })
+                    .unwrap_or_default(),
+        })?;
+        mission.validate(path)?;
+        Ok(mission)
+    }
+
+    /// A path from the mission file, resolved against the file's folder.
+    pub fn resolve(&self, relative: &Path) -> PathBuf {
+        if relative.is_absolute() {
+            relative.to_owned()
+        } else {
+            self.base_dir.join(relative)
+        }
+    }
+
+    /// The recording's path.
+    pub fn record_path(&self) -> PathBuf {
+        self.record
+            .clone()
+            .unwrap_or_else(|| PathBuf::from("out").join(&self.name).join("run.mcap"))
+    }
+
+    /// Controller period, s.
+    pub fn controller_step(&self) -> f64 {
+        1.0 / self.controller.rate_hz
+    }
+
+    /// Number of controller steps in the mission (lockstep: the plant's step count).
+    pub fn steps(&self) -> u64 {
+        (self.duration / self.controller_step()).round() as u64
+    }
+
+    fn validate(&self, path: &Path) -> Result<(), MissionError> {
+        let invalid = |field: &'static str, problem: String| MissionError::Invalid {
+            path: path.to_owned(),
+            field,
+            problem,
+        };
+        let positive = |field: &'static str, v: f64| {
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                Err(invalid(
+                    field,
+                    format!("must be a positive number, got {v}"),
+                ))
+            }
+        };
+        if self.name.is_empty() || self.name.contains(['/', '\\']) {
+            return Err(invalid("name", "must be a non-empty file name".into()));
+        }
+        crate::ServiceNames::new(&self.namespace)
+            .map_err(|e| invalid("namespace", e.to_string()))?;
+        positive("duration", self.duration)?;
+        positive("time_scale", self.time_scale)?;
+        positive("reference.rate_hz", self.reference.rate_hz)?;
+        positive("controller.rate_hz", self.controller.rate_hz)?;
+        positive("plant.rate_hz", self.plant.rate_hz)?;
+        positive("plant.integration_step", self.plant.integration_step)?;
+        positive("plant.iz_scale", self.plant.iz_scale)?;
+        if self.controller.rate_hz > 10_000.0 {
+            return Err(invalid("controller.rate_hz", "is above 10 kHz".into()));
+        }
+        if !(0.0..1.0).contains(&self.controller.phase) {
+            return Err(invalid("controller.phase", "must be in [0, 1)".into()));
+        }
+        if !(self.reference.ramp_duration.is_finite() && self.reference.ramp_duration >= 0.0) {
+            return Err(invalid("reference.ramp_duration", "must be >= 0 s".into()));
+        }
+        if self.reference.scenario == Scenario::Path && self.reference.path_file.is_none() {
+            return Err(invalid(
+                "reference.path_file",
+                "is required for scenario = \"path\"".into(),
+            ));
+        }
+        if !matches!(self.plant.damping.as_str(), "A" | "B") {
+            return Err(invalid(
+                "plant.damping",
+                format!("must be \"A\" or \"B\", got \"{}\"", self.plant.damping),
+            ));
+        }
+        if !(self.plant.current_speed.is_finite() && self.plant.current_speed >= 0.0) {
+            return Err(invalid("plant.current_speed", "must be >= 0 m/s".into()));
+        }
+        if !self.plant.current_direction_deg.is_finite() {
+            return Err(invalid(
+                "plant.current_direction_deg",
+                "must be finite".into(),
+            ));
+        }
+        let s = &self.supervisor;
+        positive("supervisor.backoff_initial", s.backoff_initial)?;
+        positive("supervisor.backoff_max", s.backoff_max)?;
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn builtin_default_parses() {
+        let m = MissionConfig::builtin_default();
+        assert_eq!(m.mode, Mode::Lockstep);
+        assert_eq!(m.steps(), 30_000);
+        assert_eq!(m.namespace, "vessel");
+    }
+
+    #[test]
+    fn bad_missions_name_the_field() {
+        let p = Path::new("m.toml");
+        let e = MissionConfig::parse(
+            "name = \"x\"\nduration = 1.0\nbogus = 3\n[reference]\n[controller]\n[plant]\n",
+            p,
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("bogus") && e.contains("m.toml"), "{e}");
+        let e = MissionConfig::parse(
+            "name = \"x\"\nduration = -1.0\n[reference]\n[controller]\n[plant]\n",
+            p,
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("duration"), "{e}");
+        let e = MissionConfig::parse("name = \"x\"\n[reference]\n[controller]\n[plant]\n", p)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("duration"), "{e}");
+        let e = MissionConfig::parse(
+            "name = \"x\"\nduration = 1.0\n[reference]\nscenario = \"path\"\n[controller]\n[plant]\n",
+            p,
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("path_file"), "{e}");
+        let e = MissionConfig::parse("name = \"x\"\nduration = [\n", p)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("line"), "{e}");
+        assert!(matches!(
+            MissionConfig::load(Path::new("/nonexistent/mission.toml")),
+            Err(MissionError::Read { .. })
+        ));
+    }
+}

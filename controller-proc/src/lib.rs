@@ -27,6 +27,7 @@ pub mod node;
 pub mod pseudo_differentiator;
 pub mod rotational_dynamics;
 pub mod rotational_kinematics;
+pub mod timing;
 pub mod translational_dynamics;
 pub mod translational_kinematics;
 

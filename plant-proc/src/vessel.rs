@@ -31,6 +31,16 @@ pub struct PlantState {
 type StateVector = SVector<f64, 10>;
 
 impl PlantState {
+    /// At rest at `position` (NED, m) with the bow at `heading` (rad), actuators idle.
+    pub fn at_rest(position: [f64; 2], heading: f64) -> Self {
+        Self {
+            x: position[0],
+            y: position[1],
+            psi: heading,
+            ..Default::default()
+        }
+    }
+
     fn to_vector(self) -> StateVector {
         StateVector::from_column_slice(&[
             self.x,

@@ -6,9 +6,12 @@
 
 pub mod clock;
 pub mod error;
+pub mod ipc;
 pub mod mission;
+pub mod process;
 pub mod samples;
 pub mod service_names;
+pub mod shutdown;
 
 pub use clock::MissionClock;
 pub use error::{NamespaceError, ValidationError};

@@ -11,6 +11,7 @@
 //! in the body frame (bow-starboard-down), as in the paper.
 
 use iceoryx2::prelude::ZeroCopySend;
+use serde::{Deserialize, Serialize};
 
 use crate::error::ValidationError;
 
@@ -39,7 +40,7 @@ pub const RUDDER_ANGLE_LIMIT_RAD: f64 = 30.0 * std::f64::consts::PI / 180.0;
 
 /// Sequence number and time stamp carried by every sample.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, Deserialize)]
 #[type_name("vessel.Header.v1")]
 pub struct Header {
     /// Increases by one per sample of a publisher; restarts at 0 when it restarts.
@@ -77,7 +78,7 @@ pub mod reference_flags {
 
 /// The nominal trajectory at one instant: P_nom(t) and its analytic time derivatives.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, Deserialize)]
 #[type_name("vessel.ReferenceSample.v1")]
 pub struct ReferenceSample {
     pub header: Header,
@@ -130,7 +131,7 @@ pub mod state_flags {
 
 /// The measured vessel state: pose eta = (x, y, psi) in NED and body velocities nu = (u, v, r).
 #[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, Deserialize)]
 #[type_name("vessel.VesselState.v1")]
 pub struct VesselState {
     pub header: Header,
@@ -201,7 +202,7 @@ impl ControllerMode {
 
 /// The controller's answer to one state: commanded shaft speed and rudder angle.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, Deserialize)]
 #[type_name("vessel.ActuatorCommand.v1")]
 pub struct ActuatorCommand {
     pub header: Header,
@@ -238,7 +239,7 @@ impl ActuatorCommand {
 
 /// Percentiles of one loop-timing figure, ns.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ZeroCopySend, Serialize, Deserialize)]
 #[type_name("vessel.TimingFigures.v1")]
 pub struct TimingFigures {
     pub p50_ns: u64,
@@ -249,7 +250,7 @@ pub struct TimingFigures {
 
 /// What the controller reports about itself: mode, counters and loop timing.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, Deserialize)]
 #[type_name("vessel.ControllerStatus.v1")]
 pub struct ControllerStatus {
     pub header: Header,
@@ -299,7 +300,7 @@ pub mod telemetry_flags {
 /// loop commands and errors of (33)-(37). Recorded, it is what `vessel report` judges a
 /// run by, exactly as `vessel sim` judges its own.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, Deserialize)]
 #[type_name("vessel.ControllerTelemetry.v1")]
 pub struct ControllerTelemetry {
     pub header: Header,

@@ -1,9 +1,13 @@
 //! The `vessel` front door as a library: the in-process closed loop, metrics, traces,
 //! plots and the Table II reproduction. `main.rs` is the command line over it.
 
+pub mod launch;
+pub mod lock;
 pub mod metrics;
 pub mod output;
 pub mod plots;
+pub mod recorder;
+pub mod report;
 pub mod scenario;
 pub mod sim;
 pub mod table2;

@@ -30,6 +30,54 @@ enum Command {
     /// Run reference, controller and vessel in one process (no IPC), deterministically,
     /// and write trace.csv, metrics.json and plots.
     Sim(SimArgs),
+    /// Start the process set (reference, controller, plant, and a recorder) on a mission,
+    /// supervise it, and print the tracking metrics of the recording.
+    Launch(LaunchArgs),
+    /// Judge a recorded run (MCAP) as `vessel sim` judges its own: metrics.json and plots.
+    Report(ReportArgs),
+}
+
+#[derive(Args)]
+struct LaunchArgs {
+    /// Mission file (see config/missions/); without it, the built-in default mission:
+    /// the paper's circle, 300 s, lockstep.
+    mission: Option<PathBuf>,
+    /// Service namespace (overrides the mission's).
+    #[arg(long, value_name = "NAME")]
+    namespace: Option<String>,
+    /// lockstep or realtime (overrides the mission's).
+    #[arg(long, value_name = "MODE", value_parser = ["lockstep", "realtime"])]
+    mode: Option<String>,
+    /// Mission seconds per wall second in realtime (overrides the mission's).
+    #[arg(long, value_name = "X")]
+    time_scale: Option<f64>,
+    /// Recording path (default: out/<mission>/run.mcap).
+    #[arg(long, value_name = "FILE")]
+    record: Option<PathBuf>,
+    /// Folder for metrics.json and plots (default: the recording's folder).
+    #[arg(long, value_name = "DIR")]
+    out: Option<PathBuf>,
+    /// Folder of the process binaries (default: beside `vessel`).
+    #[arg(long, value_name = "DIR")]
+    bin_dir: Option<PathBuf>,
+    /// Show the processes' info logs, not only their warnings.
+    #[arg(long)]
+    verbose: bool,
+    /// Skip the PNG plots.
+    #[arg(long)]
+    no_plots: bool,
+}
+
+#[derive(Args)]
+struct ReportArgs {
+    /// Recorded run.
+    recording: PathBuf,
+    /// Output folder (default: the recording's folder).
+    #[arg(long, value_name = "DIR")]
+    out: Option<PathBuf>,
+    /// Skip the PNG plots.
+    #[arg(long)]
+    no_plots: bool,
 }
 
 #[derive(Clone, Copy, Debug, ValueEnum, PartialEq, Eq)]
@@ -138,6 +186,8 @@ fn main() {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Sim(args) => run_sim(args),
+        Command::Launch(args) => run_launch(args),
+        Command::Report(args) => run_report(args).map(|_| ()),
     };
     if let Err(e) = result {
         eprintln!("error: {e:#}");
@@ -370,5 +420,109 @@ fn run_table2(args: &SimArgs) -> Result<()> {
         "Table II and every case's trace and plots in {}",
         dir.display()
     );
+    Ok(())
+}
+
+/// Metrics and plots of a recording, written to `dir`.
+fn judge_recording(recording: &Path, dir: &Path, plots: bool) -> Result<Metrics> {
+    let run = vessel::report::read(recording)?;
+    if run.truncated {
+        warn!(
+            "{} ends without its footer (the recorder was stopped abruptly); judged on the {} messages before the cut",
+            recording.display(),
+            run.messages
+        );
+    }
+    let (name, window) = match &run.mission {
+        Some(m) => (m.name.clone(), m.steady_window_s),
+        None => {
+            let span = run.rows.last().map_or(0.0, |r| r.t);
+            ("recording".to_owned(), 0.1 * span)
+        }
+    };
+    let metrics = metrics::compute(&name, &run.rows, window);
+    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    output::write_metrics(dir, &metrics)?;
+    output::write_trace(dir, &run.rows, 10)?;
+    if plots {
+        let (shaft, rudder) = (
+            services::SHAFT_SPEED_LIMIT_RAD_S,
+            services::RUDDER_ANGLE_LIMIT_RAD,
+        );
+        for failure in output::write_plots(dir, &name, &run.rows, shaft, rudder) {
+            warn!("plot not written: {failure}");
+        }
+    }
+    if let Some(status) = run.last_status {
+        println!(
+            "controller: {} cycles, {} deadline misses, {} stale inputs, {} rejected samples, {} sequence gaps",
+            status.cycles, status.deadline_misses, status.stale_inputs, status.rejected_samples, status.sequence_gaps
+        );
+    }
+    Ok(metrics)
+}
+
+fn run_report(args: ReportArgs) -> Result<Metrics> {
+    let dir = args
+        .out
+        .clone()
+        .or_else(|| args.recording.parent().map(Path::to_path_buf))
+        .unwrap_or_else(|| PathBuf::from("."));
+    let metrics = judge_recording(&args.recording, &dir, !args.no_plots)?;
+    print_metrics(&metrics);
+    info!("metrics and plots in {}", dir.display());
+    Ok(metrics)
+}
+
+fn run_launch(args: LaunchArgs) -> Result<()> {
+    let shutdown = services::shutdown::Shutdown::install().context("installing signal handlers")?;
+    let options = vessel::launch::LaunchOptions {
+        mission_file: args.mission.clone(),
+        namespace: args.namespace.clone(),
+        mode: args.mode.as_deref().map(|m| match m {
+            "realtime" => services::Mode::Realtime,
+            _ => services::Mode::Lockstep,
+        }),
+        time_scale: args.time_scale,
+        bin_dir: args.bin_dir.clone(),
+        record: args.record.clone(),
+        verbose_children: args.verbose,
+    };
+    let outcome = vessel::launch::launch(&options, &shutdown)?;
+    let record = outcome.record.path.clone();
+    let dir = args
+        .out
+        .clone()
+        .or_else(|| record.parent().map(Path::to_path_buf))
+        .unwrap_or_else(|| PathBuf::from("."));
+    println!(
+        "mission `{}` in namespace `{}`: {} after {:.1} s wall",
+        outcome.mission, outcome.namespace, outcome.reason, outcome.wall_s
+    );
+    for p in &outcome.processes {
+        println!(
+            "  {:<16} restarts {}  finished cleanly: {}  CPU {:.2} s ({:.1} % of a core)",
+            p.name, p.restarts, p.exit_ok, p.cpu_s, p.cpu_percent
+        );
+    }
+    for (topic, n) in &outcome.record.messages {
+        let gaps = outcome.record.gaps.get(topic).copied().unwrap_or(0);
+        println!("  recorded {n:>8} samples on {topic} ({gaps} missing by sequence)");
+    }
+    if !outcome.leftover_files.is_empty() {
+        warn!("iceoryx2 files left behind: {:?}", outcome.leftover_files);
+    }
+    match judge_recording(&record, &dir, !args.no_plots) {
+        Ok(metrics) => print_metrics(&metrics),
+        Err(e) => warn!("no metrics: {e:#}"),
+    }
+    info!(
+        "recording {}, metrics and plots in {}",
+        record.display(),
+        dir.display()
+    );
+    if !outcome.success {
+        bail!("mission failed: {}", outcome.reason);
+    }
     Ok(())
 }

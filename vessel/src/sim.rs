@@ -53,12 +53,7 @@ impl SimConfig {
 /// The vessel's initial state: at rest at the trajectory's start, bow along its course.
 pub fn initial_state(trajectory: &Trajectory) -> PlantState {
     let start = trajectory.at(0.0);
-    PlantState {
-        x: start.position[0],
-        y: start.position[1],
-        psi: start.course,
-        ..Default::default()
-    }
+    PlantState::at_rest(start.position, start.course)
 }
 
 /// Runs the closed loop for `config.duration` and returns one row per controller step.

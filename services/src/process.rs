@@ -1,0 +1,109 @@
+//! What every process of the set takes on its command line, and how it resolves the
+//! mission, the namespace and the mission clock from it.
+
+use std::path::PathBuf;
+
+use clap::Args;
+
+use crate::{MissionClock, MissionConfig, Mode, ServiceNames};
+
+/// Options common to `reference-proc`, `controller-proc` and `plant-proc`.
+#[derive(Debug, Clone, Args)]
+pub struct CommonArgs {
+    /// Mission file (TOML); without it, the built-in default mission.
+    #[arg(long, value_name = "FILE")]
+    pub mission: Option<PathBuf>,
+    /// Service namespace (overrides the mission's); sets on one machine need distinct ones.
+    #[arg(long, value_name = "NAME")]
+    pub namespace: Option<String>,
+    /// lockstep (the plant is the clock) or realtime (overrides the mission's).
+    #[arg(long, value_parser = parse_mode, value_name = "MODE")]
+    pub mode: Option<Mode>,
+    /// Mission seconds per wall second in realtime (overrides the mission's).
+    #[arg(long, value_name = "X")]
+    pub time_scale: Option<f64>,
+    /// Mission clock epoch, CLOCK_MONOTONIC ns. The launcher passes the same epoch to
+    /// every process, so a restarted process rejoins the mission's timeline.
+    #[arg(long, value_name = "NS")]
+    pub epoch_ns: Option<u64>,
+    /// File holding the epoch (for processes started separately, e.g. by systemd): read
+    /// if it exists, else created with now + 1 s.
+    #[arg(long, value_name = "FILE", conflicts_with = "epoch_ns")]
+    pub epoch_file: Option<PathBuf>,
+}
+
+fn parse_mode(text: &str) -> Result<Mode, String> {
+    match text {
+        "lockstep" => Ok(Mode::Lockstep),
+        "realtime" => Ok(Mode::Realtime),
+        _ => Err(format!("unknown mode `{text}`: lockstep or realtime")),
+    }
+}
+
+/// The mission, names and clock a process runs with.
+#[derive(Debug, Clone)]
+pub struct Setup {
+    pub mission: MissionConfig,
+    pub names: ServiceNames,
+    pub clock: MissionClock,
+}
+
+impl CommonArgs {
+    pub fn resolve(&self) -> Result<Setup, String> {
+        let mut mission = match &self.mission {
+            Some(path) => MissionConfig::load(path).map_err(|e| e.to_string())?,
+            None => MissionConfig::builtin_default(),
+        };
+        if let Some(ns) = &self.namespace {
+            mission.namespace = ns.clone();
+        }
+        if let Some(mode) = self.mode {
+            mission.mode = mode;
+        }
+        if let Some(scale) = self.time_scale {
+            if !(scale.is_finite() && scale > 0.0) {
+                return Err(format!("--time-scale must be positive, got {scale}"));
+            }
+            mission.time_scale = scale;
+        }
+        let names = ServiceNames::new(&mission.namespace).map_err(|e| e.to_string())?;
+        let epoch_ns = match (&self.epoch_ns, &self.epoch_file) {
+            (Some(ns), _) => *ns,
+            (None, Some(file)) => epoch_from_file(file)?,
+            (None, None) => crate::clock::monotonic_ns(),
+        };
+        Ok(Setup {
+            clock: MissionClock {
+                epoch_ns,
+                time_scale: mission.time_scale,
+            },
+            mission,
+            names,
+        })
+    }
+}
+
+fn epoch_from_file(path: &std::path::Path) -> Result<u64, String> {
+    use std::io::Write;
+    match std::fs::read_to_string(path) {
+        Ok(text) => text
+            .trim()
+            .parse()
+            .map_err(|_| format!("epoch file {} does not hold a number", path.display())),
+        Err(_) => {
+            let epoch = crate::clock::monotonic_ns() + 1_000_000_000;
+            match std::fs::OpenOptions::new()
+                .write(true)
+                .create_new(true)
+                .open(path)
+            {
+                Ok(mut f) => {
+                    writeln!(f, "{epoch}").map_err(|e| format!("{}: {e}", path.display()))?;
+                    Ok(epoch)
+                }
+                // Another process created it first: use theirs.
+                Err(_) => epoch_from_file(path),
+            }
+        }
+    }
+}

@@ -1,0 +1,385 @@
+//! `vessel launch`: starts the three processes and a recorder, supervises them (restart
+//! with bounded back-off, like systemd's `Restart=on-failure` or a ROS 2 launch
+//! `respawn`), stops everything cleanly on Ctrl-C or SIGTERM, and judges the run.
+
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, ExitStatus, Stdio};
+use std::time::{Duration, Instant};
+
+use anyhow::{bail, Context, Result};
+use services::shutdown::Shutdown;
+use services::{MissionConfig, Mode, ServiceNames};
+use tracing::{info, warn};
+
+use crate::lock::NamespaceLock;
+use crate::recorder::{MissionInfo, RecordSummary, Recorder};
+
+/// The three processes of a set, in start order (consumers before producers, so the
+/// plant's first state finds its subscribers).
+pub const PROCESSES: [&str; 3] = ["reference-proc", "controller-proc", "plant-proc"];
+
+/// What to launch.
+#[derive(Debug, Clone)]
+pub struct LaunchOptions {
+    /// Mission file; none: the built-in default.
+    pub mission_file: Option<PathBuf>,
+    pub namespace: Option<String>,
+    pub mode: Option<Mode>,
+    pub time_scale: Option<f64>,
+    /// Folder with the process binaries (default: beside this executable).
+    pub bin_dir: Option<PathBuf>,
+    /// Recording path (default: the mission's).
+    pub record: Option<PathBuf>,
+    /// Let the children's log lines through (off: only warnings and errors).
+    pub verbose_children: bool,
+}
+
+/// How one process fared.
+#[derive(Debug, Clone, Default, serde::Serialize)]
+pub struct ProcessReport {
+    pub name: String,
+    pub restarts: u32,
+    pub exit_ok: bool,
+    /// CPU time (user + system) over all its lives, s (from wait4 for finished lives).
+    pub cpu_s: f64,
+    /// cpu_s over the launch's wall time, % of one core.
+    pub cpu_percent: f64,
+}
+
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct LaunchOutcome {
+    pub success: bool,
+    pub reason: String,
+    pub mission: String,
+    pub namespace: String,
+    pub wall_s: f64,
+    pub processes: Vec<ProcessReport>,
+    pub record: RecordSummary,
+    pub leftover_files: Vec<PathBuf>,
+}
+
+struct Supervised {
+    name: &'static str,
+    binary: PathBuf,
+    args: Vec<String>,
+    child: Option<Child>,
+    restarts: u32,
+    restart_at: Option<Instant>,
+    done: bool,
+    /// CPU seconds of finished lives, and the last reading of the current one.
+    cpu_past: f64,
+    cpu_now: f64,
+}
+
+/// Reaps a child that has exited, with its exit status and exact CPU time (wait4's
+/// rusage); None while it runs.
+fn reap(pid: u32) -> Option<(ExitStatus, f64)> {
+    use std::os::unix::process::ExitStatusExt;
+    let mut status = 0;
+    // SAFETY: rusage is plain data that wait4 fills in.
+    let mut usage: libc::rusage = unsafe { std::mem::zeroed() };
+    // SAFETY: wait4 on our own child's pid, non-blocking.
+    let rc = unsafe { libc::wait4(pid as i32, &mut status, libc::WNOHANG, &mut usage) };
+    if rc != pid as i32 {
+        return None;
+    }
+    let seconds = |t: libc::timeval| t.tv_sec as f64 + t.tv_usec as f64 * 1e-6;
+    Some((
+        ExitStatus::from_raw(status),
+        seconds(usage.ru_utime) + seconds(usage.ru_stime),
+    ))
+}
+
+/// utime + stime of a running process, s, from /proc/<pid>/stat.
+fn cpu_seconds(pid: u32) -> Option<f64> {
+    let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
+    // Fields after the parenthesised command name; utime and stime are fields 14 and 15.
+    let rest = &stat[stat.rfind(')')? + 2..];
+    let fields: Vec<&str> = rest.split_whitespace().collect();
+    let ticks: f64 = fields.get(11)?.parse::<f64>().ok()? + fields.get(12)?.parse::<f64>().ok()?;
+    // SAFETY: sysconf has no preconditions.
+    let hz = unsafe { libc::sysconf(libc::_SC_CLK_TCK) } as f64;
+    Some(ticks / hz)
+}
+
+impl Supervised {
+    fn spawn(&mut self, verbose: bool) -> Result<()> {
+        let mut command = Command::new(&self.binary);
+        command.args(&self.args).stdin(Stdio::null());
+        if !verbose {
+            command.env(
+                "RUST_LOG",
+                std::env::var("RUST_LOG").unwrap_or_else(|_| "warn".into()),
+            );
+        }
+        let child = command
+            .spawn()
+            .with_context(|| format!("cannot start {}", self.binary.display()))?;
+        info!("started {} (pid {})", self.name, child.id());
+        self.child = Some(child);
+        Ok(())
+    }
+
+    fn signal(&self, signal: i32) {
+        if let Some(child) = &self.child {
+            // SAFETY: kill(2) on our own child's pid.
+            unsafe { libc::kill(child.id() as i32, signal) };
+        }
+    }
+}
+
+/// Where the process binaries are: beside this executable (cargo puts every workspace
+/// binary in one target folder), or `VESSEL_BIN_DIR`.
+pub fn default_bin_dir() -> Result<PathBuf> {
+    if let Ok(dir) = std::env::var("VESSEL_BIN_DIR") {
+        return Ok(PathBuf::from(dir));
+    }
+    let exe = std::env::current_exe().context("cannot find this executable")?;
+    let mut dir = exe.parent().map(Path::to_path_buf).unwrap_or_default();
+    // Test binaries live in target/<profile>/deps.
+    if dir.ends_with("deps") {
+        dir.pop();
+    }
+    Ok(dir)
+}
+
+fn describe(status: ExitStatus) -> String {
+    use std::os::unix::process::ExitStatusExt;
+    match (status.code(), status.signal()) {
+        (Some(code), _) => format!("exit code {code}"),
+        (None, Some(signal)) => format!("signal {signal}"),
+        _ => "unknown status".into(),
+    }
+}
+
+pub fn load_mission(options: &LaunchOptions) -> Result<MissionConfig> {
+    let mut mission = match &options.mission_file {
+        Some(path) => MissionConfig::load(path)?,
+        None => MissionConfig::builtin_default(),
+    };
+    if let Some(ns) = &options.namespace {
+        mission.namespace = ns.clone();
+    }
+    if let Some(mode) = options.mode {
+        mission.mode = mode;
+    }
+    if let Some(scale) = options.time_scale {
+        if !(scale.is_finite() && scale > 0.0) {
+            bail!("--time-scale must be positive, got {scale}");
+        }
+        mission.time_scale = scale;
+    }
+    ServiceNames::new(&mission.namespace)?;
+    Ok(mission)
+}
+
+/// Runs a mission to its end (or to a stop request) and reports how it went.
+pub fn launch(options: &LaunchOptions, shutdown: &Shutdown) -> Result<LaunchOutcome> {
+    let mission = load_mission(options)?;
+    let names = ServiceNames::new(&mission.namespace)?;
+    let _lock = NamespaceLock::acquire(&mission.namespace)?;
+    let bin_dir = match &options.bin_dir {
+        Some(dir) => dir.clone(),
+        None => default_bin_dir()?,
+    };
+    for name in PROCESSES {
+        let binary = bin_dir.join(name);
+        if !binary.exists() {
+            bail!(
+                "process binary {} not found; build the workspace first (cargo build --release --workspace) or set VESSEL_BIN_DIR",
+                binary.display()
+            );
+        }
+    }
+    let record_path = options
+        .record
+        .clone()
+        .unwrap_or_else(|| mission.record_path());
+    let sim = crate::sim::SimConfig::from_mission(&mission)?;
+    let info = MissionInfo {
+        name: mission.name.clone(),
+        namespace: mission.namespace.clone(),
+        mode: format!("{:?}", mission.mode).to_lowercase(),
+        duration_s: mission.duration,
+        steady_window_s: crate::scenario::steady_window(&sim.trajectory, mission.duration),
+    };
+    let recorder = Recorder::start(&names, &record_path, &info)?;
+
+    // Mission time 0 a moment from now, so every process is up before the first tick.
+    let start_delay = match mission.mode {
+        Mode::Lockstep => 0,
+        Mode::Realtime => 500_000_000,
+    };
+    let epoch_ns = services::clock::monotonic_ns() + start_delay;
+    let mut common = vec![
+        "--namespace".to_owned(),
+        mission.namespace.clone(),
+        "--epoch-ns".to_owned(),
+        epoch_ns.to_string(),
+        "--mode".to_owned(),
+        match mission.mode {
+            Mode::Lockstep => "lockstep".to_owned(),
+            Mode::Realtime => "realtime".to_owned(),
+        },
+        "--time-scale".to_owned(),
+        mission.time_scale.to_string(),
+    ];
+    if let Some(file) = &options.mission_file {
+        let absolute = std::fs::canonicalize(file)
+            .with_context(|| format!("cannot resolve {}", file.display()))?;
+        common.extend(["--mission".to_owned(), absolute.display().to_string()]);
+    }
+    let mut children: Vec<Supervised> = PROCESSES
+        .iter()
+        .map(|name| Supervised {
+            name,
+            binary: bin_dir.join(name),
+            args: common.clone(),
+            child: None,
+            restarts: 0,
+            restart_at: None,
+            done: false,
+            cpu_past: 0.0,
+            cpu_now: 0.0,
+        })
+        .collect();
+    let mut last_cpu_sample = Instant::now();
+    let started = Instant::now();
+    info!(
+        "launching mission `{}` ({:?}, {} s, time scale {}) in namespace `{}`",
+        mission.name, mission.mode, mission.duration, mission.time_scale, mission.namespace
+    );
+    let mut failure: Option<String> = None;
+    for child in &mut children {
+        if let Err(e) = child.spawn(options.verbose_children) {
+            failure = Some(format!("{e:#}"));
+            break;
+        }
+    }
+    let supervisor = &mission.supervisor;
+    while failure.is_none() && !children.iter().all(|c| c.done) {
+        if last_cpu_sample.elapsed() >= Duration::from_millis(250) {
+            last_cpu_sample = Instant::now();
+            for c in children.iter_mut() {
+                if let Some(cpu) = c.child.as_ref().and_then(|ch| cpu_seconds(ch.id())) {
+                    c.cpu_now = cpu;
+                }
+            }
+        }
+        if shutdown.requested() {
+            failure = Some("stopped by a signal before the mission ended".into());
+            break;
+        }
+        for c in children.iter_mut().filter(|c| !c.done) {
+            if let Some(at) = c.restart_at {
+                if Instant::now() >= at {
+                    c.restart_at = None;
+                    if let Err(e) = c.spawn(options.verbose_children) {
+                        failure = Some(format!("{e:#}"));
+                    }
+                }
+                continue;
+            }
+            let Some(child) = c.child.as_ref() else {
+                continue;
+            };
+            let Some((status, cpu)) = reap(child.id()) else {
+                continue;
+            };
+            c.child = None;
+            c.cpu_past += cpu;
+            c.cpu_now = 0.0;
+            if status.success() {
+                info!("{} finished", c.name);
+                c.done = true;
+            } else if c.restarts < supervisor.max_restarts {
+                let backoff = (supervisor.backoff_initial * 2f64.powi(c.restarts as i32))
+                    .min(supervisor.backoff_max);
+                c.restarts += 1;
+                warn!(
+                    "{} died ({}); restart {} of {} in {:.2} s",
+                    c.name,
+                    describe(status),
+                    c.restarts,
+                    supervisor.max_restarts,
+                    backoff
+                );
+                c.restart_at = Some(Instant::now() + Duration::from_secs_f64(backoff));
+            } else {
+                failure = Some(format!(
+                    "{} died ({}) after {} restarts",
+                    c.name,
+                    describe(status),
+                    c.restarts
+                ));
+            }
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    stop_all(&mut children);
+    let record = recorder.finish()?;
+    let leftover_files = settle_leftovers(&names);
+    let wall_s = started.elapsed().as_secs_f64();
+    let processes = children
+        .iter()
+        .map(|c| {
+            let cpu_s = c.cpu_past + c.cpu_now;
+            ProcessReport {
+                name: c.name.to_owned(),
+                restarts: c.restarts,
+                exit_ok: c.done,
+                cpu_s,
+                cpu_percent: 100.0 * cpu_s / wall_s.max(1e-9),
+            }
+        })
+        .collect();
+    Ok(LaunchOutcome {
+        success: failure.is_none(),
+        reason: failure.unwrap_or_else(|| "mission completed".into()),
+        mission: mission.name.clone(),
+        namespace: mission.namespace.clone(),
+        wall_s,
+        processes,
+        record,
+        leftover_files,
+    })
+}
+
+/// SIGTERM, a grace period, then SIGKILL for any process still running.
+fn stop_all(children: &mut [Supervised]) {
+    for c in children.iter() {
+        c.signal(libc::SIGTERM);
+    }
+    let deadline = Instant::now() + Duration::from_secs(3);
+    for c in children.iter_mut() {
+        let Some(child) = c.child.as_mut() else {
+            continue;
+        };
+        loop {
+            match child.try_wait() {
+                Ok(Some(_)) | Err(_) => break,
+                Ok(None) if Instant::now() < deadline => {
+                    std::thread::sleep(Duration::from_millis(10))
+                }
+                Ok(None) => {
+                    warn!("{} ignored SIGTERM; killing it", c.name);
+                    let _ = child.kill();
+                    let _ = child.wait();
+                    break;
+                }
+            }
+        }
+        c.child = None;
+    }
+}
+
+/// Once the set is down, clears what iceoryx2 keeps of a namespace after its last node
+/// (and the resources of any process that died), then lists what is left.
+fn settle_leftovers(names: &ServiceNames) -> Vec<PathBuf> {
+    // Creating and dropping a node cleans up dead nodes' resources.
+    if let Ok(node) = services::ipc::create_node(names, "launcher-cleanup") {
+        drop(node);
+    }
+    services::ipc::remove_namespace_segment(names);
+    services::ipc::leftover_files(names)
+}

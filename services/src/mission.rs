@@ -204,6 +204,18 @@ rate_hz = 100.0
 damping = "B"
 "#;
 
+/// A TOML error on one line: what is wrong and where ("... at line 3, column 7").
+pub fn one_line(e: &toml::de::Error) -> String {
+    let text = e.to_string();
+    let location = text
+        .lines()
+        .next()
+        .and_then(|l| l.strip_prefix("TOML parse error "))
+        .unwrap_or("");
+    let message: Vec<&str> = e.message().lines().map(str::trim).filter(|l| !l.is_empty()).collect();
+    format!("{} {location}", message.join("; ")).trim().to_owned()
+}
+
 impl MissionConfig {
     pub fn builtin_default() -> Self {
         Self::parse(DEFAULT_MISSION, Path::new("<built-in default mission>"))
@@ -226,13 +238,7 @@ impl MissionConfig {
     pub fn parse(text: &str, path: &Path) -> Result<Self, MissionError> {
         let mission: Self = toml::from_str(text).map_err(|e| MissionError::Parse {
             path: path.to_owned(),
-            message: e.message().to_owned()
-                + &e.span()
-                    .map(|s| {
-                        let line = text[..s.start].lines().count().max(1);
-                        format!(" (line {line})")
-                    })
-                    .unwrap_or_default(),
+            message: one_line(&e),
         })?;
         mission.validate(path)?;
         Ok(mission)

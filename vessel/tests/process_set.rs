@@ -1,0 +1,141 @@
+//! End-to-end tests of the real process set: the three binaries launched and supervised
+//! by the real launcher, talking over iceoryx2.
+
+use std::path::PathBuf;
+
+use services::shutdown::Shutdown;
+use vessel::launch::{launch, LaunchOptions, LaunchOutcome};
+use vessel::sim::{simulate, SimConfig};
+
+fn workdir(tag: &str) -> PathBuf {
+    let dir = std::env::temp_dir()
+        .join("vessel-tests")
+        .join(format!("{tag}-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn bin_dir() -> PathBuf {
+    let dir = vessel::launch::default_bin_dir().unwrap();
+    for name in vessel::launch::PROCESSES {
+        assert!(
+            dir.join(name).exists(),
+            "{} missing: run the workspace's tests (cargo test --workspace), which build it",
+            dir.join(name).display()
+        );
+    }
+    dir
+}
+
+fn write_mission(tag: &str, body: &str) -> (PathBuf, PathBuf) {
+    let dir = workdir(tag);
+    let mission = dir.join("mission.toml");
+    let record = dir.join("run.mcap");
+    let namespace = format!("it-{tag}-{}", std::process::id());
+    std::fs::write(
+        &mission,
+        format!("name = \"{tag}\"\nnamespace = \"{namespace}\"\nrecord = \"{}\"\n{body}", record.display()),
+    )
+    .unwrap();
+    (mission, record)
+}
+
+fn run(mission: &std::path::Path) -> LaunchOutcome {
+    let options = LaunchOptions {
+        mission_file: Some(mission.to_owned()),
+        namespace: None,
+        mode: None,
+        time_scale: None,
+        bin_dir: Some(bin_dir()),
+        record: None,
+        verbose_children: false,
+    };
+    launch(&options, &Shutdown::never()).unwrap()
+}
+
+#[test]
+fn lockstep_reproduces_vessel_sim_bit_for_bit() {
+    let (mission_path, record) = write_mission(
+        "lockstep",
+        "mode = \"lockstep\"\nduration = 40.0\n[reference]\nscenario = \"circle\"\n[controller]\n[plant]\n",
+    );
+    let outcome = run(&mission_path);
+    assert!(outcome.success, "{}", outcome.reason);
+    assert!(outcome.leftover_files.is_empty(), "left behind: {:?}", outcome.leftover_files);
+    let recorded = vessel::report::read(&record).unwrap();
+    assert!(!recorded.truncated);
+
+    let mission = services::MissionConfig::load(&mission_path).unwrap();
+    let simulated = simulate(&SimConfig::from_mission(&mission).unwrap(), |_| {}).unwrap();
+    assert_eq!(recorded.rows.len(), simulated.len(), "one row per controller step");
+    for (i, (a, b)) in recorded.rows.iter().zip(&simulated).enumerate() {
+        // serde_json writes the shortest representation that round-trips, so equality
+        // here is equality of the bits the processes computed.
+        assert_eq!(a, b, "row {i} differs");
+        assert_eq!(a.x.to_bits(), b.x.to_bits());
+        assert_eq!(a.rudder_angle_cmd.to_bits(), b.rudder_angle_cmd.to_bits());
+    }
+}
+
+#[test]
+fn realtime_at_high_time_scale_tracks_the_circle() {
+    let (mission_path, record) = write_mission(
+        "realtime",
+        "mode = \"realtime\"\nduration = 200.0\ntime_scale = 25.0\n[reference]\nscenario = \"circle\"\n[controller]\n[plant]\n",
+    );
+    // While it runs, a second launch on the same namespace must refuse.
+    let path = mission_path.clone();
+    let first = std::thread::spawn(move || run(&path));
+    std::thread::sleep(std::time::Duration::from_millis(1500));
+    let second = launch(
+        &LaunchOptions {
+            mission_file: Some(mission_path.clone()),
+            namespace: None,
+            mode: None,
+            time_scale: None,
+            bin_dir: Some(bin_dir()),
+            record: Some(workdir("realtime-second").join("run.mcap")),
+            verbose_children: false,
+        },
+        &Shutdown::never(),
+    );
+    let err = second.err().expect("a second set on the same namespace must be refused").to_string();
+    assert!(err.contains("in use by a live process set"), "{err}");
+
+    let outcome = first.join().unwrap();
+    assert!(outcome.success, "{}", outcome.reason);
+    let recorded = vessel::report::read(&record).unwrap();
+    let metrics = vessel::metrics::compute("realtime", &recorded.rows, 50.0);
+    println!("realtime x25, 200 s: {:?}", metrics.errors);
+    // The paper's bounds for the circle; realtime adds at most a period of delay.
+    assert!(metrics.errors.y_b.inf <= 0.45, "{:?}", metrics.errors.y_b);
+    assert!(metrics.errors.x_b.inf <= 1.1, "{:?}", metrics.errors.x_b);
+    assert!(recorded.rows.len() > 15_000, "{} controller cycles recorded", recorded.rows.len());
+}
+
+#[test]
+fn bad_input_gives_one_clear_error_line() {
+    let vessel = env!("CARGO_BIN_EXE_vessel");
+    let dir = workdir("badinput");
+    let cases = [
+        ("missing.toml", None, "cannot read mission file"),
+        ("unknown.toml", Some("name = \"x\"\nduration = 10.0\nspeed = 3\n[reference]\n[controller]\n[plant]\n"), "unknown field `speed`"),
+        ("range.toml", Some("name = \"x\"\nduration = 10.0\n[reference]\n[controller]\nrate_hz = -5.0\n[plant]\n"), "controller.rate_hz"),
+        ("syntax.toml", Some("name = \"x\"\nduration = \n"), "line"),
+    ];
+    for (file, body, expected) in cases {
+        let path = dir.join(file);
+        if let Some(body) = body {
+            std::fs::write(&path, body).unwrap();
+        }
+        let out = std::process::Command::new(vessel)
+            .args(["launch", path.to_str().unwrap(), "--namespace", &format!("bad-{}", std::process::id())])
+            .output()
+            .unwrap();
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        let errors: Vec<&str> = stderr.lines().filter(|l| l.starts_with("error:")).collect();
+        assert!(!out.status.success(), "{file}: must fail");
+        assert_eq!(errors.len(), 1, "{file}: {stderr}");
+        assert!(errors[0].contains(expected), "{file}: {}", errors[0]);
+    }
+}

@@ -212,8 +212,15 @@ pub fn one_line(e: &toml::de::Error) -> String {
         .next()
         .and_then(|l| l.strip_prefix("TOML parse error "))
         .unwrap_or("");
-    let message: Vec<&str> = e.message().lines().map(str::trim).filter(|l| !l.is_empty()).collect();
-    format!("{} {location}", message.join("; ")).trim().to_owned()
+    let message: Vec<&str> = e
+        .message()
+        .lines()
+        .map(str::trim)
+        .filter(|l| !l.is_empty())
+        .collect();
+    format!("{} {location}", message.join("; "))
+        .trim()
+        .to_owned()
 }
 
 impl MissionConfig {
@@ -383,5 +390,40 @@ mod tests {
             MissionConfig::load(Path::new("/nonexistent/mission.toml")),
             Err(MissionError::Read { .. })
         ));
+    }
+}
+
+#[cfg(test)]
+mod shipped {
+    use super::*;
+
+    #[test]
+    fn every_shipped_mission_loads() {
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../config/missions");
+        let mut count = 0;
+        for entry in std::fs::read_dir(&dir).unwrap() {
+            let path = entry.unwrap().path();
+            if path.extension().is_some_and(|e| e == "toml") {
+                let m = MissionConfig::load(&path).unwrap_or_else(|e| panic!("{e}"));
+                if let Some(file) = &m.controller.config_file {
+                    assert!(
+                        m.resolve(file).exists(),
+                        "{}: {}",
+                        path.display(),
+                        file.display()
+                    );
+                }
+                if let Some(file) = &m.reference.path_file {
+                    assert!(
+                        m.resolve(file).exists(),
+                        "{}: {}",
+                        path.display(),
+                        file.display()
+                    );
+                }
+                count += 1;
+            }
+        }
+        assert!(count >= 5);
     }
 }

@@ -195,14 +195,7 @@ pub fn launch(options: &LaunchOptions, shutdown: &Shutdown) -> Result<LaunchOutc
         .record
         .clone()
         .unwrap_or_else(|| mission.record_path());
-    let sim = crate::sim::SimConfig::from_mission(&mission)?;
-    let info = MissionInfo {
-        name: mission.name.clone(),
-        namespace: mission.namespace.clone(),
-        mode: format!("{:?}", mission.mode).to_lowercase(),
-        duration_s: mission.duration,
-        steady_window_s: crate::scenario::steady_window(&sim.trajectory, mission.duration),
-    };
+    let info = MissionInfo::of(&mission)?;
     let recorder = Recorder::start(&names, &record_path, &info)?;
 
     // Mission time 0 a moment from now, so every process is up before the first tick.

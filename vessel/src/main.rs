@@ -35,6 +35,21 @@ enum Command {
     Launch(LaunchArgs),
     /// Judge a recorded run (MCAP) as `vessel sim` judges its own: metrics.json and plots.
     Report(ReportArgs),
+    /// Record a running set (started by systemd, say) to MCAP until SIGINT or SIGTERM.
+    Record(RecordArgs),
+}
+
+#[derive(Args)]
+struct RecordArgs {
+    /// Mission file of the running set (for its namespace and steady window).
+    #[arg(long, value_name = "FILE")]
+    mission: Option<PathBuf>,
+    /// Service namespace (overrides the mission's).
+    #[arg(long, value_name = "NAME")]
+    namespace: Option<String>,
+    /// Folder for the recording; the file is named after the mission and the start time.
+    #[arg(long, value_name = "DIR", default_value = "out/records")]
+    out: PathBuf,
 }
 
 #[derive(Args)]
@@ -188,6 +203,7 @@ fn main() {
         Command::Sim(args) => run_sim(args),
         Command::Launch(args) => run_launch(args),
         Command::Report(args) => run_report(args).map(|_| ()),
+        Command::Record(args) => run_record(args),
     };
     if let Err(e) = result {
         eprintln!("error: {e:#}");
@@ -523,6 +539,41 @@ fn run_launch(args: LaunchArgs) -> Result<()> {
     );
     if !outcome.success {
         bail!("mission failed: {}", outcome.reason);
+    }
+    Ok(())
+}
+
+fn run_record(args: RecordArgs) -> Result<()> {
+    let shutdown = services::shutdown::Shutdown::install().context("installing signal handlers")?;
+    let options = vessel::launch::LaunchOptions {
+        mission_file: args.mission.clone(),
+        namespace: args.namespace.clone(),
+        mode: None,
+        time_scale: None,
+        bin_dir: None,
+        record: None,
+        verbose_children: false,
+    };
+    let mission = vessel::launch::load_mission(&options)?;
+    let names = services::ServiceNames::new(&mission.namespace)?;
+    let info = vessel::recorder::MissionInfo::of(&mission)?;
+    let stamp = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.as_secs())
+        .unwrap_or(0);
+    let path = args.out.join(format!("{}-{stamp}.mcap", mission.name));
+    let recorder = vessel::recorder::Recorder::start(&names, &path, &info)?;
+    info!(
+        "recording namespace `{}` to {} until SIGINT or SIGTERM",
+        mission.namespace,
+        path.display()
+    );
+    while !shutdown.requested() {
+        std::thread::sleep(std::time::Duration::from_millis(100));
+    }
+    let summary = recorder.finish()?;
+    for (topic, n) in &summary.messages {
+        println!("recorded {n} samples on {topic}");
     }
     Ok(())
 }

@@ -36,6 +36,19 @@ pub struct MissionInfo {
     pub steady_window_s: f64,
 }
 
+impl MissionInfo {
+    pub fn of(mission: &services::MissionConfig) -> Result<Self> {
+        let sim = crate::sim::SimConfig::from_mission(mission)?;
+        Ok(Self {
+            name: mission.name.clone(),
+            namespace: mission.namespace.clone(),
+            mode: format!("{:?}", mission.mode).to_lowercase(),
+            duration_s: mission.duration,
+            steady_window_s: crate::scenario::steady_window(&sim.trajectory, mission.duration),
+        })
+    }
+}
+
 /// What the recorder saw, per service.
 #[derive(Debug, Clone, Default, Serialize)]
 pub struct RecordSummary {

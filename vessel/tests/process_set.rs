@@ -34,7 +34,10 @@ fn write_mission(tag: &str, body: &str) -> (PathBuf, PathBuf) {
     let namespace = format!("it-{tag}-{}", std::process::id());
     std::fs::write(
         &mission,
-        format!("name = \"{tag}\"\nnamespace = \"{namespace}\"\nrecord = \"{}\"\n{body}", record.display()),
+        format!(
+            "name = \"{tag}\"\nnamespace = \"{namespace}\"\nrecord = \"{}\"\n{body}",
+            record.display()
+        ),
     )
     .unwrap();
     (mission, record)
@@ -61,13 +64,21 @@ fn lockstep_reproduces_vessel_sim_bit_for_bit() {
     );
     let outcome = run(&mission_path);
     assert!(outcome.success, "{}", outcome.reason);
-    assert!(outcome.leftover_files.is_empty(), "left behind: {:?}", outcome.leftover_files);
+    assert!(
+        outcome.leftover_files.is_empty(),
+        "left behind: {:?}",
+        outcome.leftover_files
+    );
     let recorded = vessel::report::read(&record).unwrap();
     assert!(!recorded.truncated);
 
     let mission = services::MissionConfig::load(&mission_path).unwrap();
     let simulated = simulate(&SimConfig::from_mission(&mission).unwrap(), |_| {}).unwrap();
-    assert_eq!(recorded.rows.len(), simulated.len(), "one row per controller step");
+    assert_eq!(
+        recorded.rows.len(),
+        simulated.len(),
+        "one row per controller step"
+    );
     for (i, (a, b)) in recorded.rows.iter().zip(&simulated).enumerate() {
         // serde_json writes the shortest representation that round-trips, so equality
         // here is equality of the bits the processes computed.
@@ -99,7 +110,9 @@ fn realtime_at_high_time_scale_tracks_the_circle() {
         },
         &Shutdown::never(),
     );
-    let err = second.err().expect("a second set on the same namespace must be refused").to_string();
+    let err = second
+        .expect_err("a second set on the same namespace must be refused")
+        .to_string();
     assert!(err.contains("in use by a live process set"), "{err}");
 
     let outcome = first.join().unwrap();
@@ -110,7 +123,11 @@ fn realtime_at_high_time_scale_tracks_the_circle() {
     // The paper's bounds for the circle; realtime adds at most a period of delay.
     assert!(metrics.errors.y_b.inf <= 0.45, "{:?}", metrics.errors.y_b);
     assert!(metrics.errors.x_b.inf <= 1.1, "{:?}", metrics.errors.x_b);
-    assert!(recorded.rows.len() > 15_000, "{} controller cycles recorded", recorded.rows.len());
+    assert!(
+        recorded.rows.len() > 15_000,
+        "{} controller cycles recorded",
+        recorded.rows.len()
+    );
 }
 
 #[test]
@@ -129,7 +146,12 @@ fn bad_input_gives_one_clear_error_line() {
             std::fs::write(&path, body).unwrap();
         }
         let out = std::process::Command::new(vessel)
-            .args(["launch", path.to_str().unwrap(), "--namespace", &format!("bad-{}", std::process::id())])
+            .args([
+                "launch",
+                path.to_str().unwrap(),
+                "--namespace",
+                &format!("bad-{}", std::process::id()),
+            ])
             .output()
             .unwrap();
         let stderr = String::from_utf8_lossy(&out.stderr);

@@ -474,6 +474,21 @@ fn judge_recording(recording: &Path, dir: &Path, plots: bool) -> Result<Metrics>
             "controller: {} cycles, {} deadline misses, {} stale inputs, {} rejected samples, {} sequence gaps",
             status.cycles, status.deadline_misses, status.stale_inputs, status.rejected_samples, status.sequence_gaps
         );
+        println!("  loop timing (us)         p50      p99    p99.9      max");
+        for (name, f) in [
+            ("wake-up lateness", status.wakeup_lateness),
+            ("compute time", status.compute_time),
+            ("state age at use", status.state_age),
+        ] {
+            let us = |ns: u64| ns as f64 / 1e3;
+            println!(
+                "  {name:<22}{:>8.1} {:>8.1} {:>8.1} {:>8.1}",
+                us(f.p50_ns),
+                us(f.p99_ns),
+                us(f.p999_ns),
+                us(f.max_ns)
+            );
+        }
     }
     Ok(metrics)
 }

@@ -27,6 +27,40 @@ pub struct ControllerSignals {
     pub allocation: Allocation,
 }
 
+/// The controller's memory that filters cannot rebuild from one measurement: the PI
+/// integrators and the sideslip lag. Kept across outages and restarts (checkpoint).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct IntegratorState {
+    pub loop1: [f64; 2],
+    pub loop2: f64,
+    pub loop3: f64,
+    pub sideslip_lag: f64,
+    pub loop4: f64,
+}
+
+impl IntegratorState {
+    pub fn to_text(self) -> String {
+        format!(
+            "{:?} {:?} {:?} {:?} {:?} {:?}",
+            self.loop1[0], self.loop1[1], self.loop2, self.loop3, self.sideslip_lag, self.loop4
+        )
+    }
+
+    pub fn from_text(text: &str) -> Option<Self> {
+        let v: Vec<f64> = text
+            .split_whitespace()
+            .map(|f| f.parse::<f64>().ok().filter(|x| x.is_finite()))
+            .collect::<Option<_>>()?;
+        (v.len() == 6).then(|| Self {
+            loop1: [v[0], v[1]],
+            loop2: v[2],
+            loop3: v[3],
+            sideslip_lag: v[4],
+            loop4: v[5],
+        })
+    }
+}
+
 #[derive(Debug, Clone)]
 pub struct MnlTlc {
     config: ControllerConfig,
@@ -76,6 +110,36 @@ impl MnlTlc {
         self.started = true;
     }
 
+    pub fn integrators(&self) -> IntegratorState {
+        let (loop3, sideslip_lag) = self.loop3.integral();
+        IntegratorState {
+            loop1: self.loop1.integral(),
+            loop2: self.loop2.integral(),
+            loop3,
+            sideslip_lag,
+            loop4: self.loop4.integral(),
+        }
+    }
+
+    pub fn set_integrators(&mut self, state: IntegratorState) {
+        self.loop1.set_integral(state.loop1);
+        self.loop2.set_integral(state.loop2);
+        self.loop3.set_integral((state.loop3, state.sideslip_lag));
+        self.loop4.set_integral(state.loop4);
+    }
+
+    /// Warm start: every filter from the measured state and the reference, integrators
+    /// as given (kept from before an outage, or from a checkpoint after a restart).
+    pub fn warm_start(
+        &mut self,
+        reference: &Reference,
+        measured: &Measurement,
+        integrators: IntegratorState,
+    ) {
+        self.initialise(reference, measured);
+        self.set_integrators(integrators);
+    }
+
     /// One controller period: reference and measurement at the same mission time in,
     /// actuator commands and every internal signal out.
     pub fn step(&mut self, reference: &Reference, measured: &Measurement) -> ControllerSignals {
@@ -93,17 +157,11 @@ impl MnlTlc {
             [measured.x, measured.y],
             heading.psi_nom,
             heading.r_nom,
-            false,
         ); // (17), (22), (37), (42)
         let v_error = measured.v - loop1.v_com[1];
-        let loop3 = self.loop3.update(
-            t,
-            heading.psi_nom,
-            v_error,
-            loop1.v_nom[0],
-            measured.psi,
-            false,
-        ); // (19)-(20), (44), (45)
+        let loop3 = self
+            .loop3
+            .update(t, heading.psi_nom, v_error, loop1.v_nom[0], measured.psi); // (19)-(20), (44), (45)
         let loop2 = self.loop2.update(
             t,
             &model,
@@ -111,7 +169,6 @@ impl MnlTlc {
             loop3.r_com,
             heading.r_nom,
             [measured.u, measured.v],
-            false,
         ); // (18), (23), (43)
         let loop4 = self.loop4.update(
             t,
@@ -120,7 +177,6 @@ impl MnlTlc {
             loop2.v_com_rate,
             loop3.r_com,
             measured.r,
-            false,
         ); // (21), (24), (46)
         let surge_force = loop2.force_nom + loop2.force_ctrl; // (49)
         let yaw_moment = loop4.moment_nom + loop4.moment_ctrl; // (50)

@@ -32,7 +32,7 @@ pub mod translational_dynamics;
 pub mod translational_kinematics;
 
 pub use config::{ConfigError, ControllerConfig};
-pub use controller::{ControllerSignals, MnlTlc};
+pub use controller::{ControllerSignals, IntegratorState, MnlTlc};
 pub use node::{ControllerNode, CycleOutput};
 
 /// The nominal trajectory at one instant, as the planner publishes it.

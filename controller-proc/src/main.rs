@@ -9,11 +9,13 @@ use std::time::Duration;
 use anyhow::{Context, Result};
 use clap::Parser;
 use controller_proc::mission::config_from_mission;
+use controller_proc::node::Guarded;
 use controller_proc::timing::{figures, LoopTiming};
-use controller_proc::{ControllerNode, MnlTlc};
+use controller_proc::{ControllerNode, IntegratorState, MnlTlc};
 use services::clock::{monotonic_ns, sleep_until_ns};
 use services::ipc::{create_node, Inbox, Inlet, Outlet, Wakeup};
 use services::process::CommonArgs;
+use services::sequence::SequenceMonitor;
 use services::shutdown::Shutdown;
 use services::{
     ActuatorCommand, ControllerStatus, ControllerTelemetry, Header, Mode, ReferenceSample,
@@ -56,24 +58,33 @@ struct Ports {
     inbox: Inbox,
 }
 
-/// Newest valid inputs, with counts of what was rejected or lost.
+/// Newest valid inputs, with counts of what was rejected, lost, repeated or restarted.
 #[derive(Default)]
 struct Inputs {
     state: Option<VesselState>,
     reference: Option<ReferenceSample>,
     rejected: u64,
-    gaps: u64,
+    states_seen: SequenceMonitor,
+    references_seen: SequenceMonitor,
+}
+
+impl Inputs {
+    fn gaps(&self) -> u64 {
+        self.states_seen.gaps + self.references_seen.gaps
+    }
+    fn duplicates(&self) -> u64 {
+        self.states_seen.duplicates + self.references_seen.duplicates
+    }
+    fn restarts(&self) -> u64 {
+        self.states_seen.restarts + self.references_seen.restarts
+    }
 }
 
 impl Inputs {
     fn take(&mut self, ports: &Ports) -> Result<()> {
         ports.states.drain(|s| match s.validate() {
             Ok(()) => {
-                if let Some(prev) = self.state {
-                    if s.header.sequence > prev.header.sequence + 1 {
-                        self.gaps += s.header.sequence - prev.header.sequence - 1;
-                    }
-                }
+                self.states_seen.observe(s.header.sequence);
                 self.state = Some(*s);
             }
             Err(e) => {
@@ -82,7 +93,10 @@ impl Inputs {
             }
         })?;
         ports.references.drain(|r| match r.validate() {
-            Ok(()) => self.reference = Some(*r),
+            Ok(()) => {
+                self.references_seen.observe(r.header.sequence);
+                self.reference = Some(*r);
+            }
             Err(e) => {
                 self.rejected += 1;
                 warn!("rejected reference: {e}");
@@ -117,23 +131,27 @@ fn run(cli: Cli) -> Result<()> {
     let mut inputs = Inputs::default();
     let mut timing = LoopTiming::default();
     let mut status_sequence = 0u64;
-    let mut publish_status = |timing: &LoopTiming, inputs: &Inputs, t: f64, mode: u32| {
-        let status = ControllerStatus {
-            header: Header::new(status_sequence, t),
-            mode,
-            _reserved: 0,
-            cycles: timing.cycles,
-            deadline_misses: timing.deadline_misses,
-            stale_inputs: timing.stale_inputs,
-            rejected_samples: inputs.rejected,
-            sequence_gaps: inputs.gaps,
-            wakeup_lateness: figures(&timing.lateness),
-            compute_time: figures(&timing.compute),
-            state_age: figures(&timing.state_age),
+    let mut publish_status =
+        |timing: &LoopTiming, inputs: &Inputs, degraded: u64, t: f64, mode: u32| {
+            let status = ControllerStatus {
+                header: Header::new(status_sequence, t),
+                mode,
+                _reserved: 0,
+                cycles: timing.cycles,
+                deadline_misses: timing.deadline_misses,
+                stale_inputs: timing.stale_inputs,
+                rejected_samples: inputs.rejected,
+                sequence_gaps: inputs.gaps(),
+                duplicates: inputs.duplicates(),
+                publisher_restarts: inputs.restarts(),
+                degraded_cycles: degraded,
+                wakeup_lateness: figures(&timing.lateness),
+                compute_time: figures(&timing.compute),
+                state_age: figures(&timing.state_age),
+            };
+            status_sequence += 1;
+            ports.status.publish(status)
         };
-        status_sequence += 1;
-        ports.status.publish(status)
-    };
 
     match setup.mission.mode {
         Mode::Lockstep => {
@@ -167,10 +185,11 @@ fn run(cli: Cli) -> Result<()> {
                     None,
                 );
                 answered = Some(k);
-                if timing.cycles % cli.status_every == 0 {
+                if timing.cycles.is_multiple_of(cli.status_every) {
                     publish_status(
                         &timing,
                         &inputs,
+                        0,
                         state.header.mission_time_s,
                         out.command.mode,
                     )?;
@@ -185,6 +204,14 @@ fn run(cli: Cli) -> Result<()> {
             let period = setup.mission.controller_step();
             let period_ns = (period / clock.time_scale * 1e9) as u64;
             let phase = setup.mission.controller.phase * period;
+            let stale_after = setup.mission.stale_after();
+            let checkpoint_path = setup.state_dir.join("controller.checkpoint");
+            if let Some(integrators) = load_checkpoint(&checkpoint_path, clock.epoch_ns) {
+                warn!(
+                    "warm start: integrators from the checkpoint, filters from the measured state"
+                );
+                node_logic.warm_start_from(integrators);
+            }
             let mut k = ((clock.now() - phase) / period).ceil().max(0.0) as u64;
             while !shutdown.requested() {
                 let t = k as f64 * period + phase;
@@ -194,48 +221,83 @@ fn run(cli: Cli) -> Result<()> {
                 let release_ns = clock.monotonic_at(t);
                 sleep_until_ns(release_ns);
                 let wake_ns = monotonic_ns();
-                inputs.take(&ports)?;
-                let (Some(state), Some(reference)) = (inputs.state, inputs.reference) else {
-                    k += 1;
+                // Woken far too late (stopped, or starved): skip the missed cycles.
+                let now = clock.now();
+                if now - t > 5.0 * period {
+                    timing.deadline_misses += 1;
+                    k = ((now - phase) / period).ceil() as u64;
                     continue;
-                };
-                let state_age = clock.now() - state.header.mission_time_s;
-                if state_age > 2.0 * period {
+                }
+                inputs.take(&ports)?;
+                let state_age = inputs.state.map(|s| clock.now() - s.header.mission_time_s);
+                if state_age.is_none_or(|a| a > stale_after) {
                     timing.stale_inputs += 1;
                 }
                 let started = monotonic_ns();
-                let out = node_logic.cycle(t, &state, &reference);
+                let guarded = node_logic.cycle_guarded(
+                    t,
+                    inputs.state.as_ref(),
+                    inputs.reference.as_ref(),
+                    stale_after,
+                    period,
+                );
                 let computed = monotonic_ns();
-                ports.commands.publish(out.command)?;
-                ports.wake_plant.notify();
+                let command = match guarded {
+                    Guarded::Tracking(out) => {
+                        ports.commands.publish(out.command)?;
+                        ports.wake_plant.notify();
+                        ports.telemetry.publish(out.telemetry)?;
+                        out.command
+                    }
+                    Guarded::Degraded(command) => {
+                        if node_logic.degraded_cycles % 100 == 1 {
+                            warn!("degraded: state or reference missing or older than {stale_after} s");
+                        }
+                        ports.commands.publish(command)?;
+                        ports.wake_plant.notify();
+                        command
+                    }
+                };
                 let published = monotonic_ns();
-                ports.telemetry.publish(out.telemetry)?;
-                let age_ns = (state_age.max(0.0) / clock.time_scale * 1e9) as u64;
+                let age_ns = state_age.map(|a| (a.max(0.0) / clock.time_scale * 1e9) as u64);
                 timing.record_cycle(
                     release_ns,
                     wake_ns,
                     computed - started,
                     published,
                     period_ns,
-                    Some(age_ns),
+                    age_ns,
                 );
-                if timing.cycles % cli.status_every == 0 {
-                    publish_status(&timing, &inputs, t, out.command.mode)?;
+                if timing.cycles.is_multiple_of(cli.status_every) {
+                    publish_status(
+                        &timing,
+                        &inputs,
+                        node_logic.degraded_cycles,
+                        t,
+                        command.mode,
+                    )?;
+                    if matches!(guarded, Guarded::Tracking(_)) {
+                        save_checkpoint(&checkpoint_path, clock.epoch_ns, node_logic.integrators());
+                    }
                 }
                 k += 1;
             }
         }
     }
+    let degraded = node_logic.degraded_cycles;
     publish_status(
         &timing,
         &inputs,
+        degraded,
         clock_time(&setup),
         node_logic.mode() as u32,
     )?;
     info!(
-        "controller-proc stopping; {} rejected samples, {} sequence gaps\n{}",
+        "controller-proc stopping; {} rejected samples, {} sequence gaps, {} duplicates, {} publisher restarts, {degraded} degraded cycles\n{}",
         inputs.rejected,
-        inputs.gaps,
+        inputs.gaps(),
+        inputs.duplicates(),
+        inputs.restarts(),
         timing.summary()
     );
     Ok(())
@@ -246,4 +308,19 @@ fn clock_time(setup: &services::process::Setup) -> f64 {
         Mode::Lockstep => setup.mission.duration,
         Mode::Realtime => setup.clock.now().max(0.0),
     }
+}
+
+/// The integrators survive a restart in this file, keyed by the mission's epoch.
+fn save_checkpoint(path: &std::path::Path, epoch_ns: u64, integrators: IntegratorState) {
+    let tmp = path.with_extension("tmp");
+    let text = format!("{epoch_ns} {}\n", integrators.to_text());
+    if let Err(e) = std::fs::write(&tmp, text).and_then(|_| std::fs::rename(&tmp, path)) {
+        warn!("cannot write checkpoint {}: {e}", path.display());
+    }
+}
+
+fn load_checkpoint(path: &std::path::Path, epoch_ns: u64) -> Option<IntegratorState> {
+    let text = std::fs::read_to_string(path).ok()?;
+    let (epoch, rest) = text.trim().split_once(' ')?;
+    (epoch.parse::<u64>().ok()? == epoch_ns).then(|| IntegratorState::from_text(rest))?
 }

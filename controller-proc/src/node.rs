@@ -6,7 +6,7 @@ use services::{
     VesselState,
 };
 
-use crate::controller::{ControllerSignals, MnlTlc};
+use crate::controller::{ControllerSignals, IntegratorState, MnlTlc};
 use crate::rotational_kinematics::wrap_angle;
 use crate::{Measurement, Reference};
 
@@ -15,7 +15,32 @@ use crate::{Measurement, Reference};
 pub struct ControllerNode {
     controller: MnlTlc,
     sequence: u64,
+    /// In degraded mode: the safe command held.
+    degraded: Option<ActuatorCommand>,
+    last_command: Option<ActuatorCommand>,
+    /// Mission time at which the current outage began.
+    degraded_since: Option<f64>,
+    /// Integrators to start from on the first cycle (a restarted process's checkpoint).
+    pending_warm_start: Option<IntegratorState>,
+    pub degraded_cycles: u64,
 }
+
+/// What a guarded cycle did.
+// Returned by value once per control period: no allocation in the hot path.
+#[allow(clippy::large_enum_variant)]
+#[derive(Debug, Clone, Copy)]
+pub enum Guarded {
+    Tracking(CycleOutput),
+    /// Inputs missing, stale or invalid: a safe command, integrators and filters frozen.
+    Degraded(ActuatorCommand),
+}
+
+/// Rate at which the degraded controller brings the shaft to rest, rad/s per s (the
+/// plant's failsafe uses the same default).
+pub const SAFE_SHAFT_RAMP: f64 = 4.0;
+/// For this long (mission s) a degraded controller holds its last command: a short
+/// gap in the data is no reason to put the rudder amidships in a turn.
+pub const DEGRADED_HOLD_S: f64 = 0.5;
 
 /// What one cycle produces.
 #[derive(Debug, Clone, Copy)]
@@ -30,6 +55,82 @@ impl ControllerNode {
         Self {
             controller,
             sequence: 0,
+            degraded: None,
+            last_command: None,
+            degraded_since: None,
+            pending_warm_start: None,
+            degraded_cycles: 0,
+        }
+    }
+
+    /// Starts a restarted controller from a checkpoint's integrators (warm start).
+    pub fn warm_start_from(&mut self, integrators: IntegratorState) {
+        self.pending_warm_start = Some(integrators);
+    }
+
+    pub fn integrators(&self) -> IntegratorState {
+        self.controller.integrators()
+    }
+
+    /// The realtime cycle. Inputs older than `max_age` (mission s) at time `t`, or
+    /// missing, put the controller in degraded mode: the last command is held for
+    /// [`DEGRADED_HOLD_S`], then the rudder goes amidships and the shaft ramps to rest;
+    /// nothing is integrated or filtered. When fresh inputs return, the filters are
+    /// initialised from the measured state and the reference (what they held belongs to
+    /// the past) and the integrators kept (frozen, so nothing wound up): tracking resumes
+    /// without a kick.
+    pub fn cycle_guarded(
+        &mut self,
+        t: f64,
+        state: Option<&VesselState>,
+        reference: Option<&ReferenceSample>,
+        max_age: f64,
+        dt: f64,
+    ) -> Guarded {
+        let fresh = |time: f64| t - time <= max_age && time <= t + max_age;
+        match (state, reference) {
+            (Some(s), Some(r))
+                if fresh(s.header.mission_time_s) && fresh(r.header.mission_time_s) =>
+            {
+                let resume = if self.degraded.take().is_some() {
+                    Some(self.controller.integrators())
+                } else {
+                    self.pending_warm_start.take()
+                };
+                if let Some(integrators) = resume {
+                    self.controller.warm_start(
+                        &Reference::from(r),
+                        &Measurement::from(s),
+                        integrators,
+                    );
+                }
+                self.degraded_since = None;
+                let out = self.cycle(t, s, r);
+                Guarded::Tracking(out)
+            }
+            _ => {
+                self.degraded_cycles += 1;
+                let since = *self.degraded_since.get_or_insert(t);
+                let previous = self.degraded.or(self.last_command);
+                let shaft = previous.map_or(0.0, |c| c.shaft_speed);
+                let holding = t - since < DEGRADED_HOLD_S;
+                let step = if holding { 0.0 } else { SAFE_SHAFT_RAMP * dt };
+                let rudder = match (holding, previous) {
+                    (true, Some(c)) => c.rudder_angle,
+                    _ => 0.0,
+                };
+                let command = ActuatorCommand {
+                    header: Header::new(self.sequence, t),
+                    state_sequence: state.map_or(0, |s| s.header.sequence),
+                    shaft_speed: shaft - shaft.clamp(-step, step),
+                    rudder_angle: rudder,
+                    mode: ControllerMode::Degraded as u32,
+                    _reserved: 0,
+                };
+                self.sequence += 1;
+                self.degraded = Some(command);
+                Guarded::Degraded(command)
+            }
         }
     }
 
@@ -107,10 +208,76 @@ impl ControllerNode {
             flags,
             mode,
         };
+        self.last_command = Some(command);
         CycleOutput {
             command,
             telemetry,
             signals,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::ControllerConfig;
+
+    fn inputs(t: f64, k: u64) -> (VesselState, ReferenceSample) {
+        let state = VesselState {
+            header: Header::new(k, t),
+            u: 0.13,
+            ..Default::default()
+        };
+        let reference = ReferenceSample {
+            header: Header::new(k, t),
+            x: 0.13 * t,
+            x_dot: 0.13,
+            ..Default::default()
+        };
+        (state, reference)
+    }
+
+    #[test]
+    fn stale_inputs_degrade_to_a_safe_command_and_fresh_ones_resume() {
+        let mut node = ControllerNode::new(MnlTlc::new(ControllerConfig::default()).unwrap());
+        let (s, r) = inputs(1.0, 100);
+        let Guarded::Tracking(first) = node.cycle_guarded(1.0, Some(&s), Some(&r), 0.03, 0.01)
+        else {
+            panic!("fresh inputs must track");
+        };
+        // The state stops arriving: after 0.03 s it is stale.
+        let mut shaft = first.command.shaft_speed;
+        for k in 1..300 {
+            let t = 1.0 + k as f64 * 0.01;
+            match node.cycle_guarded(t, Some(&s), Some(&r), 0.03, 0.01) {
+                Guarded::Tracking(out) => {
+                    assert!(t <= 1.03 + 1e-9, "stale at {t}");
+                    shaft = out.command.shaft_speed;
+                }
+                Guarded::Degraded(c) => {
+                    if t > 1.03 + DEGRADED_HOLD_S + 0.011 {
+                        assert_eq!(c.rudder_angle, 0.0);
+                    }
+                    assert_eq!(c.mode, ControllerMode::Degraded as u32);
+                    assert!(c.shaft_speed.abs() <= shaft.abs() && c.shaft_speed * shaft >= 0.0);
+                    assert!(c.validate().is_ok());
+                    shaft = c.shaft_speed;
+                }
+            }
+        }
+        assert!(node.degraded_cycles > 250);
+        // Missing inputs degrade too.
+        assert!(matches!(
+            node.cycle_guarded(4.0, None, Some(&r), 0.03, 0.01),
+            Guarded::Degraded(_)
+        ));
+        // Fresh inputs again: tracking resumes from the measured state, finite commands.
+        let (s, r) = inputs(4.01, 401);
+        let Guarded::Tracking(out) = node.cycle_guarded(4.01, Some(&s), Some(&r), 0.03, 0.01)
+        else {
+            panic!("fresh inputs must track again");
+        };
+        assert!(out.command.validate().is_ok());
+        assert_eq!(out.command.mode, ControllerMode::Tracking as u32);
     }
 }

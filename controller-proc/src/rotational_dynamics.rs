@@ -70,7 +70,15 @@ impl RotationalDynamics {
         pi_coefficients(self.feedback.zeta, w, wd)
     }
 
-    #[allow(clippy::too_many_arguments)]
+    /// The integral of the error in the PI law, for checkpoints.
+    pub fn integral(&self) -> f64 {
+        self.integral
+    }
+
+    pub fn set_integral(&mut self, value: f64) {
+        self.integral = value;
+    }
+
     pub fn update(
         &mut self,
         t: f64,
@@ -79,11 +87,8 @@ impl RotationalDynamics {
         v_com_rate: [f64; 2],
         r_com: f64,
         r_sen: f64,
-        freeze: bool,
     ) -> RotationalDynamicsOutput {
-        if !freeze {
-            self.differentiator.update(r_com); // (22)
-        }
+        self.differentiator.update(r_com); // (22)
         let r_com_rate = self.differentiator.rate();
         let nu_com = Vector3::new(v_com[0], v_com[1], r_com);
         let nu_com_rate = Vector3::new(v_com_rate[0], v_com_rate[1], r_com_rate);
@@ -93,9 +98,7 @@ impl RotationalDynamics {
         if self.feedback_enabled {
             let (a1, a2) = self.coefficients(t);
             moment_ctrl = -self.gain_inertia * (a1 * r_error + a2 * self.integral); // (46)
-            if !freeze {
-                self.integral += r_error * self.step;
-            }
+            self.integral += r_error * self.step;
         }
         RotationalDynamicsOutput {
             r_com_rate,

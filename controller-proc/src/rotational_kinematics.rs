@@ -82,6 +82,16 @@ impl RotationalKinematics {
         pi_coefficients(self.feedback.zeta, w, wd)
     }
 
+    /// The heading-error integral of (45) and the sideslip lag of (44), for checkpoints.
+    pub fn integral(&self) -> (f64, f64) {
+        (self.integral, self.sideslip_lag.value)
+    }
+
+    pub fn set_integral(&mut self, value: (f64, f64)) {
+        self.integral = value.0;
+        self.sideslip_lag.value = value.1;
+    }
+
     pub fn update(
         &mut self,
         t: f64,
@@ -89,28 +99,23 @@ impl RotationalKinematics {
         v_error: f64,
         u_nom: f64,
         psi_sen: f64,
-        freeze: bool,
     ) -> RotationalKinematicsOutput {
         let mut beta_ctrl = self.sideslip_lag.value;
-        if self.sideslip_enabled && !freeze {
+        if self.sideslip_enabled {
             beta_ctrl =
                 self.sideslip_lag
                     .update(sideslip_correction(v_error, u_nom, self.fade_speed));
             // (44)
         }
         let psi_com = psi_nom - beta_ctrl;
-        if !freeze {
-            self.differentiator.update(psi_com); // (22)
-        }
+        self.differentiator.update(psi_com); // (22)
         let r_nom = self.differentiator.rate(); // (20)
         let psi_error = wrap_angle(psi_sen - psi_com); // (35)
         let mut r_ctrl = 0.0;
         if self.feedback_enabled {
             let (a1, a2) = self.coefficients(t);
             r_ctrl = -a1 * psi_error - a2 * self.integral; // (45)
-            if !freeze {
-                self.integral += psi_error * self.step;
-            }
+            self.integral += psi_error * self.step;
         }
         RotationalKinematicsOutput {
             beta_ctrl,

@@ -75,7 +75,15 @@ impl TranslationalDynamics {
         pi_coefficients(self.feedback.zeta[0], w, wd)
     }
 
-    #[allow(clippy::too_many_arguments)]
+    /// The integral of the error in the PI law, for checkpoints.
+    pub fn integral(&self) -> f64 {
+        self.integral
+    }
+
+    pub fn set_integral(&mut self, value: f64) {
+        self.integral = value;
+    }
+
     pub fn update(
         &mut self,
         t: f64,
@@ -84,12 +92,9 @@ impl TranslationalDynamics {
         r_com: f64,
         r_nom: f64,
         v_sen: [f64; 2],
-        freeze: bool,
     ) -> TranslationalDynamicsOutput {
-        if !freeze {
-            for (d, v) in self.differentiators.iter_mut().zip(v_com) {
-                d.update(v); // (22)
-            }
+        for (d, v) in self.differentiators.iter_mut().zip(v_com) {
+            d.update(v); // (22)
         }
         let v_com_rate = [
             self.differentiators[0].rate(),
@@ -106,9 +111,7 @@ impl TranslationalDynamics {
             // the coupling of (39).
             force_ctrl = -self.gain_mass
                 * (a1 * velocity_error[0] + r_nom * velocity_error[1] + a2 * self.integral);
-            if !freeze {
-                self.integral += velocity_error[0] * self.step;
-            }
+            self.integral += velocity_error[0] * self.step;
         }
         TranslationalDynamicsOutput {
             v_com_rate,

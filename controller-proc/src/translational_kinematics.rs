@@ -70,6 +70,15 @@ impl TranslationalKinematics {
         )
     }
 
+    /// The integral of R_b in (42), for checkpoints.
+    pub fn integral(&self) -> [f64; 2] {
+        [self.integral[0], self.integral[1]]
+    }
+
+    pub fn set_integral(&mut self, value: [f64; 2]) {
+        self.integral = Vector2::from(value);
+    }
+
     pub fn update(
         &mut self,
         t: f64,
@@ -77,12 +86,9 @@ impl TranslationalKinematics {
         p_sen: [f64; 2],
         psi_nom: f64,
         r_nom: f64,
-        freeze: bool,
     ) -> TranslationalKinematicsOutput {
-        if !freeze {
-            for (d, p) in self.differentiators.iter_mut().zip(p_com) {
-                d.update(p); // (22)
-            }
+        for (d, p) in self.differentiators.iter_mut().zip(p_com) {
+            d.update(p); // (22)
         }
         let p_dot = [
             self.differentiators[0].rate(),
@@ -96,9 +102,7 @@ impl TranslationalKinematics {
             let e = Vector2::from(error_body);
             let u = -kp * e - ki * self.integral; // (42)
             v_ctrl = [u[0], u[1]];
-            if !freeze {
-                self.integral += e * self.step;
-            }
+            self.integral += e * self.step;
         }
         TranslationalKinematicsOutput {
             v_nom,

@@ -57,8 +57,8 @@ fn loop1_translational_kinematics() {
         let p_err = plant_proc::model::body_to_ned(psi_nom, e);
         let mut l = TranslationalKinematics::new(&c);
         l.reset([0.0, 0.0], [0.0, 0.0]);
-        let first = l.update(0.0, [0.0, 0.0], p_err, psi_nom, r_nom, false);
-        let second = l.update(0.0, [0.0, 0.0], p_err, psi_nom, r_nom, false);
+        let first = l.update(0.0, [0.0, 0.0], p_err, psi_nom, r_nom);
+        let second = l.update(0.0, [0.0, 0.0], p_err, psi_nom, r_nom);
         for i in 0..2 {
             kp[(i, j)] = -first.v_ctrl[i];
             ki[(i, j)] = -(second.v_ctrl[i] - first.v_ctrl[i]) / dt;
@@ -88,8 +88,8 @@ fn loop2_translational_dynamics_surge() {
         let mut l = TranslationalDynamics::new(&c);
         l.reset([0.0, 0.0]);
         let v_sen = [u_err, v_err];
-        let a = l.update(0.0, &c.model, [0.0, 0.0], 0.0, r_nom, v_sen, false);
-        let b = l.update(0.0, &c.model, [0.0, 0.0], 0.0, r_nom, v_sen, false);
+        let a = l.update(0.0, &c.model, [0.0, 0.0], 0.0, r_nom, v_sen);
+        let b = l.update(0.0, &c.model, [0.0, 0.0], 0.0, r_nom, v_sen);
         (a.force_ctrl, b.force_ctrl)
     };
     let (f1, f2) = probe(1.0, 0.0);
@@ -113,8 +113,8 @@ fn loop3_rotational_kinematics() {
     let probe = |psi_err: f64| {
         let mut l = RotationalKinematics::new(&c);
         l.reset(0.0, 0.0);
-        let a = l.update(0.0, 0.0, 0.0, 0.13, psi_err, false);
-        let b = l.update(0.0, 0.0, 0.0, 0.13, psi_err, false);
+        let a = l.update(0.0, 0.0, 0.0, 0.13, psi_err);
+        let b = l.update(0.0, 0.0, 0.0, 0.13, psi_err);
         (a.r_ctrl, b.r_ctrl)
     };
     let (r1, r2) = probe(1e-3);
@@ -136,8 +136,8 @@ fn loop4_rotational_dynamics() {
     let probe = |r_err: f64| {
         let mut l = RotationalDynamics::new(&c);
         l.reset(0.0);
-        let a = l.update(0.0, &c.model, [0.0, 0.0], [0.0, 0.0], 0.0, r_err, false);
-        let b = l.update(0.0, &c.model, [0.0, 0.0], [0.0, 0.0], 0.0, r_err, false);
+        let a = l.update(0.0, &c.model, [0.0, 0.0], [0.0, 0.0], 0.0, r_err);
+        let b = l.update(0.0, &c.model, [0.0, 0.0], [0.0, 0.0], 0.0, r_err);
         (a.moment_ctrl, b.moment_ctrl)
     };
     let (n1, n2) = probe(1.0);
@@ -165,8 +165,8 @@ fn time_varying_bandwidth_keeps_the_designed_error_dynamics() {
     let t = 50.0;
     let mut l = RotationalDynamics::new(&c);
     l.reset(0.0);
-    let a = l.update(t, &c.model, [0.0, 0.0], [0.0, 0.0], 0.0, 1.0, false);
-    let b = l.update(t, &c.model, [0.0, 0.0], [0.0, 0.0], 0.0, 1.0, false);
+    let a = l.update(t, &c.model, [0.0, 0.0], [0.0, 0.0], 0.0, 1.0);
+    let b = l.update(t, &c.model, [0.0, 0.0], [0.0, 0.0], 0.0, 1.0);
     let inertia = c.yaw_gain_inertia();
     let ki = -(b.moment_ctrl - a.moment_ctrl) / (inertia * c.step);
     let (w, wd) = c.steering_inner.feedback.omega_n.at(t);

@@ -3,11 +3,13 @@
 //! calls the same [`Vessel::step`].
 
 pub mod actuator;
+pub mod checkpoint;
 pub mod mission;
 pub mod model;
 pub mod params;
 pub mod steady_turn;
 pub mod vessel;
+pub mod watchdog;
 
 pub use params::{DampingSet, VesselParams};
 pub use vessel::{ActuatorInput, PlantState, Vessel};

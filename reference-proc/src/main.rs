@@ -86,13 +86,23 @@ fn run(cli: Cli) -> Result<()> {
             let period = 1.0 / setup.mission.reference.rate_hz;
             // Rejoin the timeline: the first tick not yet passed.
             let mut k = (clock.now() / period).ceil().max(0.0) as u64;
+            // Sequence numbers count published samples; a restart starts again from 0.
+            let mut published = 0u64;
             while !shutdown.requested() {
                 let t = k as f64 * period;
                 if t > setup.mission.duration {
                     break;
                 }
                 clock.sleep_until(t);
-                reference.publish(trajectory.at(t).to_sample(k))?;
+                // Woken far too late (the process was stopped, or starved): skip the
+                // missed ticks instead of replaying them with stale time stamps.
+                let now = clock.now();
+                if now - t > 5.0 * period {
+                    k = (now / period).ceil() as u64;
+                    continue;
+                }
+                reference.publish(trajectory.at(t).to_sample(published))?;
+                published += 1;
                 wake_controller.notify();
                 k += 1;
             }

@@ -10,6 +10,7 @@ pub mod ipc;
 pub mod mission;
 pub mod process;
 pub mod samples;
+pub mod sequence;
 pub mod service_names;
 pub mod shutdown;
 

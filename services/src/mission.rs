@@ -77,6 +77,9 @@ pub struct ControllerSection {
     /// Realtime: release of each cycle after the plant's tick, as a fraction of the period.
     #[serde(default = "default_phase")]
     pub phase: f64,
+    /// Inputs older than this (s of mission time) put the controller in degraded mode;
+    /// none: 3 controller periods.
+    pub stale_after: Option<f64>,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -104,6 +107,12 @@ pub struct PlantSection {
     /// State publication rate in realtime mode, Hz.
     #[serde(default = "default_rate")]
     pub rate_hz: f64,
+    /// Watchdog: longest command silence before failsafe, s of mission time; none: 3
+    /// controller periods.
+    pub watchdog_timeout: Option<f64>,
+    /// Failsafe: rate at which the shaft is brought to rest, rad/s per s.
+    #[serde(default = "default_ramp")]
+    pub failsafe_shaft_ramp: f64,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -117,6 +126,10 @@ pub struct SupervisorSection {
     pub backoff_initial: f64,
     #[serde(default = "default_backoff_max")]
     pub backoff_max: f64,
+    /// Realtime: a process whose output has been silent this long (wall s) is taken as
+    /// hung and restarted, like systemd's `WatchdogSec=`.
+    #[serde(default = "default_hang")]
+    pub hang_timeout: f64,
 }
 
 /// A whole mission.
@@ -173,6 +186,12 @@ fn default_backoff() -> f64 {
 fn default_backoff_max() -> f64 {
     2.0
 }
+fn default_ramp() -> f64 {
+    4.0
+}
+fn default_hang() -> f64 {
+    1.0
+}
 fn default_namespace() -> String {
     crate::service_names::DEFAULT_NAMESPACE.into()
 }
@@ -183,9 +202,13 @@ impl Default for SupervisorSection {
             max_restarts: default_restarts(),
             backoff_initial: default_backoff(),
             backoff_max: default_backoff_max(),
+            hang_timeout: default_hang(),
         }
     }
 }
+
+/// Floor of the default watchdog and staleness timeouts, s of wall time.
+pub const MIN_TIMEOUT_WALL_S: f64 = 0.02;
 
 /// The mission `vessel launch` runs with no argument: the paper's circle for 300 s in
 /// lockstep, which finishes in seconds and shows the start-up and the first lap.
@@ -272,6 +295,23 @@ impl MissionConfig {
         1.0 / self.controller.rate_hz
     }
 
+    /// The plant watchdog's timeout, s of mission time: 3 controller periods, but never
+    /// less than [`MIN_TIMEOUT_WALL_S`] of wall time, so that scheduling jitter on a
+    /// loaded machine, magnified by a time scale, does not pass for a lost controller.
+    pub fn watchdog_timeout(&self) -> f64 {
+        self.plant
+            .watchdog_timeout
+            .unwrap_or((3.0 * self.controller_step()).max(MIN_TIMEOUT_WALL_S * self.time_scale))
+    }
+
+    /// Age beyond which the controller's inputs are stale, s of mission time; the same
+    /// default as the watchdog's.
+    pub fn stale_after(&self) -> f64 {
+        self.controller
+            .stale_after
+            .unwrap_or((3.0 * self.controller_step()).max(MIN_TIMEOUT_WALL_S * self.time_scale))
+    }
+
     /// Number of controller steps in the mission (lockstep: the plant's step count).
     pub fn steps(&self) -> u64 {
         (self.duration / self.controller_step()).round() as u64
@@ -336,6 +376,14 @@ impl MissionConfig {
             ));
         }
         let s = &self.supervisor;
+        positive("supervisor.hang_timeout", s.hang_timeout)?;
+        positive("plant.failsafe_shaft_ramp", self.plant.failsafe_shaft_ramp)?;
+        if let Some(t) = self.plant.watchdog_timeout {
+            positive("plant.watchdog_timeout", t)?;
+        }
+        if let Some(t) = self.controller.stale_after {
+            positive("controller.stale_after", t)?;
+        }
         positive("supervisor.backoff_initial", s.backoff_initial)?;
         positive("supervisor.backoff_max", s.backoff_max)?;
         Ok(())

@@ -22,6 +22,9 @@ pub struct CommonArgs {
     /// Mission seconds per wall second in realtime (overrides the mission's).
     #[arg(long, value_name = "X")]
     pub time_scale: Option<f64>,
+    /// Mission length, s (overrides the mission's).
+    #[arg(long, value_name = "SECONDS")]
+    pub duration: Option<f64>,
     /// Mission clock epoch, CLOCK_MONOTONIC ns. The launcher passes the same epoch to
     /// every process, so a restarted process rejoins the mission's timeline.
     #[arg(long, value_name = "NS")]
@@ -30,6 +33,9 @@ pub struct CommonArgs {
     /// if it exists, else created with now + 1 s.
     #[arg(long, value_name = "FILE", conflicts_with = "epoch_ns")]
     pub epoch_file: Option<PathBuf>,
+    /// Folder for the process's checkpoints (default: <tmp>/vessel-tlc/<namespace>).
+    #[arg(long, value_name = "DIR")]
+    pub state_dir: Option<PathBuf>,
 }
 
 fn parse_mode(text: &str) -> Result<Mode, String> {
@@ -46,6 +52,8 @@ pub struct Setup {
     pub mission: MissionConfig,
     pub names: ServiceNames,
     pub clock: MissionClock,
+    /// Checkpoint folder, created with mode 0700.
+    pub state_dir: PathBuf,
 }
 
 impl CommonArgs {
@@ -60,6 +68,12 @@ impl CommonArgs {
         if let Some(mode) = self.mode {
             mission.mode = mode;
         }
+        if let Some(duration) = self.duration {
+            if !(duration.is_finite() && duration > 0.0) {
+                return Err(format!("--duration must be positive, got {duration}"));
+            }
+            mission.duration = duration;
+        }
         if let Some(scale) = self.time_scale {
             if !(scale.is_finite() && scale > 0.0) {
                 return Err(format!("--time-scale must be positive, got {scale}"));
@@ -72,7 +86,14 @@ impl CommonArgs {
             (None, Some(file)) => epoch_from_file(file)?,
             (None, None) => crate::clock::monotonic_ns(),
         };
+        let state_dir = self.state_dir.clone().unwrap_or_else(|| {
+            std::env::temp_dir()
+                .join("vessel-tlc")
+                .join(names.namespace())
+        });
+        create_private_dir(&state_dir)?;
         Ok(Setup {
+            state_dir,
             clock: MissionClock {
                 epoch_ns,
                 time_scale: mission.time_scale,
@@ -106,4 +127,14 @@ fn epoch_from_file(path: &std::path::Path) -> Result<u64, String> {
             }
         }
     }
+}
+
+/// Creates `dir` (and parents) readable by this user only.
+pub fn create_private_dir(dir: &std::path::Path) -> Result<(), String> {
+    use std::os::unix::fs::DirBuilderExt;
+    std::fs::DirBuilder::new()
+        .recursive(true)
+        .mode(0o700)
+        .create(dir)
+        .map_err(|e| format!("cannot create {}: {e}", dir.display()))
 }

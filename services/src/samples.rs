@@ -16,7 +16,7 @@ use serde::{Deserialize, Serialize};
 use crate::error::ValidationError;
 
 /// Version of every layout in this file. Part of each iceoryx2 type name.
-pub const SAMPLE_LAYOUT_VERSION: u32 = 1;
+pub const SAMPLE_LAYOUT_VERSION: u32 = 2;
 
 /// Largest position magnitude accepted in any sample, m. A vessel mission that leaves a
 /// 1000 km box around its origin is a corrupted sample, not a mission.
@@ -41,7 +41,7 @@ pub const RUDDER_ANGLE_LIMIT_RAD: f64 = 30.0 * std::f64::consts::PI / 180.0;
 /// Sequence number and time stamp carried by every sample.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, Deserialize)]
-#[type_name("vessel.Header.v1")]
+#[type_name("vessel.Header.v2")]
 pub struct Header {
     /// Increases by one per sample of a publisher; restarts at 0 when it restarts.
     pub sequence: u64,
@@ -79,7 +79,7 @@ pub mod reference_flags {
 /// The nominal trajectory at one instant: P_nom(t) and its analytic time derivatives.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, Deserialize)]
-#[type_name("vessel.ReferenceSample.v1")]
+#[type_name("vessel.ReferenceSample.v2")]
 pub struct ReferenceSample {
     pub header: Header,
     /// Nominal north position x_nom, m.
@@ -132,7 +132,7 @@ pub mod state_flags {
 /// The measured vessel state: pose eta = (x, y, psi) in NED and body velocities nu = (u, v, r).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, Deserialize)]
-#[type_name("vessel.VesselState.v1")]
+#[type_name("vessel.VesselState.v2")]
 pub struct VesselState {
     pub header: Header,
     /// North position, m.
@@ -203,7 +203,7 @@ impl ControllerMode {
 /// The controller's answer to one state: commanded shaft speed and rudder angle.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, Deserialize)]
-#[type_name("vessel.ActuatorCommand.v1")]
+#[type_name("vessel.ActuatorCommand.v2")]
 pub struct ActuatorCommand {
     pub header: Header,
     /// Sequence number of the [`VesselState`] this command answers.
@@ -240,7 +240,7 @@ impl ActuatorCommand {
 /// Percentiles of one loop-timing figure, ns.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ZeroCopySend, Serialize, Deserialize)]
-#[type_name("vessel.TimingFigures.v1")]
+#[type_name("vessel.TimingFigures.v2")]
 pub struct TimingFigures {
     pub p50_ns: u64,
     pub p99_ns: u64,
@@ -251,7 +251,7 @@ pub struct TimingFigures {
 /// What the controller reports about itself: mode, counters and loop timing.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, Deserialize)]
-#[type_name("vessel.ControllerStatus.v1")]
+#[type_name("vessel.ControllerStatus.v2")]
 pub struct ControllerStatus {
     pub header: Header,
     /// [`ControllerMode`] as u32.
@@ -265,8 +265,14 @@ pub struct ControllerStatus {
     pub stale_inputs: u64,
     /// Samples rejected by validation.
     pub rejected_samples: u64,
-    /// Gaps seen in input sequence numbers (samples lost).
+    /// Samples missing from input sequence numbers (lost).
     pub sequence_gaps: u64,
+    /// Input samples seen twice.
+    pub duplicates: u64,
+    /// Input publishers that restarted (sequence numbers went back).
+    pub publisher_restarts: u64,
+    /// Cycles run in [`ControllerMode::Degraded`].
+    pub degraded_cycles: u64,
     /// Wake-up lateness against the absolute schedule.
     pub wakeup_lateness: TimingFigures,
     /// Compute time of one control step.
@@ -287,6 +293,31 @@ impl ControllerStatus {
     }
 }
 
+/// What the plant reports about itself: the watchdog's view of the command stream.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, Deserialize)]
+#[type_name("vessel.PlantStatus.v2")]
+pub struct PlantStatus {
+    pub header: Header,
+    /// Commands applied to the actuators.
+    pub commands_applied: u64,
+    /// Commands rejected as non-finite, out of range or of unknown mode.
+    pub rejected_invalid: u64,
+    /// Commands rejected as not newer than the newest one applied.
+    pub rejected_stale: u64,
+    /// Commands rejected as answering a state the plant has not published yet.
+    pub rejected_future: u64,
+    /// Times the watchdog entered failsafe.
+    pub failsafe_entries: u64,
+    /// Samples missing from the command stream's sequence numbers.
+    pub sequence_gaps: u64,
+    pub duplicates: u64,
+    pub publisher_restarts: u64,
+    /// Bit set of [`state_flags`] at the time of the status.
+    pub flags: u32,
+    pub _reserved: u32,
+}
+
 /// Flags of a [`ControllerTelemetry`].
 pub mod telemetry_flags {
     /// The allocation asked for more rudder than the limit.
@@ -301,7 +332,7 @@ pub mod telemetry_flags {
 /// run by, exactly as `vessel sim` judges its own.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, Deserialize)]
-#[type_name("vessel.ControllerTelemetry.v1")]
+#[type_name("vessel.ControllerTelemetry.v2")]
 pub struct ControllerTelemetry {
     pub header: Header,
     pub state_sequence: u64,
@@ -400,6 +431,7 @@ mod tests {
             type_name::<TimingFigures>(),
             type_name::<ControllerStatus>(),
             type_name::<ControllerTelemetry>(),
+            type_name::<PlantStatus>(),
         ] {
             assert!(name.ends_with(&suffix), "{name} lacks {suffix}");
             assert!(name.starts_with("vessel."), "{name}");
@@ -444,11 +476,19 @@ mod tests {
                 size_of::<ControllerStatus>(),
                 align_of::<ControllerStatus>()
             ),
-            (160, 8)
+            (184, 8)
         );
         assert_eq!(offset_of!(ControllerStatus, cycles), 24);
-        assert_eq!(offset_of!(ControllerStatus, wakeup_lateness), 64);
-        assert_eq!(offset_of!(ControllerStatus, state_age), 128);
+        assert_eq!(offset_of!(ControllerStatus, degraded_cycles), 80);
+        assert_eq!(offset_of!(ControllerStatus, wakeup_lateness), 88);
+        assert_eq!(offset_of!(ControllerStatus, state_age), 152);
+
+        assert_eq!(
+            (size_of::<PlantStatus>(), align_of::<PlantStatus>()),
+            (88, 8)
+        );
+        assert_eq!(offset_of!(PlantStatus, rejected_future), 40);
+        assert_eq!(offset_of!(PlantStatus, flags), 80);
 
         assert_eq!(
             (

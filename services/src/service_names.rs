@@ -63,14 +63,20 @@ impl ServiceNames {
         self.name("controller_telemetry")
     }
 
+    /// Watchdog and command-stream status, published by `plant-proc`.
+    pub fn plant_status(&self) -> String {
+        self.name("plant_status")
+    }
+
     /// Event service that wakes a process when one of its inputs has new data.
     pub fn wakeup(&self, process: &str) -> String {
         self.name(&format!("wakeup/{process}"))
     }
 
     /// Every publish-subscribe service of the set, for recorders and clean-up checks.
-    pub fn all(&self) -> [String; 5] {
+    pub fn all(&self) -> [String; 6] {
         [
+            self.plant_status(),
             self.reference(),
             self.vessel_state(),
             self.actuator_command(),

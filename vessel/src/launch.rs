@@ -14,6 +14,12 @@ use tracing::{info, warn};
 use crate::lock::NamespaceLock;
 use crate::recorder::{MissionInfo, RecordSummary, Recorder};
 
+/// A lockstep set silent this long is stuck.
+const NO_PROGRESS: Duration = Duration::from_secs(30);
+
+/// A process that ran this long before dying restarts with the shortest back-off.
+const STABLE_RUN: Duration = Duration::from_secs(10);
+
 /// The three processes of a set, in start order (consumers before producers, so the
 /// plant's first state finds its subscribers).
 pub const PROCESSES: [&str; 3] = ["reference-proc", "controller-proc", "plant-proc"];
@@ -26,12 +32,48 @@ pub struct LaunchOptions {
     pub namespace: Option<String>,
     pub mode: Option<Mode>,
     pub time_scale: Option<f64>,
+    /// Mission length, s (overrides the mission's).
+    pub duration: Option<f64>,
+    /// Restarts allowed per process (overrides the mission's `[supervisor]`).
+    pub max_restarts: Option<u32>,
     /// Folder with the process binaries (default: beside this executable).
     pub bin_dir: Option<PathBuf>,
     /// Recording path (default: the mission's).
     pub record: Option<PathBuf>,
     /// Let the children's log lines through (off: only warnings and errors).
     pub verbose_children: bool,
+    /// Faults to inject, at mission times (the kill campaign and its tests).
+    pub faults: Vec<Fault>,
+}
+
+/// What a fault does to a process.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub enum FaultKind {
+    /// SIGKILL: a crash.
+    Kill,
+    /// SIGSTOP for this many wall seconds, then SIGCONT: a hang. One longer than the
+    /// hang timeout is caught by the launcher and ends in a restart.
+    Stop { wall_s: f64 },
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct Fault {
+    /// Mission time of the fault, s.
+    pub at: f64,
+    /// Index into [`PROCESSES`].
+    pub process: usize,
+    pub kind: FaultKind,
+}
+
+/// A fault as it was carried out.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct InjectedFault {
+    pub fault: Fault,
+    pub process: String,
+    /// Mission time at which the signal was sent, s.
+    pub injected_at: f64,
+    /// The launcher found the process hung and killed it.
+    pub hang_detected: bool,
 }
 
 /// How one process fared.
@@ -56,6 +98,9 @@ pub struct LaunchOutcome {
     pub processes: Vec<ProcessReport>,
     pub record: RecordSummary,
     pub leftover_files: Vec<PathBuf>,
+    pub faults: Vec<InjectedFault>,
+    /// Processes the launcher found hung (silent beyond the hang timeout) and restarted.
+    pub hangs_detected: u32,
 }
 
 struct Supervised {
@@ -69,6 +114,11 @@ struct Supervised {
     /// CPU seconds of finished lives, and the last reading of the current one.
     cpu_past: f64,
     cpu_now: f64,
+    spawned_at: Instant,
+    /// Deaths since the process last ran for [`STABLE_RUN`]; sets the back-off.
+    quick_deaths: u32,
+    /// A SIGSTOPped process to be continued at this instant.
+    resume_at: Option<Instant>,
 }
 
 /// Reaps a child that has exited, with its exit status and exact CPU time (wait4's
@@ -117,6 +167,8 @@ impl Supervised {
             .with_context(|| format!("cannot start {}", self.binary.display()))?;
         info!("started {} (pid {})", self.name, child.id());
         self.child = Some(child);
+        self.spawned_at = Instant::now();
+        self.resume_at = None;
         Ok(())
     }
 
@@ -169,6 +221,15 @@ pub fn load_mission(options: &LaunchOptions) -> Result<MissionConfig> {
         }
         mission.time_scale = scale;
     }
+    if let Some(n) = options.max_restarts {
+        mission.supervisor.max_restarts = n;
+    }
+    if let Some(duration) = options.duration {
+        if !(duration.is_finite() && duration > 0.0) {
+            bail!("--duration must be positive, got {duration}");
+        }
+        mission.duration = duration;
+    }
     ServiceNames::new(&mission.namespace)?;
     Ok(mission)
 }
@@ -216,6 +277,8 @@ pub fn launch(options: &LaunchOptions, shutdown: &Shutdown) -> Result<LaunchOutc
         },
         "--time-scale".to_owned(),
         mission.time_scale.to_string(),
+        "--duration".to_owned(),
+        mission.duration.to_string(),
     ];
     if let Some(file) = &options.mission_file {
         let absolute = std::fs::canonicalize(file)
@@ -234,8 +297,21 @@ pub fn launch(options: &LaunchOptions, shutdown: &Shutdown) -> Result<LaunchOutc
             done: false,
             cpu_past: 0.0,
             cpu_now: 0.0,
+            spawned_at: Instant::now(),
+            quick_deaths: 0,
+            resume_at: None,
         })
         .collect();
+    let clock = services::MissionClock {
+        epoch_ns,
+        time_scale: mission.time_scale,
+    };
+    let mut pending_faults = options.faults.clone();
+    pending_faults.sort_by(|a, b| a.at.total_cmp(&b.at));
+    pending_faults.reverse();
+    let mut injected: Vec<InjectedFault> = Vec::new();
+    let mut hangs_detected = 0;
+    let hang_timeout = Duration::from_secs_f64(mission.supervisor.hang_timeout);
     let mut last_cpu_sample = Instant::now();
     let started = Instant::now();
     info!(
@@ -263,6 +339,82 @@ pub fn launch(options: &LaunchOptions, shutdown: &Shutdown) -> Result<LaunchOutc
             failure = Some("stopped by a signal before the mission ended".into());
             break;
         }
+        let now = clock.now();
+        while pending_faults.last().is_some_and(|f| f.at <= now) {
+            let fault = pending_faults.pop().expect("checked");
+            let c = &mut children[fault.process];
+            if c.child.is_none() || c.resume_at.is_some() {
+                warn!(
+                    "fault at {:.1} s skipped: {} is not running",
+                    fault.at, c.name
+                );
+                continue;
+            }
+            match fault.kind {
+                FaultKind::Kill => c.signal(libc::SIGKILL),
+                FaultKind::Stop { wall_s } => {
+                    c.signal(libc::SIGSTOP);
+                    c.resume_at = Some(Instant::now() + Duration::from_secs_f64(wall_s));
+                }
+            }
+            info!(
+                "fault: {:?} {} at mission time {:.2} s",
+                fault.kind, c.name, now
+            );
+            injected.push(InjectedFault {
+                fault,
+                process: c.name.to_owned(),
+                injected_at: now,
+                hang_detected: false,
+            });
+        }
+        // Lockstep has no clock to miss: a set that makes no progress at all for
+        // NO_PROGRESS is stuck, and the mission fails instead of hanging for ever.
+        if mission.mode == Mode::Lockstep
+            && started.elapsed() > NO_PROGRESS
+            && (0..PROCESSES.len()).all(|i| {
+                children[i].done
+                    || recorder
+                        .heartbeats
+                        .silent_for(i)
+                        .is_none_or(|s| s > NO_PROGRESS)
+            })
+        {
+            failure = Some(format!(
+                "no progress for {NO_PROGRESS:?}: the lockstep set is stuck"
+            ));
+            break;
+        }
+        for (index, c) in children.iter_mut().enumerate() {
+            if c.child.is_none() || c.done {
+                continue;
+            }
+            if c.resume_at.is_some_and(|at| Instant::now() >= at) {
+                c.resume_at = None;
+                c.signal(libc::SIGCONT);
+            }
+            // A process silent beyond the hang timeout is hung (realtime: each one
+            // publishes on its own clock). Give a new process time to come up.
+            let silent = recorder.heartbeats.silent_for(index);
+            let up_for = c.spawned_at.elapsed();
+            if mission.mode == Mode::Realtime
+                && up_for > 2 * hang_timeout
+                && silent.is_none_or(|s| s > hang_timeout)
+                && clock.now() > 0.0
+            {
+                warn!(
+                    "{} silent for over {:?}: hung; killing it for a restart",
+                    c.name, hang_timeout
+                );
+                c.signal(libc::SIGKILL);
+                hangs_detected += 1;
+                if let Some(f) = injected.iter_mut().rev().find(|f| f.fault.process == index) {
+                    f.hang_detected = true;
+                }
+                // Not again before the kill is reaped.
+                c.spawned_at = Instant::now();
+            }
+        }
         for c in children.iter_mut().filter(|c| !c.done) {
             if let Some(at) = c.restart_at {
                 if Instant::now() >= at {
@@ -280,14 +432,21 @@ pub fn launch(options: &LaunchOptions, shutdown: &Shutdown) -> Result<LaunchOutc
                 continue;
             };
             c.child = None;
+            c.resume_at = None;
             c.cpu_past += cpu;
             c.cpu_now = 0.0;
             if status.success() {
                 info!("{} finished", c.name);
                 c.done = true;
             } else if c.restarts < supervisor.max_restarts {
-                let backoff = (supervisor.backoff_initial * 2f64.powi(c.restarts as i32))
+                // The back-off doubles with each quick death and starts over once a
+                // process has run for a while (systemd's restart interval, in kind).
+                if c.spawned_at.elapsed() > STABLE_RUN {
+                    c.quick_deaths = 0;
+                }
+                let backoff = (supervisor.backoff_initial * 2f64.powi(c.quick_deaths as i32))
                     .min(supervisor.backoff_max);
+                c.quick_deaths += 1;
                 c.restarts += 1;
                 warn!(
                     "{} died ({}); restart {} of {} in {:.2} s",
@@ -335,6 +494,8 @@ pub fn launch(options: &LaunchOptions, shutdown: &Shutdown) -> Result<LaunchOutc
         processes,
         record,
         leftover_files,
+        faults: injected,
+        hangs_detected,
     })
 }
 

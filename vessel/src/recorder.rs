@@ -18,8 +18,8 @@ use iceoryx2::prelude::ZeroCopySend;
 use serde::Serialize;
 use services::ipc::{create_node, Inlet};
 use services::{
-    ActuatorCommand, ControllerStatus, ControllerTelemetry, Header, ReferenceSample, ServiceNames,
-    VesselState,
+    ActuatorCommand, ControllerStatus, ControllerTelemetry, Header, PlantStatus, ReferenceSample,
+    ServiceNames, VesselState,
 };
 
 /// Topic of the one message that describes the recorded mission.
@@ -63,8 +63,34 @@ pub struct RecordSummary {
 pub struct Recorder {
     stop: Arc<AtomicBool>,
     handle: JoinHandle<Result<RecordSummary>>,
-    /// Last wall instant at which any telemetry arrived (ms since the recorder started).
-    pub last_telemetry_ms: Arc<std::sync::atomic::AtomicU64>,
+    pub heartbeats: Arc<Heartbeats>,
+}
+
+/// When each process's output was last seen, for hang detection: the reference's
+/// samples, the controller's commands, the plant's states.
+pub struct Heartbeats {
+    started: Instant,
+    last_ms: [std::sync::atomic::AtomicU64; 3],
+}
+
+impl Heartbeats {
+    fn beat(&self, index: usize) {
+        self.last_ms[index].store(self.started.elapsed().as_millis() as u64, Ordering::Relaxed);
+    }
+
+    /// How long process `index` (order of [`crate::launch::PROCESSES`]) has been
+    /// silent; None if it never spoke.
+    pub fn silent_for(&self, index: usize) -> Option<Duration> {
+        let last = self.last_ms[index].load(Ordering::Relaxed);
+        if last == u64::MAX {
+            return None;
+        }
+        Some(
+            self.started
+                .elapsed()
+                .saturating_sub(Duration::from_millis(last)),
+        )
+    }
 }
 
 struct Channel<T: ZeroCopySend + std::fmt::Debug + Copy + Serialize + 'static> {
@@ -142,13 +168,16 @@ impl Recorder {
         let file = File::create(path)
             .with_context(|| format!("cannot create recording {}", path.display()))?;
         let stop = Arc::new(AtomicBool::new(false));
-        let last_telemetry_ms = Arc::new(std::sync::atomic::AtomicU64::new(0));
+        let heartbeats = Arc::new(Heartbeats {
+            started: Instant::now(),
+            last_ms: std::array::from_fn(|_| std::sync::atomic::AtomicU64::new(u64::MAX)),
+        });
         let (ready_tx, ready_rx) = mpsc::channel::<Result<()>>();
         let names = names.clone();
         let path = path.to_owned();
         let mission_json = serde_json::to_vec(mission)?;
         let stop_flag = Arc::clone(&stop);
-        let last_seen = Arc::clone(&last_telemetry_ms);
+        let beats = Arc::clone(&heartbeats);
         let handle = std::thread::Builder::new().name("recorder".into()).spawn(
             move || -> Result<RecordSummary> {
                 let setup = || -> Result<_> {
@@ -203,8 +232,23 @@ impl Recorder {
                         names.controller_telemetry(),
                         |s| s.header,
                     )?;
+                    let plant_status = Channel::<PlantStatus>::open(
+                        &node,
+                        &mut writer,
+                        names.plant_status(),
+                        |s| s.header,
+                    )?;
                     writer.flush()?;
-                    Ok((node, writer, state, reference, command, status, telemetry))
+                    Ok((
+                        node,
+                        writer,
+                        state,
+                        reference,
+                        command,
+                        status,
+                        telemetry,
+                        plant_status,
+                    ))
                 };
                 let (
                     node,
@@ -214,6 +258,7 @@ impl Recorder {
                     mut command,
                     mut status,
                     mut telemetry,
+                    mut plant_status,
                 ) = match setup() {
                     Ok(all) => {
                         let _ = ready_tx.send(Ok(()));
@@ -232,15 +277,20 @@ impl Recorder {
                 let mut last_flush = Instant::now();
                 loop {
                     let stopping = stop_flag.load(Ordering::Relaxed);
-                    let mut n = state.pump(&mut writer, &mut summary, started)?;
-                    n += reference.pump(&mut writer, &mut summary, started)?;
-                    n += command.pump(&mut writer, &mut summary, started)?;
-                    n += status.pump(&mut writer, &mut summary, started)?;
-                    let t = telemetry.pump(&mut writer, &mut summary, started)?;
-                    if t > 0 {
-                        last_seen.store(started.elapsed().as_millis() as u64, Ordering::Relaxed);
+                    let mut n = 0;
+                    for (index, count) in [
+                        (0, reference.pump(&mut writer, &mut summary, started)?),
+                        (1, command.pump(&mut writer, &mut summary, started)?),
+                        (2, state.pump(&mut writer, &mut summary, started)?),
+                    ] {
+                        if count > 0 {
+                            beats.beat(index);
+                        }
+                        n += count;
                     }
-                    n += t;
+                    n += status.pump(&mut writer, &mut summary, started)?;
+                    n += telemetry.pump(&mut writer, &mut summary, started)?;
+                    n += plant_status.pump(&mut writer, &mut summary, started)?;
                     if last_flush.elapsed() > Duration::from_millis(200) {
                         writer.flush()?;
                         last_flush = Instant::now();
@@ -263,7 +313,7 @@ impl Recorder {
         Ok(Self {
             stop,
             handle,
-            last_telemetry_ms,
+            heartbeats,
         })
     }
 

@@ -12,6 +12,12 @@ use crate::trace::TraceRow;
 /// What a recording holds.
 pub struct Recording {
     pub rows: Vec<TraceRow>,
+    /// (mission time, sequence, flags) of every vessel state.
+    pub states: Vec<(f64, u64, u32)>,
+    /// (mission time, sequence, mode) of every actuator command.
+    pub commands: Vec<(f64, u64, u32)>,
+    /// (mission time, sequence) of every reference sample.
+    pub references: Vec<(f64, u64)>,
     pub last_status: Option<ControllerStatus>,
     /// The file ended without MCAP's footer (the recorder was killed): read up to there.
     pub truncated: bool,
@@ -26,6 +32,9 @@ pub fn read(path: &Path) -> Result<Recording> {
     let stream = mcap::MessageStream::new_with_options(&data, options)
         .with_context(|| format!("{} is not an MCAP file", path.display()))?;
     let mut rows = Vec::new();
+    let mut states = Vec::new();
+    let mut commands = Vec::new();
+    let mut references = Vec::new();
     let mut last_status = None;
     let mut truncated = false;
     let mut messages = 0;
@@ -44,6 +53,18 @@ pub fn read(path: &Path) -> Result<Recording> {
             let telemetry: ControllerTelemetry = serde_json::from_slice(&message.data)
                 .with_context(|| format!("bad telemetry message in {}", path.display()))?;
             rows.push(TraceRow::from(&telemetry));
+        } else if topic.ends_with("/vessel_state") {
+            if let Ok(s) = serde_json::from_slice::<services::VesselState>(&message.data) {
+                states.push((s.header.mission_time_s, s.header.sequence, s.flags));
+            }
+        } else if topic.ends_with("/actuator_command") {
+            if let Ok(c) = serde_json::from_slice::<services::ActuatorCommand>(&message.data) {
+                commands.push((c.header.mission_time_s, c.header.sequence, c.mode));
+            }
+        } else if topic.ends_with("/reference") {
+            if let Ok(r) = serde_json::from_slice::<services::ReferenceSample>(&message.data) {
+                references.push((r.header.mission_time_s, r.header.sequence));
+            }
         } else if topic == MISSION_TOPIC {
             mission = serde_json::from_slice(&message.data).ok();
         } else if topic.ends_with("/controller_status") {
@@ -55,6 +76,9 @@ pub fn read(path: &Path) -> Result<Recording> {
     }
     Ok(Recording {
         rows,
+        states,
+        commands,
+        references,
         last_status,
         truncated,
         messages,

@@ -49,9 +49,12 @@ fn run(mission: &std::path::Path) -> LaunchOutcome {
         namespace: None,
         mode: None,
         time_scale: None,
+        duration: None,
+        max_restarts: None,
         bin_dir: Some(bin_dir()),
         record: None,
         verbose_children: false,
+        faults: Vec::new(),
     };
     launch(&options, &Shutdown::never()).unwrap()
 }
@@ -104,9 +107,12 @@ fn realtime_at_high_time_scale_tracks_the_circle() {
             namespace: None,
             mode: None,
             time_scale: None,
+            duration: None,
+            max_restarts: None,
             bin_dir: Some(bin_dir()),
             record: Some(workdir("realtime-second").join("run.mcap")),
             verbose_children: false,
+            faults: Vec::new(),
         },
         &Shutdown::never(),
     );

@@ -21,6 +21,7 @@ pub mod allocation;
 pub mod config;
 pub mod controller;
 pub mod gains;
+pub mod inputs;
 pub mod lateral_force;
 pub mod mission;
 pub mod node;

@@ -8,6 +8,7 @@ use std::time::Duration;
 
 use anyhow::{Context, Result};
 use clap::Parser;
+use controller_proc::inputs::Inputs;
 use controller_proc::mission::config_from_mission;
 use controller_proc::node::Guarded;
 use controller_proc::timing::{figures, LoopTiming};
@@ -15,7 +16,6 @@ use controller_proc::{ControllerNode, IntegratorState, MnlTlc};
 use services::clock::{monotonic_ns, sleep_until_ns};
 use services::ipc::{create_node, Inbox, Inlet, Outlet, Wakeup};
 use services::process::CommonArgs;
-use services::sequence::SequenceMonitor;
 use services::shutdown::Shutdown;
 use services::{
     ActuatorCommand, ControllerStatus, ControllerTelemetry, Header, Mode, ReferenceSample,
@@ -58,52 +58,19 @@ struct Ports {
     inbox: Inbox,
 }
 
-/// Newest valid inputs, with counts of what was rejected, lost, repeated or restarted.
-#[derive(Default)]
-struct Inputs {
-    state: Option<VesselState>,
-    reference: Option<ReferenceSample>,
-    rejected: u64,
-    states_seen: SequenceMonitor,
-    references_seen: SequenceMonitor,
-}
-
-impl Inputs {
-    fn gaps(&self) -> u64 {
-        self.states_seen.gaps + self.references_seen.gaps
-    }
-    fn duplicates(&self) -> u64 {
-        self.states_seen.duplicates + self.references_seen.duplicates
-    }
-    fn restarts(&self) -> u64 {
-        self.states_seen.restarts + self.references_seen.restarts
-    }
-}
-
-impl Inputs {
-    fn take(&mut self, ports: &Ports) -> Result<()> {
-        ports.states.drain(|s| match s.validate() {
-            Ok(()) => {
-                self.states_seen.observe(s.header.sequence);
-                self.state = Some(*s);
-            }
-            Err(e) => {
-                self.rejected += 1;
-                warn!("rejected vessel state: {e}");
-            }
-        })?;
-        ports.references.drain(|r| match r.validate() {
-            Ok(()) => {
-                self.references_seen.observe(r.header.sequence);
-                self.reference = Some(*r);
-            }
-            Err(e) => {
-                self.rejected += 1;
-                warn!("rejected reference: {e}");
-            }
-        })?;
-        Ok(())
-    }
+/// Drains both input streams into `inputs`.
+fn take(inputs: &mut Inputs, ports: &Ports) -> Result<()> {
+    ports.states.drain(|s| {
+        if let Err(e) = inputs.offer_state(s) {
+            warn!("rejected vessel state: {e}");
+        }
+    })?;
+    ports.references.drain(|r| {
+        if let Err(e) = inputs.offer_reference(r) {
+            warn!("rejected reference: {e}");
+        }
+    })?;
+    Ok(())
 }
 
 fn run(cli: Cli) -> Result<()> {
@@ -162,7 +129,7 @@ fn run(cli: Cli) -> Result<()> {
                     ports.commands.refresh();
                     ports.telemetry.refresh();
                 }
-                inputs.take(&ports)?;
+                take(&mut inputs, &ports)?;
                 let (Some(state), Some(reference)) = (inputs.state, inputs.reference) else {
                     continue;
                 };
@@ -228,7 +195,7 @@ fn run(cli: Cli) -> Result<()> {
                     k = ((now - phase) / period).ceil() as u64;
                     continue;
                 }
-                inputs.take(&ports)?;
+                take(&mut inputs, &ports)?;
                 let state_age = inputs.state.map(|s| clock.now() - s.header.mission_time_s);
                 if state_age.is_none_or(|a| a > stale_after) {
                     timing.stale_inputs += 1;

@@ -450,3 +450,47 @@ mod tests {
         assert!(inbox.wait(Duration::from_secs(1)));
     }
 }
+
+#[cfg(test)]
+mod access {
+    use super::*;
+    use std::os::unix::fs::PermissionsExt;
+
+    /// iceoryx2's shared memory of a namespace is this user's alone; its files carry no
+    /// permission for others. The one exception is iceoryx2's global node counter
+    /// (`*.global_mgmt`, 16 bytes), created world-writable by design and removed by the
+    /// launcher when a set stops.
+    #[test]
+    fn the_namespace_files_are_private_to_this_user() {
+        let names = ServiceNames::new(&format!("test-access-{}", std::process::id())).unwrap();
+        let node = create_node(&names, "test").unwrap();
+        let _outlet = Outlet::<crate::VesselState>::new(&node, &names.vessel_state()).unwrap();
+        let _inbox = Inbox::new(&node, &names.wakeup("p")).unwrap();
+        let files = leftover_files(&names);
+        assert!(files.len() > 3, "{files:?}");
+        let mut checked = 0;
+        for file in &files {
+            let mode = std::fs::metadata(file).unwrap().permissions().mode() & 0o777;
+            let name = file.display().to_string();
+            if name.ends_with(".global_mgmt") {
+                continue;
+            }
+            if name.starts_with("/dev/shm/") {
+                assert_eq!(mode & 0o077, 0, "{name}: mode {mode:o}");
+            } else {
+                assert_eq!(mode & 0o007, 0, "{name}: mode {mode:o}");
+            }
+            checked += 1;
+        }
+        assert!(checked > 2);
+        drop(_outlet);
+        drop(_inbox);
+        drop(node);
+        remove_namespace_segment(&names);
+        assert!(
+            leftover_files(&names).is_empty(),
+            "{:?}",
+            leftover_files(&names)
+        );
+    }
+}

@@ -25,17 +25,20 @@ impl SequenceMonitor {
     pub fn observe(&mut self, sequence: u64) -> SequenceEvent {
         let event = match self.last {
             None => SequenceEvent::First,
-            Some(last) if sequence == last + 1 => SequenceEvent::InOrder,
+            // Sequence numbers come from other processes: any u64 may arrive, so no
+            // arithmetic here may overflow.
+            Some(last) if last.checked_add(1) == Some(sequence) => SequenceEvent::InOrder,
             Some(last) if sequence > last => {
-                self.gaps += sequence - last - 1;
-                SequenceEvent::Gap(sequence - last - 1)
+                let missing = sequence - last - 1;
+                self.gaps = self.gaps.saturating_add(missing);
+                SequenceEvent::Gap(missing)
             }
             Some(last) if sequence == last => {
-                self.duplicates += 1;
+                self.duplicates = self.duplicates.saturating_add(1);
                 SequenceEvent::Duplicate
             }
             Some(_) => {
-                self.restarts += 1;
+                self.restarts = self.restarts.saturating_add(1);
                 SequenceEvent::Restart
             }
         };
@@ -66,5 +69,10 @@ mod tests {
             ]
         );
         assert_eq!((m.gaps, m.duplicates, m.restarts), (2, 1, 1));
+        // Extreme values from a corrupted or hostile peer do not overflow.
+        assert_eq!(m.observe(u64::MAX), SequenceEvent::Gap(u64::MAX - 2));
+        assert_eq!(m.observe(0), SequenceEvent::Restart);
+        m.observe(u64::MAX);
+        assert_eq!(m.gaps, u64::MAX);
     }
 }

@@ -1,0 +1,103 @@
+//! Bad commands on purpose: every field of ActuatorCommand set to NaN, infinities, huge,
+//! negative and random values, and random-byte commands. The watchdog must reject and
+//! count them, never panic, and the actuators must stay within their limits.
+
+use plant_proc::watchdog::{Watchdog, WatchdogConfig};
+use plant_proc::{PlantState, Vessel, VesselParams};
+use services::{ActuatorCommand, ControllerMode, Header};
+
+const BAD: [f64; 7] = [
+    f64::NAN,
+    f64::INFINITY,
+    f64::NEG_INFINITY,
+    1e300,
+    -1e300,
+    -1.0,
+    17.0,
+];
+
+fn splitmix(state: &mut u64) -> u64 {
+    *state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
+    let mut z = *state;
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+fn patched(value: ActuatorCommand, offset: usize, bytes: &[u8]) -> ActuatorCommand {
+    let mut raw = value;
+    // SAFETY: a repr(C) sample of plain numbers: every bit pattern is a value.
+    let view = unsafe {
+        std::slice::from_raw_parts_mut(
+            &mut raw as *mut _ as *mut u8,
+            std::mem::size_of::<ActuatorCommand>(),
+        )
+    };
+    view[offset..offset + bytes.len()].copy_from_slice(bytes);
+    raw
+}
+
+#[test]
+fn corrupted_commands_never_reach_the_actuators_out_of_limits() {
+    let params = VesselParams::default();
+    let mut vessel = Vessel::new(params, PlantState::default()).unwrap();
+    let mut watchdog = Watchdog::new(WatchdogConfig {
+        timeout: 0.03,
+        shaft_ramp_rate: 4.0,
+    });
+    let mut rng = 99u64;
+    let mut tried = 0u64;
+    let mut k = 0u64;
+    let mut tick = |watchdog: &mut Watchdog, vessel: &mut Vessel, k: u64| {
+        let input = watchdog.actuate(k as f64 * 0.01, 0.01);
+        let s = vessel.step(input, 0.01).unwrap();
+        assert!(
+            s.shaft.position.abs() <= params.shaft.limit
+                && s.rudder.position.abs() <= params.rudder.limit
+        );
+        assert!(input.shaft_speed.abs() <= 16.0 && input.rudder_angle.abs() <= 0.5236);
+    };
+    for round in 0..3 {
+        for offset in (0..std::mem::size_of::<ActuatorCommand>()).step_by(8) {
+            for bad in BAD {
+                k += 1;
+                let good = ActuatorCommand {
+                    header: Header::new(k, k as f64 * 0.01),
+                    state_sequence: k,
+                    shaft_speed: 8.0,
+                    rudder_angle: 0.1,
+                    mode: ControllerMode::Tracking as u32,
+                    _reserved: 0,
+                };
+                let bytes = if round == 2 {
+                    splitmix(&mut rng).to_le_bytes()
+                } else {
+                    bad.to_le_bytes()
+                };
+                let _ = watchdog.offer(&patched(good, offset, &bytes), k);
+                tried += 1;
+                tick(&mut watchdog, &mut vessel, k);
+            }
+        }
+    }
+    for _ in 0..3000 {
+        k += 1;
+        let mut bytes = [0u8; std::mem::size_of::<ActuatorCommand>()];
+        for b in bytes.iter_mut() {
+            *b = splitmix(&mut rng) as u8;
+        }
+        let _ = watchdog.offer(&patched(ActuatorCommand::default(), 0, &bytes), k);
+        tried += 1;
+        tick(&mut watchdog, &mut vessel, k);
+    }
+    let rejected = watchdog.rejected_invalid + watchdog.rejected_stale + watchdog.rejected_future;
+    println!(
+        "plant: {tried} corrupted commands tried: {} invalid, {} stale, {} from the future, {} applied",
+        watchdog.rejected_invalid, watchdog.rejected_stale, watchdog.rejected_future, watchdog.commands_applied
+    );
+    assert!(rejected + watchdog.commands_applied >= tried - 1);
+    assert!(
+        watchdog.rejected_invalid > 3000,
+        "random bytes are nearly always invalid"
+    );
+}

@@ -1,0 +1,89 @@
+//! Fault injection against the real process set: each process killed once (SIGKILL) and
+//! one hung (SIGSTOP beyond the hang timeout) during a short time-scaled mission.
+
+use services::shutdown::Shutdown;
+use vessel::faults::{run_campaign, CampaignPlan};
+use vessel::launch::{Fault, FaultKind, LaunchOptions};
+
+#[test]
+fn every_process_killed_once_and_one_hung_recovers_without_leaks() {
+    let dir = std::env::temp_dir()
+        .join("vessel-tests")
+        .join(format!("faults-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let namespace = format!("it-faults-{}", std::process::id());
+    let plan = CampaignPlan {
+        faults: 4,
+        seed: 0,
+        warmup: 30.0,
+        spacing: 25.0,
+        hang_fraction: 0.0,
+        max_hang_wall_s: 0.0,
+    };
+    let at = |i: usize| plan.warmup + (i as f64 + 0.3) * plan.spacing;
+    let faults = vec![
+        Fault {
+            at: at(0),
+            process: 1,
+            kind: FaultKind::Kill,
+        },
+        Fault {
+            at: at(1),
+            process: 2,
+            kind: FaultKind::Kill,
+        },
+        Fault {
+            at: at(2),
+            process: 0,
+            kind: FaultKind::Kill,
+        },
+        // Longer than the 1 s hang timeout: the launcher must find it and restart it.
+        Fault {
+            at: at(3),
+            process: 1,
+            kind: FaultKind::Stop { wall_s: 2.5 },
+        },
+    ];
+    let options = LaunchOptions {
+        mission_file: None,
+        namespace: Some(namespace),
+        mode: None,
+        time_scale: Some(5.0),
+        duration: None,
+        max_restarts: None,
+        bin_dir: None,
+        record: Some(dir.join("run.mcap")),
+        verbose_children: false,
+        faults: Vec::new(),
+    };
+    let report = run_campaign(&options, plan, Some(faults), &Shutdown::never()).unwrap();
+    for r in &report.results {
+        println!("{r:?}");
+    }
+    assert!(report.passed, "{:?}", report.problems);
+    assert_eq!(report.results.len(), 4);
+    // Controller loss: the plant's failsafe within the timeout plus one period,
+    // measured between time stamps, not wall clocks.
+    let controller_kill = &report.results[0];
+    let failsafe = controller_kill
+        .time_to_failsafe_s
+        .expect("failsafe on controller loss");
+    assert!(
+        failsafe <= report.failsafe_bound_s + 1e-9,
+        "{failsafe} > {}",
+        report.failsafe_bound_s
+    );
+    assert!(report.results[3].hang_detected, "the hang must be detected");
+    assert!(
+        report.outcome.leftover_files.is_empty(),
+        "{:?}",
+        report.outcome.leftover_files
+    );
+    for p in &report.outcome.processes {
+        assert!(
+            p.restarts >= 1,
+            "{} was faulted and must have restarted",
+            p.name
+        );
+    }
+}

@@ -86,7 +86,7 @@ fn corrupted_inputs_are_rejected_and_the_command_stays_safe() {
     let mut rng = 12345u64;
     let (mut tried, mut rejected) = (0u64, 0u64);
     let mut k = 0u64;
-    let mut step = |inputs: &mut Inputs, node: &mut ControllerNode, k: &mut u64| {
+    let step = |inputs: &mut Inputs, node: &mut ControllerNode, k: &mut u64| {
         *k += 1;
         let t = *k as f64 * 0.01;
         assert_safe(node.cycle_guarded(

@@ -48,14 +48,14 @@ fn corrupted_commands_never_reach_the_actuators_out_of_limits() {
     let mut rng = 99u64;
     let mut tried = 0u64;
     let mut k = 0u64;
-    let mut tick = |watchdog: &mut Watchdog, vessel: &mut Vessel, k: u64| {
+    let tick = |watchdog: &mut Watchdog, vessel: &mut Vessel, k: u64| {
         let input = watchdog.actuate(k as f64 * 0.01, 0.01);
         let s = vessel.step(input, 0.01).unwrap();
         assert!(
             s.shaft.position.abs() <= params.shaft.limit
                 && s.rudder.position.abs() <= params.rudder.limit
         );
-        assert!(input.shaft_speed.abs() <= 16.0 && input.rudder_angle.abs() <= 0.5236);
+        assert!(input.shaft_speed.abs() <= 16.0 && input.rudder_angle.abs() <= params.rudder.limit);
     };
     for round in 0..3 {
         for offset in (0..std::mem::size_of::<ActuatorCommand>()).step_by(8) {

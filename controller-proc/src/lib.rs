@@ -47,6 +47,26 @@ pub struct Reference {
     pub course: f64,
 }
 
+impl Reference {
+    /// The reference carried to time `t` along its velocity and acceleration (second
+    /// order; for the short gaps of a late wake-up).
+    pub fn extrapolated_to(&self, t: f64) -> Self {
+        let tau = t - self.time;
+        let (_, _, course_rate) = lateral_force::reference_kinematics(self);
+        let p = |i: usize| {
+            self.position[i] + self.velocity[i] * tau + 0.5 * self.acceleration[i] * tau * tau
+        };
+        let v = |i: usize| self.velocity[i] + self.acceleration[i] * tau;
+        Self {
+            time: t,
+            position: [p(0), p(1)],
+            velocity: [v(0), v(1)],
+            acceleration: self.acceleration,
+            course: self.course + course_rate * tau,
+        }
+    }
+}
+
 impl From<&services::ReferenceSample> for Reference {
     fn from(s: &services::ReferenceSample) -> Self {
         Self {

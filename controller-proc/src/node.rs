@@ -20,6 +20,8 @@ pub struct ControllerNode {
     last_command: Option<ActuatorCommand>,
     /// Mission time at which the current outage began.
     degraded_since: Option<f64>,
+    /// Mission time of the last tracking cycle.
+    last_tracking: Option<f64>,
     /// Integrators to start from on the first cycle (a restarted process's checkpoint).
     pending_warm_start: Option<IntegratorState>,
     pub degraded_cycles: u64,
@@ -41,6 +43,8 @@ pub const SAFE_SHAFT_RAMP: f64 = 4.0;
 /// For this long (mission s) a degraded controller holds its last command: a short
 /// gap in the data is no reason to put the rudder amidships in a turn.
 pub const DEGRADED_HOLD_S: f64 = 0.5;
+/// Missed cycles a controller catches up on; a longer gap is an outage (warm start).
+pub const MAX_CATCH_UP: u64 = 50;
 
 /// What one cycle produces.
 #[derive(Debug, Clone, Copy)]
@@ -58,6 +62,7 @@ impl ControllerNode {
             degraded: None,
             last_command: None,
             degraded_since: None,
+            last_tracking: None,
             pending_warm_start: None,
             degraded_cycles: 0,
         }
@@ -92,7 +97,25 @@ impl ControllerNode {
             (Some(s), Some(r))
                 if fresh(s.header.mission_time_s) && fresh(r.header.mission_time_s) =>
             {
-                let resume = if self.degraded.take().is_some() {
+                // Cycles missed to a late wake-up: the loops are discretised for a fixed
+                // step, so they catch up over the gap, on the reference carried back to
+                // each missed instant along its own velocity and acceleration. Fed the
+                // jump in P_com in one step instead, a pseudo-differentiator spikes.
+                let missed = self
+                    .last_tracking
+                    .map_or(0, |last| ((t - last) / dt).round().max(1.0) as u64 - 1);
+                let (reference, measured) = (Reference::from(r), Measurement::from(s));
+                let long_gap = missed > MAX_CATCH_UP;
+                if (1..=MAX_CATCH_UP).contains(&missed) && self.degraded.is_none() {
+                    let last = self.last_tracking.unwrap_or(t);
+                    for i in 1..=missed {
+                        let at = last + i as f64 * dt;
+                        self.controller
+                            .step(&reference.extrapolated_to(at), &measured);
+                    }
+                }
+                // After an outage the filters' state is from the past: warm start.
+                let resume = if self.degraded.take().is_some() || long_gap {
                     Some(self.controller.integrators())
                 } else {
                     self.pending_warm_start.take()
@@ -105,6 +128,7 @@ impl ControllerNode {
                     );
                 }
                 self.degraded_since = None;
+                self.last_tracking = Some(t);
                 let out = self.cycle(t, s, r);
                 Guarded::Tracking(out)
             }

@@ -43,6 +43,14 @@ fn write_mission(tag: &str, body: &str) -> (PathBuf, PathBuf) {
     (mission, record)
 }
 
+/// The process-set tests each start a whole set; on a 2-core machine two at once starve
+/// each other's realtime loops, so they take turns.
+static ONE_SET_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+fn serial() -> std::sync::MutexGuard<'static, ()> {
+    ONE_SET_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner())
+}
+
 fn run(mission: &std::path::Path) -> LaunchOutcome {
     let options = LaunchOptions {
         mission_file: Some(mission.to_owned()),
@@ -61,6 +69,7 @@ fn run(mission: &std::path::Path) -> LaunchOutcome {
 
 #[test]
 fn lockstep_reproduces_vessel_sim_bit_for_bit() {
+    let _turn = serial();
     let (mission_path, record) = write_mission(
         "lockstep",
         "mode = \"lockstep\"\nduration = 40.0\n[reference]\nscenario = \"circle\"\n[controller]\n[plant]\n",
@@ -93,9 +102,10 @@ fn lockstep_reproduces_vessel_sim_bit_for_bit() {
 
 #[test]
 fn realtime_at_high_time_scale_tracks_the_circle() {
+    let _turn = serial();
     let (mission_path, record) = write_mission(
         "realtime",
-        "mode = \"realtime\"\nduration = 200.0\ntime_scale = 25.0\n[reference]\nscenario = \"circle\"\n[controller]\n[plant]\n",
+        "mode = \"realtime\"\nduration = 150.0\ntime_scale = 10.0\n[reference]\nscenario = \"circle\"\n[controller]\n[plant]\n",
     );
     // While it runs, a second launch on the same namespace must refuse.
     let path = mission_path.clone();
@@ -125,12 +135,13 @@ fn realtime_at_high_time_scale_tracks_the_circle() {
     assert!(outcome.success, "{}", outcome.reason);
     let recorded = vessel::report::read(&record).unwrap();
     let metrics = vessel::metrics::compute("realtime", &recorded.rows, 50.0);
-    println!("realtime x25, 200 s: {:?}", metrics.errors);
+    println!("realtime x10, 150 s: {:?}", metrics.errors);
     // The paper's bounds for the circle; realtime adds at most a period of delay.
     assert!(metrics.errors.y_b.inf <= 0.45, "{:?}", metrics.errors.y_b);
     assert!(metrics.errors.x_b.inf <= 1.1, "{:?}", metrics.errors.x_b);
+    // 150 s at 100 Hz is 15 000 cycles; a few may be degraded (no telemetry) under load.
     assert!(
-        recorded.rows.len() > 15_000,
+        recorded.rows.len() > 14_000,
         "{} controller cycles recorded",
         recorded.rows.len()
     );

@@ -31,16 +31,9 @@ struct Cli {
 }
 
 fn main() {
-    tracing_subscriber::fmt()
-        .with_env_filter(
-            tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "info".into()),
-        )
-        .with_writer(std::io::stderr)
-        .init();
-    if let Err(e) = run(Cli::parse()) {
-        eprintln!("plant-proc: error: {e:#}");
-        std::process::exit(1);
-    }
+    services::process::run_process("plant-proc", || {
+        run(Cli::parse()).map_err(|e| format!("{e:#}"))
+    });
 }
 
 fn run(cli: Cli) -> Result<()> {

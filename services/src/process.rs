@@ -138,3 +138,19 @@ pub fn create_private_dir(dir: &std::path::Path) -> Result<(), String> {
         .create(dir)
         .map_err(|e| format!("cannot create {}: {e}", dir.display()))
 }
+
+/// The `main` of every process: logs through `tracing` to stderr (level from
+/// `RUST_LOG`, default info), runs `run`, and on failure prints one `error:` line with
+/// its causes and exits 1.
+pub fn run_process<E: std::fmt::Display>(name: &str, run: impl FnOnce() -> Result<(), E>) {
+    tracing_subscriber::fmt()
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "info".into()),
+        )
+        .with_writer(std::io::stderr)
+        .init();
+    if let Err(e) = run() {
+        eprintln!("{name}: error: {e}");
+        std::process::exit(1);
+    }
+}

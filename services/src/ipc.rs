@@ -2,7 +2,7 @@
 //! with the set's limits (and retrying while a crashed predecessor is cleaned up),
 //! typed zero-copy publishers and subscribers, and wake-up events.
 //!
-//! Service limits, per service (see [`ServiceLimits::for_service`]):
+//! Service limits, the same for every service of the set ([`SERVICE_LIMITS`]):
 //! - history 1: a subscriber that (re)connects gets the newest sample at once;
 //! - max_publishers 2: a restarted publisher may meet its dead predecessor before the
 //!   predecessor is cleaned up;
@@ -129,19 +129,15 @@ pub struct ServiceLimits {
     pub nodes: usize,
 }
 
-impl ServiceLimits {
-    /// Limits of the set's services. Every opener uses the same values: iceoryx2 takes
-    /// them as minimum requirements when it opens an existing service.
-    pub fn for_service(_service: &str) -> Self {
-        Self {
-            history: 1,
-            buffer: RECORDER_BUFFER,
-            publishers: 2,
-            subscribers: 6,
-            nodes: 12,
-        }
-    }
-}
+/// Limits of the set's services. Every opener uses the same values: iceoryx2 takes them
+/// as minimum requirements when it opens an existing service.
+pub const SERVICE_LIMITS: ServiceLimits = ServiceLimits {
+    history: 1,
+    buffer: RECORDER_BUFFER,
+    publishers: 2,
+    subscribers: 6,
+    nodes: 12,
+};
 
 /// Buffer of a control-path subscriber: a few periods; it only wants the newest sample.
 pub const CONTROL_BUFFER: usize = 16;
@@ -163,7 +159,7 @@ pub fn open_pubsub<T: ZeroCopySend + Debug>(
         reason,
     };
     let name = ServiceName::new(service).map_err(|e| fail(format!("{e:?}")))?;
-    let limits = ServiceLimits::for_service(service);
+    let limits = SERVICE_LIMITS;
     let started = Instant::now();
     loop {
         let result = node
@@ -235,6 +231,13 @@ pub fn open_event(
     }
 }
 
+fn port_error(service: &str) -> impl Fn(String) -> IpcError + '_ {
+    move |reason| IpcError::Port {
+        service: service.to_owned(),
+        reason,
+    }
+}
+
 /// A typed zero-copy publisher: each sample is loaned from shared memory, written in
 /// place and sent; nothing is serialised or copied by the IPC layer.
 pub struct Outlet<T: ZeroCopySend + Debug + Copy + 'static> {
@@ -248,10 +251,7 @@ impl<T: ZeroCopySend + Debug + Copy + 'static> Outlet<T> {
         let publisher = factory
             .publisher_builder()
             .create()
-            .map_err(|e| IpcError::Port {
-                service: service.to_owned(),
-                reason: format!("{e:?}"),
-            })?;
+            .map_err(|e| port_error(service)(format!("{e:?}")))?;
         Ok(Self {
             publisher,
             service: service.to_owned(),
@@ -302,10 +302,7 @@ impl<T: ZeroCopySend + Debug + Copy + 'static> Inlet<T> {
             .subscriber_builder()
             .buffer_size(buffer)
             .create()
-            .map_err(|e| IpcError::Port {
-                service: service.to_owned(),
-                reason: format!("{e:?}"),
-            })?;
+            .map_err(|e| port_error(service)(format!("{e:?}")))?;
         Ok(Self {
             subscriber,
             service: service.to_owned(),
@@ -348,10 +345,7 @@ impl Wakeup {
         let notifier = factory
             .notifier_builder()
             .create()
-            .map_err(|e| IpcError::Port {
-                service: service.to_owned(),
-                reason: format!("{e:?}"),
-            })?;
+            .map_err(|e| port_error(service)(format!("{e:?}")))?;
         Ok(Self { notifier })
     }
 
@@ -372,10 +366,7 @@ impl Inbox {
         let listener = factory
             .listener_builder()
             .create()
-            .map_err(|e| IpcError::Port {
-                service: service.to_owned(),
-                reason: format!("{e:?}"),
-            })?;
+            .map_err(|e| port_error(service)(format!("{e:?}")))?;
         Ok(Self { listener })
     }
 

@@ -3,7 +3,7 @@
 
 use serde::Serialize;
 use services::sequence::SequenceMonitor;
-use services::{state_flags, ControllerMode};
+use services::state_flags;
 
 use anyhow::Result;
 
@@ -402,11 +402,6 @@ pub fn run_campaign(
 
 /// Margin over the no-fault errors that still counts as tracking, m.
 pub const BAND_MARGIN_M: f64 = 0.1;
-
-/// Is a controller mode value the tracking one (for readers of recordings).
-pub fn is_tracking(mode: u32) -> bool {
-    mode == ControllerMode::Tracking as u32
-}
 
 #[cfg(test)]
 mod tests {

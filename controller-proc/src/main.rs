@@ -11,15 +11,16 @@ use clap::Parser;
 use controller_proc::inputs::Inputs;
 use controller_proc::mission::config_from_mission;
 use controller_proc::node::Guarded;
-use controller_proc::timing::{figures, LoopTiming};
+use controller_proc::timing::{figures, CycleTimes, LoopTiming};
 use controller_proc::{ControllerNode, IntegratorState, MnlTlc};
 use services::clock::{monotonic_ns, sleep_until_ns};
 use services::ipc::{create_node, Inbox, Inlet, Outlet, Wakeup};
 use services::process::CommonArgs;
+use services::schedule::{AdaptiveLead, TimeTriggered, WaitHooks};
 use services::shutdown::Shutdown;
 use services::{
     ActuatorCommand, ControllerStatus, ControllerTelemetry, Header, Mode, ReferenceSample,
-    VesselState,
+    Schedule, VesselState,
 };
 use tracing::{info, warn};
 
@@ -32,6 +33,13 @@ struct Cli {
     /// Publish a ControllerStatus every N cycles.
     #[arg(long, default_value_t = 10, value_name = "N")]
     status_every: u64,
+    /// At exit, write the loop timing (counters and full histograms) to this JSON file.
+    #[arg(long, value_name = "FILE")]
+    timing_out: Option<std::path::PathBuf>,
+    /// Realtime: start the timing figures afresh at this mission time, s (leaves the
+    /// start-up out of them).
+    #[arg(long, value_name = "S", default_value_t = 0.0)]
+    timing_warmup: f64,
 }
 
 fn main() {
@@ -64,6 +72,38 @@ fn take(inputs: &mut Inputs, ports: &Ports) -> Result<()> {
         }
     })?;
     Ok(())
+}
+
+/// The time-triggered wait's view of the ports: the due state is the plant's tick at
+/// `due_time` (mission s); the plant's wake-up event ends a block.
+struct StateWait<'a> {
+    ports: &'a Ports,
+    inputs: &'a mut Inputs,
+    due_time: f64,
+    tolerance: f64,
+    error: Option<anyhow::Error>,
+}
+
+impl WaitHooks for StateWait<'_> {
+    fn now_ns(&mut self) -> u64 {
+        monotonic_ns()
+    }
+    fn sleep_until_ns(&mut self, deadline_ns: u64) {
+        sleep_until_ns(deadline_ns);
+    }
+    fn poll(&mut self) -> bool {
+        if let Err(e) = take(self.inputs, self.ports) {
+            self.error.get_or_insert(e);
+            return true;
+        }
+        self.inputs
+            .state
+            .is_some_and(|s| s.header.mission_time_s >= self.due_time - self.tolerance)
+    }
+    fn block_until_ns(&mut self, deadline_ns: u64) {
+        let left = deadline_ns.saturating_sub(monotonic_ns());
+        self.ports.inbox.wait(Duration::from_nanos(left));
+    }
 }
 
 fn run(cli: Cli) -> Result<()> {
@@ -105,9 +145,14 @@ fn run(cli: Cli) -> Result<()> {
                 duplicates: inputs.duplicates(),
                 publisher_restarts: inputs.restarts(),
                 degraded_cycles: degraded,
+                blocked_waits: timing.blocked_waits,
+                spin_ns_total: timing.spin_ns_total,
+                running_ns: timing.running_ns(),
                 wakeup_lateness: figures(&timing.lateness),
                 compute_time: figures(&timing.compute),
                 state_age: figures(&timing.state_age),
+                spin_time: figures(&timing.spin),
+                publish_offset: figures(&timing.publish_offset),
             };
             status_sequence += 1;
             ports.status.publish(status)
@@ -136,14 +181,14 @@ fn run(cli: Cli) -> Result<()> {
                 ports.telemetry.publish(out.telemetry)?;
                 ports.commands.publish(out.command)?;
                 ports.wake_plant.notify();
-                timing.record_cycle(
-                    started,
-                    started,
-                    computed - started,
-                    monotonic_ns(),
-                    u64::MAX,
-                    None,
-                );
+                timing.record(&CycleTimes {
+                    release_ns: started,
+                    woke_ns: started,
+                    compute_ns: computed - started,
+                    publish_ns: monotonic_ns(),
+                    period_ns: u64::MAX,
+                    ..CycleTimes::default()
+                });
                 answered = Some(k);
                 if timing.cycles.is_multiple_of(cli.status_every) {
                     publish_status(
@@ -163,7 +208,17 @@ fn run(cli: Cli) -> Result<()> {
             let clock = setup.clock;
             let period = setup.mission.controller_step();
             let period_ns = (period / clock.time_scale * 1e9) as u64;
-            let phase = setup.mission.controller.phase * period;
+            let schedule = setup.mission.controller.schedule;
+            // Time-triggered cycles are released on plant ticks; periodic ones `phase` after.
+            let phase = match schedule {
+                Schedule::TimeTriggered => 0.0,
+                Schedule::Periodic => setup.mission.controller.phase * period,
+            };
+            let mission = &setup.mission;
+            let mut lead =
+                AdaptiveLead::standard(mission.wall_budget_ns(mission.controller.max_wake_lead_us));
+            let spin_past_due = mission.wall_budget_ns(mission.controller.spin_past_due_us);
+            let tick_tolerance = 0.5 / setup.mission.plant.rate_hz;
             let stale_after = setup.mission.stale_after();
             let checkpoint_path = setup.state_dir.join("controller.checkpoint");
             if let Some(integrators) = load_checkpoint(&checkpoint_path, clock.epoch_ns) {
@@ -172,15 +227,51 @@ fn run(cli: Cli) -> Result<()> {
                 );
                 node_logic.warm_start_from(integrators);
             }
+            info!(
+                "schedule: {schedule:?}, lead up to {} us, spin up to {} us past the tick",
+                mission.controller.max_wake_lead_us, mission.controller.spin_past_due_us
+            );
             let mut k = ((clock.now() - phase) / period).ceil().max(0.0) as u64;
+            let mut warmed_up = cli.timing_warmup <= 0.0;
             while !shutdown.requested() {
                 let t = k as f64 * period + phase;
                 if t > setup.mission.duration {
                     break;
                 }
+                if !warmed_up && t >= cli.timing_warmup {
+                    timing = LoopTiming::default();
+                    warmed_up = true;
+                }
                 let release_ns = clock.monotonic_at(t);
-                sleep_until_ns(release_ns);
-                let wake_ns = monotonic_ns();
+                let (woke_ns, spin_ns, blocked) = match schedule {
+                    Schedule::TimeTriggered => {
+                        let mut hooks = StateWait {
+                            ports: &ports,
+                            inputs: &mut inputs,
+                            due_time: t,
+                            tolerance: tick_tolerance,
+                            error: None,
+                        };
+                        let lead_ns = lead.lead_ns();
+                        let wait = TimeTriggered {
+                            lead_ns,
+                            spin_window_ns: lead_ns + spin_past_due,
+                        };
+                        // Past half a period, compute with what there is (degraded if old).
+                        let out = wait.wait(release_ns, release_ns + period_ns / 2, &mut hooks);
+                        if let Some(e) = hooks.error {
+                            return Err(e);
+                        }
+                        lead.observe_wait(&out);
+                        (out.woke_ns, out.spin_ns, out.blocked)
+                    }
+                    Schedule::Periodic => {
+                        sleep_until_ns(release_ns);
+                        let woke = monotonic_ns();
+                        take(&mut inputs, &ports)?;
+                        (woke, 0, false)
+                    }
+                };
                 // Woken far too late (stopped, or starved): skip the missed cycles.
                 let now = clock.now();
                 if now - t > 5.0 * period {
@@ -188,7 +279,6 @@ fn run(cli: Cli) -> Result<()> {
                     k = ((now - phase) / period).ceil() as u64;
                     continue;
                 }
-                take(&mut inputs, &ports)?;
                 let state_age = inputs.state.map(|s| clock.now() - s.header.mission_time_s);
                 if state_age.is_none_or(|a| a > stale_after) {
                     timing.stale_inputs += 1;
@@ -220,14 +310,16 @@ fn run(cli: Cli) -> Result<()> {
                 };
                 let published = monotonic_ns();
                 let age_ns = state_age.map(|a| (a.max(0.0) / clock.time_scale * 1e9) as u64);
-                timing.record_cycle(
+                timing.record(&CycleTimes {
                     release_ns,
-                    wake_ns,
-                    computed - started,
-                    published,
+                    woke_ns,
+                    spin_ns,
+                    blocked,
+                    compute_ns: computed - started,
+                    publish_ns: published,
                     period_ns,
-                    age_ns,
-                );
+                    state_age_ns: age_ns,
+                });
                 if timing.cycles.is_multiple_of(cli.status_every) {
                     publish_status(
                         &timing,
@@ -260,6 +352,12 @@ fn run(cli: Cli) -> Result<()> {
         inputs.restarts(),
         timing.summary()
     );
+    if let Some(path) = &cli.timing_out {
+        let mut dump = timing.dump();
+        dump.input_gaps = inputs.gaps();
+        let text = serde_json::to_string(&dump)?;
+        std::fs::write(path, text).with_context(|| format!("writing {}", path.display()))?;
+    }
     Ok(())
 }
 

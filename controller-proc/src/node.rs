@@ -129,7 +129,9 @@ impl ControllerNode {
                 }
                 self.degraded_since = None;
                 self.last_tracking = Some(t);
-                let out = self.cycle(t, s, r);
+                // The reference runs on its own clock, at its own rate: carried to this
+                // cycle's instant (exact when they coincide, as in lockstep).
+                let out = self.cycle_on(t, s, r.header.sequence, &reference.extrapolated_to(t));
                 Guarded::Tracking(out)
             }
             _ => {
@@ -177,9 +179,22 @@ impl ControllerNode {
         state: &VesselState,
         reference: &ReferenceSample,
     ) -> CycleOutput {
-        let signals = self
-            .controller
-            .step(&Reference::from(reference), &Measurement::from(state));
+        self.cycle_on(
+            mission_time,
+            state,
+            reference.header.sequence,
+            &Reference::from(reference),
+        )
+    }
+
+    fn cycle_on(
+        &mut self,
+        mission_time: f64,
+        state: &VesselState,
+        reference_sequence: u64,
+        reference: &Reference,
+    ) -> CycleOutput {
+        let signals = self.controller.step(reference, &Measurement::from(state));
         let header = Header::new(self.sequence, mission_time);
         self.sequence += 1;
         let mode = self.mode() as u32;
@@ -201,9 +216,9 @@ impl ControllerNode {
         let telemetry = ControllerTelemetry {
             header,
             state_sequence: state.header.sequence,
-            reference_sequence: reference.header.sequence,
-            x_nom: reference.x,
-            y_nom: reference.y,
+            reference_sequence,
+            x_nom: reference.position[0],
+            y_nom: reference.position[1],
             chi_nom: reference.course,
             x: state.x,
             y: state.y,

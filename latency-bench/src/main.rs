@@ -1,11 +1,609 @@
-//! `latency-bench`: not written yet (the latency-bench issue). Until it is, say so
-//! instead of printing nothing and passing for a benchmark.
+//! `latency-bench`: one-way latency between two processes for the project's samples,
+//! over the shared-memory floor, iceoryx2 (busy-poll, WaitSet, the controller's wait),
+//! a Unix datagram socket and UDP; then sensor to actuator through the real process
+//! set, and the plain `clock_nanosleep` baseline the controller's wake-ups are held to.
+//! Every timestamp is CLOCK_MONOTONIC; warm-up samples are left out of the figures;
+//! lost and reordered samples are counted from sequence numbers.
+
+mod closed_loop;
+mod mechanisms;
+
+use std::io::{BufRead, BufReader, Write};
+use std::path::PathBuf;
+use std::process::{Command, Stdio};
+use std::time::Instant;
+
+use anyhow::{bail, Context, Result};
+use clap::{Parser, Subcommand};
+use latency_bench::payload::Payload;
+use latency_bench::report::{
+    fill_floor_ratios, table, BenchResult, LoopFigures, Machine, Percentiles, Row, Target,
+};
+use latency_bench::tracker::Received;
+use mechanisms::{Mechanism, PayloadKind, RunSpec, Sender};
+use services::clock::monotonic_ns;
+use services::histogram::HistogramDump;
+use services::rt::{CpuList, RtArgs};
+
+/// Latency of the vessel's IPC, side by side with the machine's floor, UDS and UDP.
+#[derive(Parser)]
+#[command(version, about, args_conflicts_with_subcommands = true)]
+struct Cli {
+    #[command(subcommand)]
+    role: Option<Role>,
+    #[command(flatten)]
+    bench: BenchArgs,
+}
+
+#[derive(Subcommand)]
+enum Role {
+    /// (internal) the receiving process of a one-way run.
+    #[command(hide = true)]
+    Receive {
+        #[command(flatten)]
+        spec: RunSpec,
+        #[command(flatten)]
+        rt: RtArgs,
+    },
+    /// (internal) the plain clock_nanosleep baseline loop.
+    #[command(hide = true)]
+    Cyclic {
+        #[arg(long)]
+        rate: f64,
+        #[arg(long)]
+        count: u64,
+        #[command(flatten)]
+        rt: RtArgs,
+    },
+}
+
+#[derive(clap::Args, Clone)]
+struct BenchArgs {
+    /// Samples measured per mechanism and payload (after the warm-up).
+    #[arg(long, default_value_t = 4000)]
+    samples: u64,
+    /// Samples sent first and left out of the figures.
+    #[arg(long, default_value_t = 400)]
+    warmup: u64,
+    /// Send rate of the one-way runs, Hz.
+    #[arg(long, default_value_t = 1000.0)]
+    rate: f64,
+    /// Payloads to carry (comma-separated).
+    #[arg(long, value_enum, value_delimiter = ',', default_values_t = [PayloadKind::VesselState, PayloadKind::ActuatorCommand])]
+    payload: Vec<PayloadKind>,
+    /// Mechanisms to measure (comma-separated; the floor is always measured).
+    #[arg(long, value_enum, value_delimiter = ',', default_values_t = Mechanism::ALL)]
+    mechanisms: Vec<Mechanism>,
+    /// Closed-loop rates through the real process set, Hz (comma-separated; 0 = none).
+    #[arg(long, value_delimiter = ',', default_values_t = [100.0, 1000.0])]
+    closed_loop: Vec<f64>,
+    /// Seconds measured per closed-loop run (after its warm-up).
+    #[arg(long, default_value_t = 5.0)]
+    closed_loop_seconds: f64,
+    /// Seconds of each closed-loop run left out of the figures.
+    #[arg(long, default_value_t = 1.0)]
+    closed_loop_warmup: f64,
+    /// Two CPUs, sender/plant first and receiver/controller second; default the first
+    /// two this process may use (no pinning with one).
+    #[arg(long, value_parser = services::rt::parse_cpu_list)]
+    cpus: Option<CpuList>,
+    /// Do not pin anything.
+    #[arg(long, conflicts_with = "cpus")]
+    no_pin: bool,
+    /// SCHED_FIFO priority for the senders, the blocking and time-triggered receivers,
+    /// the process set and the baseline (spinning-only receivers stay on SCHED_OTHER).
+    #[arg(long, value_name = "PRIO", value_parser = clap::value_parser!(u8).range(1..=99))]
+    fifo: Option<u8>,
+    /// The controller's wait: longest lead before the sample is due, us (the lead follows
+    /// the measured wake-up lateness up to this).
+    #[arg(long, default_value_t = 200.0)]
+    max_wake_lead_us: f64,
+    /// The controller's wait: longest spin past the due instant before blocking, us.
+    #[arg(long, default_value_t = 50.0)]
+    spin_past_due_us: f64,
+    /// Write the whole result (options, machine, every histogram) as JSON.
+    #[arg(long, value_name = "FILE")]
+    json: Option<PathBuf>,
+    /// Draw the latency distributions into this PNG.
+    #[arg(long, value_name = "FILE")]
+    png: Option<PathBuf>,
+    /// Folder of plant-proc, controller-proc and reference-proc (default: beside this
+    /// binary, built first when run through cargo).
+    #[arg(long, value_name = "DIR")]
+    bin_dir: Option<PathBuf>,
+}
 
 fn main() {
-    eprintln!(
-        "latency-bench: not implemented yet. The controller's own loop timing (wake-up \
-         lateness, compute time, state age, deadline misses) is measured today: run \
-         `vessel launch config/missions/circle-realtime.toml` and read its summary."
+    services::process::run_process("latency-bench", || {
+        let cli = Cli::parse();
+        match cli.role {
+            Some(Role::Receive { spec, rt }) => {
+                apply_child_rt(&rt);
+                mechanisms::receive_main(&spec)
+            }
+            Some(Role::Cyclic { rate, count, rt }) => {
+                apply_child_rt(&rt);
+                closed_loop::cyclic_main(rate, count)
+            }
+            None => bench(cli.bench),
+        }
+        .map_err(|e| format!("{e:#}"))
+    });
+}
+
+/// A child takes exactly the policy it is given: SCHED_OTHER unless told otherwise, even
+/// when the bench itself runs under SCHED_FIFO.
+fn apply_child_rt(rt: &RtArgs) {
+    if rt.fifo.is_none() {
+        let param = libc::sched_param { sched_priority: 0 };
+        // SAFETY: plain syscall on the calling thread.
+        unsafe { libc::sched_setscheduler(0, libc::SCHED_OTHER, &param) };
+    }
+    rt.apply();
+}
+
+fn machine(policy: &str, pinned: &[usize]) -> Machine {
+    let read = |p: &str| std::fs::read_to_string(p).unwrap_or_default();
+    let cpu_model = read("/proc/cpuinfo")
+        .lines()
+        .find(|l| l.starts_with("model name"))
+        .and_then(|l| l.split_once(':'))
+        .map(|(_, m)| m.trim().to_owned())
+        .unwrap_or_default();
+    // SAFETY: sysconf with a constant name.
+    let online = unsafe { libc::sysconf(libc::_SC_NPROCESSORS_ONLN) }.max(1) as usize;
+    Machine {
+        cpus_online: online,
+        kernel: format!(
+            "{} {}",
+            read("/proc/sys/kernel/osrelease").trim(),
+            read("/proc/sys/kernel/version").trim()
+        ),
+        preempt_rt: services::rt::kernel_is_preempt_rt(),
+        policy: policy.to_owned(),
+        pinned_cpus: pinned.to_vec(),
+        cpu_model,
+    }
+}
+
+/// Spawns this binary in a child role; returns the child and its stdout lines.
+fn spawn_self(
+    args: &[String],
+) -> Result<(
+    std::process::Child,
+    std::io::Lines<BufReader<std::process::ChildStdout>>,
+)> {
+    let mut child = Command::new(std::env::current_exe()?)
+        .args(args)
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::inherit())
+        .spawn()
+        .context("starting the receiving process")?;
+    let lines = BufReader::new(child.stdout.take().context("child stdout")?).lines();
+    Ok((child, lines))
+}
+
+fn next_line(
+    lines: &mut std::io::Lines<BufReader<std::process::ChildStdout>>,
+    prefix: &str,
+) -> Result<String> {
+    for line in lines.by_ref() {
+        let line = line?;
+        if let Some(rest) = line.strip_prefix(prefix) {
+            return Ok(rest.trim().to_owned());
+        }
+    }
+    bail!("the child process ended before it said `{prefix}`")
+}
+
+struct Plan {
+    pair: Option<(usize, usize)>,
+    fifo: Option<u8>,
+}
+
+impl Plan {
+    fn rt(&self, cpu: Option<usize>, fifo: bool) -> RtArgs {
+        RtArgs {
+            fifo: if fifo { self.fifo } else { None },
+            cpus: cpu.map(|c| CpuList(vec![c])),
+            mlockall: false,
+        }
+    }
+}
+
+fn one_way<P: Payload>(spec: &RunSpec, plan: &Plan) -> Result<Received> {
+    let mut sender = Sender::<P>::new(spec)?;
+    let receiver_rt = plan.rt(plan.pair.map(|p| p.1), !spec.mechanism.spins_unbounded());
+    let mut args = vec!["receive".to_owned()];
+    args.extend(spec.args());
+    args.extend(receiver_rt.to_args());
+    let (mut child, mut lines) = spawn_self(&args)?;
+    let port: u16 = next_line(&mut lines, "ready")?.parse().unwrap_or(0);
+    sender.connect(port)?;
+    // A moment for the connection to settle; then the schedule starts.
+    let start = monotonic_ns() + 20_000_000;
+    {
+        let stdin = child.stdin.as_mut().context("child stdin")?;
+        writeln!(stdin, "start {start}")?;
+        stdin.flush()?;
+    }
+    mechanisms::send_all(&sender, spec, start)?;
+    let result = next_line(&mut lines, "result")?;
+    let status = child.wait()?;
+    if !status.success() {
+        bail!("the receiver exited with {status}");
+    }
+    Ok(serde_json::from_str(&result)?)
+}
+
+fn baseline(rate: f64, count: u64, plan: &Plan) -> Result<HistogramDump> {
+    let mut args = vec![
+        "cyclic".to_owned(),
+        "--rate".into(),
+        rate.to_string(),
+        "--count".into(),
+        count.to_string(),
+    ];
+    args.extend(plan.rt(plan.pair.map(|p| p.1), true).to_args());
+    let (mut child, mut lines) = spawn_self(&args)?;
+    let result = next_line(&mut lines, "result")?;
+    child.wait()?;
+    Ok(serde_json::from_str(&result)?)
+}
+
+fn bench(args: BenchArgs) -> Result<()> {
+    let began = Instant::now();
+    if !(args.rate.is_finite() && args.rate > 0.0 && args.rate <= 100_000.0) {
+        bail!("--rate must be in (0, 100000] Hz, got {}", args.rate);
+    }
+    if args.samples == 0 {
+        bail!("--samples must be at least 1");
+    }
+    let allowed = services::rt::current_affinity();
+    let pair = if args.no_pin {
+        None
+    } else if let Some(c) = &args.cpus {
+        match c.0.as_slice() {
+            [a, b, ..] => Some((*a, *b)),
+            _ => bail!("--cpus needs two CPUs (sender, receiver), got {c}"),
+        }
+    } else {
+        match allowed.as_slice() {
+            [a, b, ..] => Some((*a, *b)),
+            _ => {
+                eprintln!("warning: fewer than two CPUs; nothing pinned");
+                None
+            }
+        }
+    };
+    let plan = Plan {
+        pair,
+        fifo: args.fifo,
+    };
+    // The bench process is the sender of every one-way run.
+    let own = plan.rt(pair.map(|p| p.0), true).apply();
+    for w in &own.warnings {
+        eprintln!("warning: {w}");
+    }
+    let policy = own.policy.clone();
+    let pinned: Vec<usize> = pair.map_or_else(Vec::new, |(a, b)| vec![a, b]);
+
+    let mut mechanisms = vec![Mechanism::Floor];
+    mechanisms.extend(
+        args.mechanisms
+            .iter()
+            .copied()
+            .filter(|m| *m != Mechanism::Floor),
     );
-    std::process::exit(2);
+    let closed_rates: Vec<f64> = args
+        .closed_loop
+        .iter()
+        .copied()
+        .filter(|r| *r > 0.0)
+        .collect();
+    let bin_dir = if closed_rates.is_empty() {
+        None
+    } else {
+        Some(closed_loop::process_binaries(args.bin_dir.as_deref())?)
+    };
+    let tmp = std::env::temp_dir().join(format!("latency-bench-{}", std::process::id()));
+    std::fs::create_dir_all(&tmp)?;
+    let shm_dir = if std::path::Path::new("/dev/shm").is_dir() {
+        PathBuf::from("/dev/shm")
+    } else {
+        tmp.clone()
+    };
+    let total_runs = mechanisms.len() * args.payload.len() + 2 * closed_rates.len();
+    let mut done = 0;
+    let count = args.samples + args.warmup;
+    let mut rows = Vec::new();
+    for &payload in &args.payload {
+        for &mechanism in &mechanisms {
+            done += 1;
+            eprintln!(
+                "[{done}/{total_runs}] {}, {}: {count} samples at {} Hz ({:.1} s)",
+                mechanism.label(),
+                payload.name(),
+                args.rate,
+                count as f64 / args.rate
+            );
+            let spec = RunSpec {
+                mechanism,
+                payload,
+                count,
+                warmup: args.warmup,
+                rate: args.rate,
+                namespace: format!("lb{}{}", std::process::id(), done),
+                shm: shm_dir.join(format!("vtlc-latency-bench-{}", std::process::id())),
+                uds: tmp.join("uds.sock"),
+                max_wake_lead_us: args.max_wake_lead_us,
+                spin_past_due_us: args.spin_past_due_us,
+            };
+            let received = match payload {
+                PayloadKind::VesselState => one_way::<services::VesselState>(&spec, &plan),
+                PayloadKind::ActuatorCommand => one_way::<services::ActuatorCommand>(&spec, &plan),
+            }
+            .with_context(|| format!("{} with {}", mechanism.label(), payload.name()))?;
+            let _ = std::fs::remove_file(&spec.shm);
+            let h = received.latency.to_histogram();
+            let mut row = Row::new(mechanism.label(), payload.name(), "one-way", args.rate, &h);
+            row.sent = received.sent;
+            row.lost = received.lost;
+            row.reordered = received.reordered;
+            row.duplicates = received.duplicates;
+            if mechanism == Mechanism::IoxController && received.wall_ns > 0 {
+                row.spin_share = Some(received.spin_ns as f64 / received.wall_ns as f64);
+            }
+            rows.push(row);
+        }
+    }
+    fill_floor_ratios(&mut rows, Mechanism::Floor.label());
+
+    let mut loops = Vec::new();
+    for &rate in &closed_rates {
+        let bin_dir = bin_dir.as_deref().context("process binaries")?;
+        done += 1;
+        eprintln!(
+            "[{done}/{total_runs}] clock_nanosleep baseline at {rate} Hz ({:.1} s)",
+            args.closed_loop_seconds
+        );
+        let cycles = (rate * args.closed_loop_seconds).round().max(1.0) as u64;
+        let base = baseline(rate, cycles, &plan)?.to_histogram();
+        done += 1;
+        eprintln!(
+            "[{done}/{total_runs}] closed loop through the process set at {rate} Hz ({:.1} s)",
+            args.closed_loop_warmup + args.closed_loop_seconds + 0.5
+        );
+        let result = closed_loop::run(
+            bin_dir,
+            &closed_loop::LoopSpec {
+                rate_hz: rate,
+                warmup_s: args.closed_loop_warmup,
+                seconds: args.closed_loop_seconds,
+                max_wake_lead_us: args.max_wake_lead_us,
+                spin_past_due_us: args.spin_past_due_us,
+                cpus: pair,
+                fifo: args.fifo,
+                namespace: format!("lb{}c{}", std::process::id(), rate as u64),
+                work_dir: tmp.join(format!("closed-loop-{rate}")),
+            },
+        )?;
+        let (c, p) = (&result.controller, &result.plant);
+        let s2a = p.sensor_to_actuator.to_histogram();
+        let mut row = Row::new(
+            &format!("closed loop {rate} Hz"),
+            "State -> Command",
+            "sensor to actuator",
+            rate,
+            &s2a,
+        );
+        row.sent = p.ticks;
+        row.lost = p.command_gaps + c.input_gaps;
+        row.late = p.unanswered;
+        let controller_spin = if c.running_ns > 0 {
+            c.spin_ns_total as f64 / c.running_ns as f64
+        } else {
+            0.0
+        };
+        row.spin_share = Some(controller_spin);
+        rows.push(row);
+        let lateness = c.lateness.to_histogram();
+        let mut row = Row::new(
+            &format!("controller {rate} Hz"),
+            "-",
+            "wake-up lateness",
+            rate,
+            &lateness,
+        );
+        row.sent = c.cycles;
+        rows.push(row);
+        let mut row = Row::new(
+            &format!("clock_nanosleep baseline {rate} Hz"),
+            "-",
+            "wake-up lateness",
+            rate,
+            &base,
+        );
+        row.sent = cycles;
+        rows.push(row);
+        let plant_running = (p.ticks as f64 / rate * 1e9).max(1.0);
+        loops.push(LoopFigures {
+            rate_hz: rate,
+            cycles: c.cycles,
+            deadline_misses: c.deadline_misses,
+            blocked_waits: c.blocked_waits,
+            wakeup_lateness: Percentiles::of(&lateness),
+            baseline_lateness: Some(Percentiles::of(&base)),
+            spin_time: Percentiles::of(&c.spin.to_histogram()),
+            compute_time: Percentiles::of(&c.compute.to_histogram()),
+            controller_spin_share: controller_spin,
+            plant_spin_share: p.spin_ns_total as f64 / plant_running,
+            unanswered_states: p.unanswered,
+        });
+    }
+    let _ = std::fs::remove_dir_all(&tmp);
+
+    let targets = judge(&rows, &loops);
+    println!("{}", table(&rows));
+    println!(
+        "one-way runs at {} Hz; policy {policy}; CPUs {:?}",
+        args.rate, pinned
+    );
+    for l in &loops {
+        let b = l.baseline_lateness.unwrap_or_default();
+        println!(
+            "controller at {} Hz: {} cycles, {} deadline misses, {} blocked waits, spin {:.2} % of a core (plant {:.2} %), wake-up lateness p50/p99/p99.9 {:.1}/{:.1}/{:.1} us vs baseline {:.1}/{:.1}/{:.1} us (ratios {:.2}/{:.2}/{:.2})",
+            l.rate_hz,
+            l.cycles,
+            l.deadline_misses,
+            l.blocked_waits,
+            100.0 * l.controller_spin_share,
+            100.0 * l.plant_spin_share,
+            l.wakeup_lateness.p50_ns as f64 / 1e3,
+            l.wakeup_lateness.p99_ns as f64 / 1e3,
+            l.wakeup_lateness.p999_ns as f64 / 1e3,
+            b.p50_ns as f64 / 1e3,
+            b.p99_ns as f64 / 1e3,
+            b.p999_ns as f64 / 1e3,
+            ratio(l.wakeup_lateness.p50_ns, b.p50_ns),
+            ratio(l.wakeup_lateness.p99_ns, b.p99_ns),
+            ratio(l.wakeup_lateness.p999_ns, b.p999_ns),
+        );
+    }
+    println!("\ntargets (ratios within this run):");
+    for t in &targets {
+        println!(
+            "  [{}] {}: {}",
+            if t.met { "met" } else { "NOT met" },
+            t.what,
+            t.measured
+        );
+    }
+    if let Some(path) = &args.png {
+        match latency_bench::plot::distributions(path, &rows) {
+            Ok(()) => eprintln!("wrote {}", path.display()),
+            Err(e) => eprintln!("warning: plot not written: {e}"),
+        }
+    }
+    let wall_s = began.elapsed().as_secs_f64();
+    if let Some(path) = &args.json {
+        let result = BenchResult {
+            machine: machine(&policy, &pinned),
+            options: serde_json::json!({
+                "samples": args.samples,
+                "warmup": args.warmup,
+                "rate_hz": args.rate,
+                "payloads": args.payload.iter().map(|p| p.name()).collect::<Vec<_>>(),
+                "closed_loop_hz": closed_rates,
+                "closed_loop_seconds": args.closed_loop_seconds,
+                "closed_loop_warmup_s": args.closed_loop_warmup,
+                "fifo": args.fifo,
+                "max_wake_lead_us": args.max_wake_lead_us,
+                "spin_past_due_us": args.spin_past_due_us,
+            }),
+            rows,
+            controller: loops,
+            targets,
+            wall_s,
+        };
+        std::fs::write(path, serde_json::to_string_pretty(&result)?)
+            .with_context(|| format!("writing {}", path.display()))?;
+        eprintln!("wrote {}", path.display());
+    }
+    eprintln!("finished in {wall_s:.1} s");
+    Ok(())
+}
+
+fn ratio(a: u64, b: u64) -> f64 {
+    if b == 0 {
+        f64::NAN
+    } else {
+        a as f64 / b as f64
+    }
+}
+
+/// The issue's targets, each judged from figures of this run.
+fn judge(rows: &[Row], loops: &[LoopFigures]) -> Vec<Target> {
+    let mut targets = Vec::new();
+    let find = |mechanism: &str, payload: &str| {
+        rows.iter()
+            .find(|r| r.mechanism == mechanism && r.payload == payload && r.latency.count > 0)
+    };
+    let payloads: Vec<String> = rows
+        .iter()
+        .filter(|r| r.measures == "one-way")
+        .map(|r| r.payload.clone())
+        .fold(Vec::new(), |mut v, p| {
+            if !v.contains(&p) {
+                v.push(p);
+            }
+            v
+        });
+    for p in &payloads {
+        if let Some(poll) = find(Mechanism::IoxPoll.label(), p) {
+            if let Some(x) = poll.ratio_to_floor_p50 {
+                targets.push(Target {
+                    what: format!("iceoryx2 busy-poll p50 within 4x of the floor ({p})"),
+                    measured: format!("{x:.2}x"),
+                    met: x <= 4.0,
+                });
+            }
+        }
+    }
+    for l in loops {
+        let s2a = rows
+            .iter()
+            .find(|r| r.mechanism == format!("closed loop {} Hz", l.rate_hz));
+        for p in &payloads {
+            if let (Some(s2a), Some(uds)) = (s2a, find(Mechanism::Uds.label(), p)) {
+                targets.push(Target {
+                    what: format!(
+                        "sensor to actuator p50 at {} Hz below the UDS one-way p50 ({p})",
+                        l.rate_hz
+                    ),
+                    measured: format!(
+                        "{:.1} us vs {:.1} us ({:.2}x)",
+                        s2a.latency.p50_ns as f64 / 1e3,
+                        uds.latency.p50_ns as f64 / 1e3,
+                        ratio(s2a.latency.p50_ns, uds.latency.p50_ns)
+                    ),
+                    met: s2a.latency.p50_ns < uds.latency.p50_ns,
+                });
+            }
+        }
+        if (l.rate_hz - 1000.0).abs() < 1e-9 {
+            if let Some(b) = l.baseline_lateness {
+                targets.push(Target {
+                    what: "controller wake-up lateness p99 at 1 kHz no worse than the clock_nanosleep baseline p99".into(),
+                    measured: format!(
+                        "{:.1} us vs {:.1} us ({:.2}x)",
+                        l.wakeup_lateness.p99_ns as f64 / 1e3,
+                        b.p99_ns as f64 / 1e3,
+                        ratio(l.wakeup_lateness.p99_ns, b.p99_ns)
+                    ),
+                    met: l.wakeup_lateness.p99_ns <= b.p99_ns,
+                });
+            }
+            targets.push(Target {
+                what: "controller spins at most 5 % of a core at 1 kHz".into(),
+                measured: format!("{:.2} %", 100.0 * l.controller_spin_share),
+                met: l.controller_spin_share <= 0.05,
+            });
+        }
+    }
+    let at_1k: Vec<&Row> = rows
+        .iter()
+        .filter(|r| (r.rate_hz - 1000.0).abs() < 1e-9 && r.measures != "wake-up lateness")
+        .collect();
+    if !at_1k.is_empty() {
+        let lost: u64 = at_1k.iter().map(|r| r.lost).sum();
+        let sent: u64 = at_1k.iter().map(|r| r.sent).sum();
+        targets.push(Target {
+            what: "zero samples lost in the latency runs at 1 kHz".into(),
+            measured: format!("{lost} lost of {sent}"),
+            met: lost == 0,
+        });
+    }
+    targets
 }

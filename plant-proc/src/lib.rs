@@ -4,6 +4,7 @@
 
 pub mod actuator;
 pub mod checkpoint;
+pub mod latency;
 pub mod mission;
 pub mod model;
 pub mod params;

@@ -141,7 +141,7 @@ impl Watchdog {
             duplicates: self.monitor.duplicates,
             publisher_restarts: self.monitor.restarts,
             flags,
-            _reserved: 0,
+            ..PlantStatus::default()
         }
     }
 }

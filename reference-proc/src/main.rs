@@ -77,6 +77,10 @@ fn run(cli: Cli) -> Result<()> {
         Mode::Realtime => {
             let clock = setup.clock;
             let period = 1.0 / setup.mission.reference.rate_hz;
+            // The trajectory is known ahead: each sample goes out half a plant period
+            // early, so it is there before the controller's cycle, and the reference
+            // never wakes on the plant's tick and delays its state.
+            let ahead = 0.5 / setup.mission.plant.rate_hz;
             // Rejoin the timeline: the first tick not yet passed.
             let mut k = (clock.now() / period).ceil().max(0.0) as u64;
             // Sequence numbers count published samples; a restart starts again from 0.
@@ -86,7 +90,7 @@ fn run(cli: Cli) -> Result<()> {
                 if t > setup.mission.duration {
                     break;
                 }
-                clock.sleep_until(t);
+                clock.sleep_until(t - ahead);
                 // Woken far too late (the process was stopped, or starved): skip the
                 // missed ticks instead of replaying them with stale time stamps.
                 let now = clock.now();

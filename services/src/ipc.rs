@@ -273,6 +273,22 @@ impl<T: ZeroCopySend + Debug + Copy + 'static> Outlet<T> {
         Ok(())
     }
 
+    /// Loans a sample first and only then asks `make` for the value, so what `make`
+    /// stamps (a send time, a fresh reading) is as late as it can be.
+    pub fn publish_with(&self, make: impl FnOnce() -> T) -> Result<(), IpcError> {
+        let fail = |reason: String| IpcError::Send {
+            service: self.service.clone(),
+            reason,
+        };
+        let sample = self
+            .publisher
+            .loan_uninit()
+            .map_err(|e| fail(format!("{e:?}")))?;
+        let sample = sample.write_payload(make());
+        sample.send().map_err(|e| fail(format!("{e:?}")))?;
+        Ok(())
+    }
+
     /// Connects subscribers that joined since the last send and hands them the history.
     pub fn refresh(&self) {
         let _ = self.publisher.update_connections();

@@ -6,16 +6,19 @@
 
 pub mod clock;
 pub mod error;
+pub mod histogram;
 pub mod ipc;
 pub mod mission;
 pub mod process;
+pub mod rt;
 pub mod samples;
+pub mod schedule;
 pub mod sequence;
 pub mod service_names;
 pub mod shutdown;
 
 pub use clock::MissionClock;
 pub use error::{NamespaceError, ValidationError};
-pub use mission::{MissionConfig, MissionError, Mode};
+pub use mission::{MissionConfig, MissionError, Mode, Schedule};
 pub use samples::*;
 pub use service_names::ServiceNames;

@@ -61,6 +61,19 @@ pub struct ReferenceSection {
     pub rate_hz: f64,
 }
 
+/// How the realtime controller times its cycles.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Schedule {
+    /// Released at each plant tick: sleep until just before the state is due, spin a
+    /// bounded window for it, block on its wake-up event if it is later, compute, publish.
+    #[default]
+    TimeTriggered,
+    /// Released `phase` of a period after each plant tick (plain absolute sleep); uses
+    /// the newest state, whatever its age.
+    Periodic,
+}
+
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ControllerSection {
@@ -74,7 +87,19 @@ pub struct ControllerSection {
     pub open_loop: bool,
     #[serde(default = "yes")]
     pub lateral_force: bool,
-    /// Realtime: release of each cycle after the plant's tick, as a fraction of the period.
+    /// Realtime: how each cycle gets its state (see [`Schedule`]).
+    #[serde(default)]
+    pub schedule: Schedule,
+    /// Time-triggered: the longest lead (wall us) by which a cycle wakes before the
+    /// plant's tick; the lead itself follows the measured wake-up lateness (its 75th
+    /// percentile over the last 64 cycles, plus 5 us).
+    #[serde(default = "default_max_lead")]
+    pub max_wake_lead_us: f64,
+    /// Time-triggered: how long (wall us) past the tick to spin for a late state before
+    /// blocking on the plant's wake-up event.
+    #[serde(default = "default_spin_past_due")]
+    pub spin_past_due_us: f64,
+    /// Periodic: release of each cycle after the plant's tick, as a fraction of the period.
     #[serde(default = "default_phase")]
     pub phase: f64,
     /// Inputs older than this (s of mission time) put the controller in degraded mode;
@@ -113,6 +138,15 @@ pub struct PlantSection {
     /// Failsafe: rate at which the shaft is brought to rest, rad/s per s.
     #[serde(default = "default_ramp")]
     pub failsafe_shaft_ramp: f64,
+    /// Realtime: after publishing a state, spin this long (wall us) for the answering
+    /// command before blocking on the controller's wake-up (sensor-to-actuator figure).
+    #[serde(default = "default_answer_spin")]
+    pub answer_spin_us: f64,
+    /// Realtime: the longest lead (wall us) by which the plant wakes before each tick to
+    /// spin to it, so states go out on the tick despite the wake-up lateness; the lead
+    /// follows the measured lateness as the controller's does; 0 = plain absolute sleep.
+    #[serde(default = "default_max_lead")]
+    pub max_tick_lead_us: f64,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -164,6 +198,15 @@ fn default_rate() -> f64 {
 }
 fn default_phase() -> f64 {
     0.25
+}
+fn default_max_lead() -> f64 {
+    200.0
+}
+fn default_spin_past_due() -> f64 {
+    50.0
+}
+fn default_answer_spin() -> f64 {
+    20.0
 }
 fn yes() -> bool {
     true
@@ -291,6 +334,13 @@ impl MissionConfig {
     }
 
     /// Controller period, s.
+    /// A wall-time spin or lead option, us, as ns, capped at a quarter of the
+    /// controller's wall period so that waiting never eats the cycle.
+    pub fn wall_budget_ns(&self, us: f64) -> u64 {
+        let quarter_ns = 0.25e9 / self.controller.rate_hz / self.time_scale;
+        (us * 1e3).min(quarter_ns).max(0.0) as u64
+    }
+
     pub fn controller_step(&self) -> f64 {
         1.0 / self.controller.rate_hz
     }
@@ -350,6 +400,38 @@ impl MissionConfig {
         }
         if !(0.0..1.0).contains(&self.controller.phase) {
             return Err(invalid("controller.phase", "must be in [0, 1)".into()));
+        }
+        for (field, v) in [
+            (
+                "controller.max_wake_lead_us",
+                self.controller.max_wake_lead_us,
+            ),
+            (
+                "controller.spin_past_due_us",
+                self.controller.spin_past_due_us,
+            ),
+            ("plant.answer_spin_us", self.plant.answer_spin_us),
+            ("plant.max_tick_lead_us", self.plant.max_tick_lead_us),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(invalid(field, format!("must be >= 0 us, got {v}")));
+            }
+        }
+        let ticks_per_cycle = self.plant.rate_hz / self.controller.rate_hz;
+        if self.mode == Mode::Realtime
+            && self.controller.schedule == Schedule::TimeTriggered
+            && (ticks_per_cycle.round() < 1.0
+                || (ticks_per_cycle - ticks_per_cycle.round()).abs() > 1e-9)
+        {
+            return Err(invalid(
+                "controller.schedule",
+                format!(
+                    "\"time-triggered\" releases the controller on plant ticks, so \
+                     plant.rate_hz must be a whole multiple of controller.rate_hz \
+                     (got {} and {}); use schedule = \"periodic\" otherwise",
+                    self.plant.rate_hz, self.controller.rate_hz
+                ),
+            ));
         }
         if !(self.reference.ramp_duration.is_finite() && self.reference.ramp_duration >= 0.0) {
             return Err(invalid("reference.ramp_duration", "must be >= 0 s".into()));
@@ -438,6 +520,41 @@ mod tests {
             MissionConfig::load(Path::new("/nonexistent/mission.toml")),
             Err(MissionError::Read { .. })
         ));
+    }
+
+    #[test]
+    fn schedule_options_are_checked() {
+        let p = Path::new("m.toml");
+        let mission = |controller: &str, plant: &str| {
+            MissionConfig::parse(
+                &format!(
+                    "name = \"x\"\nmode = \"realtime\"\nduration = 1.0\n[reference]\n\
+                     [controller]\nrate_hz = 1000.0\n{controller}\n[plant]\n{plant}\n"
+                ),
+                p,
+            )
+        };
+        let m = mission("", "rate_hz = 1000.0").unwrap();
+        assert_eq!(m.controller.schedule, Schedule::TimeTriggered);
+        assert_eq!(
+            (m.controller.max_wake_lead_us, m.controller.spin_past_due_us),
+            (200.0, 50.0)
+        );
+        let e = mission("", "rate_hz = 1500.0").unwrap_err().to_string();
+        assert!(e.contains("whole multiple"), "{e}");
+        assert!(mission("schedule = \"periodic\"", "rate_hz = 1500.0").is_ok());
+        assert!(mission("", "rate_hz = 2000.0").is_ok());
+        let e = mission("spin_past_due_us = -1.0", "rate_hz = 1000.0")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("spin_past_due_us") && e.contains(">= 0 us"),
+            "{e}"
+        );
+        let e = mission("schedule = \"spinning\"", "rate_hz = 1000.0")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("expected `time-triggered` or `periodic`"), "{e}");
     }
 }
 

@@ -36,6 +36,8 @@ pub struct CommonArgs {
     /// Folder for the process's checkpoints (default: <tmp>/vessel-tlc/<namespace>).
     #[arg(long, value_name = "DIR")]
     pub state_dir: Option<PathBuf>,
+    #[command(flatten)]
+    pub rt: crate::rt::RtArgs,
 }
 
 fn parse_mode(text: &str) -> Result<Mode, String> {
@@ -54,6 +56,8 @@ pub struct Setup {
     pub clock: MissionClock,
     /// Checkpoint folder, created with mode 0700.
     pub state_dir: PathBuf,
+    /// Scheduling the process runs with (after `--fifo`, `--cpus`, `--mlockall`).
+    pub rt: crate::rt::RtReport,
 }
 
 impl CommonArgs {
@@ -92,7 +96,19 @@ impl CommonArgs {
                 .join(names.namespace())
         });
         create_private_dir(&state_dir)?;
+        let rt = self.rt.apply();
+        tracing::info!(
+            "scheduling: {}, CPUs {:?}, memory {}",
+            rt.policy,
+            rt.cpus,
+            if rt.memory_locked {
+                "locked"
+            } else {
+                "not locked"
+            }
+        );
         Ok(Setup {
+            rt,
             state_dir,
             clock: MissionClock {
                 epoch_ns,

@@ -16,7 +16,7 @@ use serde::{Deserialize, Serialize};
 use crate::error::ValidationError;
 
 /// Version of every layout in this file. Part of each iceoryx2 type name.
-pub const SAMPLE_LAYOUT_VERSION: u32 = 2;
+pub const SAMPLE_LAYOUT_VERSION: u32 = 3;
 
 /// Largest position magnitude accepted in any sample, m. A vessel mission that leaves a
 /// 1000 km box around its origin is a corrupted sample, not a mission.
@@ -41,7 +41,7 @@ pub const RUDDER_ANGLE_LIMIT_RAD: f64 = 30.0 * std::f64::consts::PI / 180.0;
 /// Sequence number and time stamp carried by every sample.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, Deserialize)]
-#[type_name("vessel.Header.v2")]
+#[type_name("vessel.Header.v3")]
 pub struct Header {
     /// Increases by one per sample of a publisher; restarts at 0 when it restarts.
     pub sequence: u64,
@@ -79,7 +79,7 @@ pub mod reference_flags {
 /// The nominal trajectory at one instant: P_nom(t) and its analytic time derivatives.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, Deserialize)]
-#[type_name("vessel.ReferenceSample.v2")]
+#[type_name("vessel.ReferenceSample.v3")]
 pub struct ReferenceSample {
     pub header: Header,
     /// Nominal north position x_nom, m.
@@ -132,7 +132,7 @@ pub mod state_flags {
 /// The measured vessel state: pose eta = (x, y, psi) in NED and body velocities nu = (u, v, r).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, Deserialize)]
-#[type_name("vessel.VesselState.v2")]
+#[type_name("vessel.VesselState.v3")]
 pub struct VesselState {
     pub header: Header,
     /// North position, m.
@@ -203,7 +203,7 @@ impl ControllerMode {
 /// The controller's answer to one state: commanded shaft speed and rudder angle.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, Deserialize)]
-#[type_name("vessel.ActuatorCommand.v2")]
+#[type_name("vessel.ActuatorCommand.v3")]
 pub struct ActuatorCommand {
     pub header: Header,
     /// Sequence number of the [`VesselState`] this command answers.
@@ -240,7 +240,7 @@ impl ActuatorCommand {
 /// Percentiles of one loop-timing figure, ns.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ZeroCopySend, Serialize, Deserialize)]
-#[type_name("vessel.TimingFigures.v2")]
+#[type_name("vessel.TimingFigures.v3")]
 pub struct TimingFigures {
     pub p50_ns: u64,
     pub p99_ns: u64,
@@ -251,7 +251,7 @@ pub struct TimingFigures {
 /// What the controller reports about itself: mode, counters and loop timing.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, Deserialize)]
-#[type_name("vessel.ControllerStatus.v2")]
+#[type_name("vessel.ControllerStatus.v3")]
 pub struct ControllerStatus {
     pub header: Header,
     /// [`ControllerMode`] as u32.
@@ -273,12 +273,24 @@ pub struct ControllerStatus {
     pub publisher_restarts: u64,
     /// Cycles run in [`ControllerMode::Degraded`].
     pub degraded_cycles: u64,
-    /// Wake-up lateness against the absolute schedule.
+    /// Cycles whose state came after the spin window, so the loop blocked for it.
+    pub blocked_waits: u64,
+    /// Time spent spinning for the state, summed, ns.
+    pub spin_ns_total: u64,
+    /// Wall time since the first cycle, ns (spin_ns_total / running_ns = share of a
+    /// core burnt spinning).
+    pub running_ns: u64,
+    /// Wake-up lateness against the absolute schedule: how long after the cycle's
+    /// release (the instant its state is due) the loop was awake.
     pub wakeup_lateness: TimingFigures,
     /// Compute time of one control step.
     pub compute_time: TimingFigures,
     /// Age of the state used, at the time of use.
     pub state_age: TimingFigures,
+    /// Spin time per cycle.
+    pub spin_time: TimingFigures,
+    /// Command published after the release (the deadline is one period).
+    pub publish_offset: TimingFigures,
 }
 
 impl ControllerStatus {
@@ -296,7 +308,7 @@ impl ControllerStatus {
 /// What the plant reports about itself: the watchdog's view of the command stream.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, Deserialize)]
-#[type_name("vessel.PlantStatus.v2")]
+#[type_name("vessel.PlantStatus.v3")]
 pub struct PlantStatus {
     pub header: Header,
     /// Commands applied to the actuators.
@@ -313,6 +325,11 @@ pub struct PlantStatus {
     pub sequence_gaps: u64,
     pub duplicates: u64,
     pub publisher_restarts: u64,
+    /// States that got no answering command before the next tick (realtime).
+    pub unanswered_states: u64,
+    /// Sensor to actuator: from publishing a state to holding the command that answers
+    /// it (realtime).
+    pub sensor_to_actuator: TimingFigures,
     /// Bit set of [`state_flags`] at the time of the status.
     pub flags: u32,
     pub _reserved: u32,
@@ -332,7 +349,7 @@ pub mod telemetry_flags {
 /// run by, exactly as `vessel sim` judges its own.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, Deserialize)]
-#[type_name("vessel.ControllerTelemetry.v2")]
+#[type_name("vessel.ControllerTelemetry.v3")]
 pub struct ControllerTelemetry {
     pub header: Header,
     pub state_sequence: u64,
@@ -476,19 +493,22 @@ mod tests {
                 size_of::<ControllerStatus>(),
                 align_of::<ControllerStatus>()
             ),
-            (184, 8)
+            (272, 8)
         );
         assert_eq!(offset_of!(ControllerStatus, cycles), 24);
         assert_eq!(offset_of!(ControllerStatus, degraded_cycles), 80);
-        assert_eq!(offset_of!(ControllerStatus, wakeup_lateness), 88);
-        assert_eq!(offset_of!(ControllerStatus, state_age), 152);
+        assert_eq!(offset_of!(ControllerStatus, running_ns), 104);
+        assert_eq!(offset_of!(ControllerStatus, wakeup_lateness), 112);
+        assert_eq!(offset_of!(ControllerStatus, state_age), 176);
+        assert_eq!(offset_of!(ControllerStatus, publish_offset), 240);
 
         assert_eq!(
             (size_of::<PlantStatus>(), align_of::<PlantStatus>()),
-            (88, 8)
+            (128, 8)
         );
         assert_eq!(offset_of!(PlantStatus, rejected_future), 40);
-        assert_eq!(offset_of!(PlantStatus, flags), 80);
+        assert_eq!(offset_of!(PlantStatus, sensor_to_actuator), 88);
+        assert_eq!(offset_of!(PlantStatus, flags), 120);
 
         assert_eq!(
             (

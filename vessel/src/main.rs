@@ -513,11 +513,20 @@ fn judge_recording(recording: &Path, dir: &Path, plots: bool) -> Result<Metrics>
             "controller: {} cycles, {} deadline misses, {} stale inputs, {} rejected samples, {} sequence gaps",
             status.cycles, status.deadline_misses, status.stale_inputs, status.rejected_samples, status.sequence_gaps
         );
+        if status.running_ns > 0 {
+            println!(
+                "  time-triggered wait: {} blocked waits, {:.2} % of a core spinning",
+                status.blocked_waits,
+                100.0 * status.spin_ns_total as f64 / status.running_ns as f64
+            );
+        }
         println!("  loop timing (us)         p50      p99    p99.9      max");
         for (name, f) in [
             ("wake-up lateness", status.wakeup_lateness),
+            ("spin time", status.spin_time),
             ("compute time", status.compute_time),
             ("state age at use", status.state_age),
+            ("publish after release", status.publish_offset),
         ] {
             let us = |ns: u64| ns as f64 / 1e3;
             println!(

@@ -1,0 +1,216 @@
+//! Sensor to actuator through the real process set: `plant-proc`, `controller-proc` and
+//! `reference-proc` on a realtime mission at the bench's rate; the plant measures from
+//! publishing each state to holding the command that answers it, the controller its own
+//! loop. Also the baseline: a plain periodic `clock_nanosleep` loop doing nothing.
+
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+use anyhow::{bail, Context, Result};
+use controller_proc::timing::TimingDump;
+use plant_proc::latency::PlantTimingDump;
+use services::clock::{monotonic_ns, sleep_until_ns};
+use services::histogram::{new_ns, record, HistogramDump};
+use services::rt::RtArgs;
+
+pub const PROCESSES: [&str; 3] = ["reference-proc", "controller-proc", "plant-proc"];
+
+/// Where the process binaries are: beside this one, built on demand when run by cargo.
+pub fn process_binaries(bin_dir: Option<&Path>) -> Result<PathBuf> {
+    let dir = match bin_dir {
+        Some(d) => d.to_path_buf(),
+        None => std::env::current_exe()?
+            .parent()
+            .context("the bench's own folder")?
+            .to_path_buf(),
+    };
+    // Run by `cargo run`: make sure the three binaries exist and match this build.
+    if bin_dir.is_none() {
+        if let (Ok(cargo), Ok(manifest)) =
+            (std::env::var("CARGO"), std::env::var("CARGO_MANIFEST_DIR"))
+        {
+            let release = dir.file_name().is_some_and(|n| n == "release");
+            eprintln!("building {} for the closed-loop runs", PROCESSES.join(", "));
+            let mut build = Command::new(cargo);
+            build
+                .arg("build")
+                .arg("--manifest-path")
+                .arg(Path::new(&manifest).join("../Cargo.toml"));
+            if release {
+                build.arg("--release");
+            }
+            for p in PROCESSES {
+                build.args(["-p", p]);
+            }
+            let status = build.status().context("running cargo build")?;
+            if !status.success() {
+                bail!("cargo build of the process binaries failed");
+            }
+        }
+    }
+    for p in PROCESSES {
+        if !dir.join(p).is_file() {
+            bail!(
+                "{} not found in {}: build the workspace (`cargo build --release --workspace`) \
+                 or pass --bin-dir",
+                p,
+                dir.display()
+            );
+        }
+    }
+    Ok(dir)
+}
+
+/// One closed-loop run's settings.
+pub struct LoopSpec {
+    pub rate_hz: f64,
+    pub warmup_s: f64,
+    pub seconds: f64,
+    pub max_wake_lead_us: f64,
+    pub spin_past_due_us: f64,
+    /// Plant on the first, controller on the second, reference on the first.
+    pub cpus: Option<(usize, usize)>,
+    pub fifo: Option<u8>,
+    pub namespace: String,
+    pub work_dir: PathBuf,
+}
+
+pub struct LoopResult {
+    pub controller: TimingDump,
+    pub plant: PlantTimingDump,
+}
+
+fn mission_text(spec: &LoopSpec) -> String {
+    format!(
+        "name = \"latency-bench-{rate}hz\"\nnamespace = \"{ns}\"\nmode = \"realtime\"\n\
+         duration = {duration}\ntime_scale = 1.0\n\n[reference]\nscenario = \"circle\"\n\
+         rate_hz = 100.0\n\n[controller]\nrate_hz = {rate}\nschedule = \"time-triggered\"\n\
+         max_wake_lead_us = {lead}\nspin_past_due_us = {spin}\n\n[plant]\nrate_hz = {rate}\n",
+        rate = spec.rate_hz,
+        ns = spec.namespace,
+        duration = spec.warmup_s + spec.seconds,
+        lead = spec.max_wake_lead_us,
+        spin = spec.spin_past_due_us,
+    )
+}
+
+struct Running {
+    name: &'static str,
+    child: Child,
+    log: PathBuf,
+}
+
+fn log_tail(path: &Path) -> String {
+    let text = std::fs::read_to_string(path).unwrap_or_default();
+    let lines: Vec<&str> = text.lines().collect();
+    lines[lines.len().saturating_sub(8)..].join("\n")
+}
+
+pub fn run(bin_dir: &Path, spec: &LoopSpec) -> Result<LoopResult> {
+    std::fs::create_dir_all(&spec.work_dir)?;
+    let mission = spec.work_dir.join("mission.toml");
+    std::fs::write(&mission, mission_text(spec))?;
+    let epoch = monotonic_ns() + 500_000_000;
+    let controller_out = spec.work_dir.join("controller-timing.json");
+    let plant_out = spec.work_dir.join("plant-timing.json");
+    let _ = std::fs::remove_file(&controller_out);
+    let _ = std::fs::remove_file(&plant_out);
+    let rt_for = |cpu: Option<usize>| RtArgs {
+        fifo: spec.fifo,
+        cpus: cpu.map(|c| services::rt::CpuList(vec![c])),
+        mlockall: false,
+    };
+    let mut running = Vec::new();
+    for name in PROCESSES {
+        let cpu = spec.cpus.map(|(plant, controller)| match name {
+            "controller-proc" => controller,
+            _ => plant,
+        });
+        let log = spec.work_dir.join(format!("{name}.log"));
+        let mut cmd = Command::new(bin_dir.join(name));
+        cmd.arg("--mission")
+            .arg(&mission)
+            .arg("--epoch-ns")
+            .arg(epoch.to_string())
+            .arg("--state-dir")
+            .arg(spec.work_dir.join("state"))
+            .args(rt_for(cpu).to_args())
+            .stdin(Stdio::null())
+            .stdout(Stdio::null())
+            .stderr(std::fs::File::create(&log)?);
+        let warmup = spec.warmup_s.to_string();
+        match name {
+            "controller-proc" => {
+                cmd.arg("--timing-out").arg(&controller_out);
+                cmd.args(["--timing-warmup", &warmup]);
+            }
+            "plant-proc" => {
+                cmd.arg("--timing-out").arg(&plant_out);
+                cmd.args(["--timing-warmup", &warmup]);
+            }
+            _ => {}
+        }
+        let child = cmd
+            .spawn()
+            .with_context(|| format!("starting {}", bin_dir.join(name).display()))?;
+        running.push(Running { name, child, log });
+    }
+    let deadline = Instant::now() + Duration::from_secs_f64(spec.warmup_s + spec.seconds + 15.0);
+    let mut failures = Vec::new();
+    for r in &mut running {
+        loop {
+            match r.child.try_wait()? {
+                Some(status) => {
+                    if !status.success() {
+                        failures.push(format!(
+                            "{} exited with {status}:\n{}",
+                            r.name,
+                            log_tail(&r.log)
+                        ));
+                    }
+                    break;
+                }
+                None if Instant::now() > deadline => {
+                    let _ = r.child.kill();
+                    let _ = r.child.wait();
+                    failures.push(format!("{} did not finish in time; killed", r.name));
+                    break;
+                }
+                None => std::thread::sleep(Duration::from_millis(50)),
+            }
+        }
+    }
+    if !failures.is_empty() {
+        bail!(
+            "closed loop at {} Hz failed:\n{}",
+            spec.rate_hz,
+            failures.join("\n")
+        );
+    }
+    let read = |path: &Path| -> Result<String> {
+        std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))
+    };
+    Ok(LoopResult {
+        controller: serde_json::from_str(&read(&controller_out)?)?,
+        plant: serde_json::from_str(&read(&plant_out)?)?,
+    })
+}
+
+/// The baseline (child role): `count` cycles of a plain absolute-time sleep at `rate`,
+/// recording how late each wake-up is; what `cyclictest` measures.
+pub fn cyclic_main(rate_hz: f64, count: u64) -> Result<()> {
+    let period = (1e9 / rate_hz) as u64;
+    let mut lateness = new_ns();
+    let mut next = monotonic_ns() + period;
+    for _ in 0..count {
+        sleep_until_ns(next);
+        record(&mut lateness, monotonic_ns().saturating_sub(next));
+        next += period;
+    }
+    println!(
+        "result {}",
+        serde_json::to_string(&HistogramDump::of(&lateness))?
+    );
+    Ok(())
+}

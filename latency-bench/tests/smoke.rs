@@ -1,0 +1,119 @@
+//! A short run of the whole bench: every mechanism must deliver its samples and every
+//! closed loop must answer. Timings are printed, never asserted (shared machines).
+
+use std::path::PathBuf;
+use std::process::Command;
+
+fn bench() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_latency-bench"))
+}
+
+fn bin_dir() -> PathBuf {
+    let dir = PathBuf::from(env!("CARGO_BIN_EXE_latency-bench"))
+        .parent()
+        .unwrap()
+        .to_path_buf();
+    for name in ["plant-proc", "controller-proc", "reference-proc"] {
+        assert!(
+            dir.join(name).exists(),
+            "{} missing: run the workspace's tests (cargo test --workspace), which build it",
+            dir.join(name).display()
+        );
+    }
+    dir
+}
+
+#[test]
+fn every_mechanism_delivers_and_every_closed_loop_answers() {
+    let json =
+        std::env::temp_dir().join(format!("latency-bench-smoke-{}.json", std::process::id()));
+    let png = json.with_extension("png");
+    let out = bench()
+        .args([
+            "--samples",
+            "1500",
+            "--warmup",
+            "100",
+            "--rate",
+            "2000",
+            "--closed-loop",
+            "100,1000",
+            "--closed-loop-seconds",
+            "1",
+            "--closed-loop-warmup",
+            "0.5",
+            "--bin-dir",
+        ])
+        .arg(bin_dir())
+        .arg("--json")
+        .arg(&json)
+        .arg("--png")
+        .arg(&png)
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    println!("{stdout}");
+    assert!(
+        out.status.success(),
+        "latency-bench failed:\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let result: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let rows = result["rows"].as_array().unwrap();
+    let mechanisms = [
+        "floor: shared-memory ring",
+        "iceoryx2 busy-poll",
+        "iceoryx2 WaitSet wake-up",
+        "iceoryx2 controller's wait",
+        "Unix datagram socket",
+        "UDP loopback",
+    ];
+    for payload in ["VesselState", "ActuatorCommand"] {
+        for m in mechanisms {
+            let row = rows
+                .iter()
+                .find(|r| r["mechanism"] == m && r["payload"] == payload)
+                .unwrap_or_else(|| panic!("no row for {m} with {payload}"));
+            let (sent, lost) = (row["sent"].as_u64().unwrap(), row["lost"].as_u64().unwrap());
+            let measured = row["latency"]["count"].as_u64().unwrap();
+            assert_eq!(sent, 1600, "{m} {payload}");
+            assert!(measured > 0, "{m} with {payload} delivered nothing");
+            assert!(measured + lost <= sent - 100, "{m} {payload}: {row}");
+        }
+    }
+    for rate in ["100", "1000"] {
+        for kind in ["closed loop", "controller", "clock_nanosleep baseline"] {
+            let name = format!("{kind} {rate} Hz");
+            let row = rows
+                .iter()
+                .find(|r| r["mechanism"] == name.as_str())
+                .unwrap_or_else(|| panic!("no row for {name}"));
+            assert!(
+                row["latency"]["count"].as_u64().unwrap() > 0,
+                "{name}: {row}"
+            );
+        }
+    }
+    assert!(!result["targets"].as_array().unwrap().is_empty());
+    assert!(std::fs::metadata(&png).unwrap().len() > 10_000);
+    let _ = std::fs::remove_file(&json);
+    let _ = std::fs::remove_file(&png);
+}
+
+#[test]
+fn bad_options_are_refused_with_a_reason() {
+    let out = bench().args(["--rate", "0"]).output().unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("--rate must be in (0, 100000] Hz"), "{err}");
+    let out = bench().args(["--cpus", "3"]).output().unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--cpus needs two CPUs"));
+    let out = bench().args(["--fifo", "0"]).output().unwrap();
+    assert_eq!(
+        out.status.code(),
+        Some(2),
+        "clap refuses a priority out of 1-99"
+    );
+}

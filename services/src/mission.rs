@@ -206,7 +206,7 @@ fn default_spin_past_due() -> f64 {
     50.0
 }
 fn default_answer_spin() -> f64 {
-    20.0
+    50.0
 }
 fn yes() -> bool {
     true

@@ -108,7 +108,10 @@ impl WaitHooks for StateWait<'_> {
 
 fn run(cli: Cli) -> Result<()> {
     let shutdown = Shutdown::install().context("installing signal handlers")?;
-    let setup = cli.common.resolve().map_err(anyhow::Error::msg)?;
+    let setup = cli
+        .common
+        .resolve("controller")
+        .map_err(anyhow::Error::msg)?;
     let config = config_from_mission(&setup.mission).context("controller configuration")?;
     let mut node_logic = ControllerNode::new(MnlTlc::new(config)?);
     let names = &setup.names;
@@ -243,7 +246,7 @@ fn run(cli: Cli) -> Result<()> {
                     warmed_up = true;
                 }
                 let release_ns = clock.monotonic_at(t);
-                let (woke_ns, spin_ns, blocked) = match schedule {
+                let (woke_ns, slept_until_ns, spin_ns, blocked) = match schedule {
                     Schedule::TimeTriggered => {
                         let mut hooks = StateWait {
                             ports: &ports,
@@ -263,13 +266,14 @@ fn run(cli: Cli) -> Result<()> {
                             return Err(e);
                         }
                         lead.observe_wait(&out);
-                        (out.woke_ns, out.spin_ns, out.blocked)
+                        let slept = out.slept.then_some(out.wake_scheduled_ns);
+                        (out.woke_ns, slept, out.spin_ns, out.blocked)
                     }
                     Schedule::Periodic => {
                         sleep_until_ns(release_ns);
                         let woke = monotonic_ns();
                         take(&mut inputs, &ports)?;
-                        (woke, 0, false)
+                        (woke, Some(release_ns), 0, false)
                     }
                 };
                 // Woken far too late (stopped, or starved): skip the missed cycles.
@@ -313,6 +317,7 @@ fn run(cli: Cli) -> Result<()> {
                 timing.record(&CycleTimes {
                     release_ns,
                     woke_ns,
+                    slept_until_ns,
                     spin_ns,
                     blocked,
                     compute_ns: computed - started,

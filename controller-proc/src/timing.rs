@@ -19,6 +19,9 @@ pub struct LoopTiming {
     pub publish_offset: Histogram<u64>,
     /// Time spent spinning for the state, per cycle.
     pub spin: Histogram<u64>,
+    /// The sleep's own lateness, against the early wake-up it asked for (what a plain
+    /// `clock_nanosleep` loop sees; the lead is there to absorb it).
+    pub sleep_lateness: Histogram<u64>,
     pub cycles: u64,
     pub deadline_misses: u64,
     pub stale_inputs: u64,
@@ -37,6 +40,7 @@ impl Default for LoopTiming {
             state_age: new_ns(),
             publish_offset: new_ns(),
             spin: new_ns(),
+            sleep_lateness: new_ns(),
             cycles: 0,
             deadline_misses: 0,
             stale_inputs: 0,
@@ -55,6 +59,8 @@ pub struct CycleTimes {
     pub release_ns: u64,
     /// When the loop's sleep returned.
     pub woke_ns: u64,
+    /// The wake-up the sleep asked for, if it slept (release - lead).
+    pub slept_until_ns: Option<u64>,
     pub spin_ns: u64,
     /// The state came after the spin window.
     pub blocked: bool,
@@ -70,6 +76,9 @@ impl LoopTiming {
         self.first_release_ns.get_or_insert(c.release_ns);
         self.last_publish_ns = self.last_publish_ns.max(c.publish_ns);
         record(&mut self.lateness, c.woke_ns.saturating_sub(c.release_ns));
+        if let Some(asked) = c.slept_until_ns {
+            record(&mut self.sleep_lateness, c.woke_ns.saturating_sub(asked));
+        }
         record(&mut self.compute, c.compute_ns);
         record(&mut self.spin, c.spin_ns);
         self.spin_ns_total += c.spin_ns;
@@ -115,6 +124,7 @@ impl LoopTiming {
         );
         for (name, h) in [
             ("wake-up lateness", &self.lateness),
+            ("sleep lateness", &self.sleep_lateness),
             ("spin time", &self.spin),
             ("compute time", &self.compute),
             ("state age at use", &self.state_age),
@@ -143,6 +153,7 @@ impl LoopTiming {
             running_ns: self.running_ns(),
             lateness: HistogramDump::of(&self.lateness),
             spin: HistogramDump::of(&self.spin),
+            sleep_lateness: HistogramDump::of(&self.sleep_lateness),
             compute: HistogramDump::of(&self.compute),
             state_age: HistogramDump::of(&self.state_age),
             publish_offset: HistogramDump::of(&self.publish_offset),
@@ -162,6 +173,7 @@ pub struct TimingDump {
     pub running_ns: u64,
     pub lateness: HistogramDump,
     pub spin: HistogramDump,
+    pub sleep_lateness: HistogramDump,
     pub compute: HistogramDump,
     pub state_age: HistogramDump,
     pub publish_offset: HistogramDump,

@@ -40,6 +40,9 @@ pub fn process_binaries(bin_dir: Option<&Path>) -> Result<PathBuf> {
             if release {
                 build.arg("--release");
             }
+            // With latency-bench itself in the set, features unify exactly as for the
+            // build that is running, so nothing shared is rebuilt.
+            build.args(["-p", "latency-bench"]);
             for p in PROCESSES {
                 build.args(["-p", p]);
             }

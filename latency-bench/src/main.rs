@@ -253,7 +253,6 @@ fn baseline(rate: f64, count: u64, plan: &Plan) -> Result<HistogramDump> {
 }
 
 fn bench(args: BenchArgs) -> Result<()> {
-    let began = Instant::now();
     if !(args.rate.is_finite() && args.rate > 0.0 && args.rate <= 100_000.0) {
         bail!("--rate must be in (0, 100000] Hz, got {}", args.rate);
     }
@@ -307,6 +306,8 @@ fn bench(args: BenchArgs) -> Result<()> {
     } else {
         Some(closed_loop::process_binaries(args.bin_dir.as_deref())?)
     };
+    // Timed from here: building the process binaries is not part of the run.
+    let began = Instant::now();
     let tmp = std::env::temp_dir().join(format!("latency-bench-{}", std::process::id()));
     std::fs::create_dir_all(&tmp)?;
     let shm_dir = if std::path::Path::new("/dev/shm").is_dir() {
@@ -415,6 +416,15 @@ fn bench(args: BenchArgs) -> Result<()> {
             "wake-up lateness",
             rate,
             &lateness,
+        );
+        row.sent = c.cycles;
+        rows.push(row);
+        let mut row = Row::new(
+            &format!("controller {rate} Hz, its sleep alone"),
+            "-",
+            "sleep lateness",
+            rate,
+            &c.sleep_lateness.to_histogram(),
         );
         row.sent = c.cycles;
         rows.push(row);
@@ -594,7 +604,10 @@ fn judge(rows: &[Row], loops: &[LoopFigures]) -> Vec<Target> {
     }
     let at_1k: Vec<&Row> = rows
         .iter()
-        .filter(|r| (r.rate_hz - 1000.0).abs() < 1e-9 && r.measures != "wake-up lateness")
+        .filter(|r| {
+            (r.rate_hz - 1000.0).abs() < 1e-9
+                && matches!(r.measures.as_str(), "one-way" | "sensor to actuator")
+        })
         .collect();
     if !at_1k.is_empty() {
         let lost: u64 = at_1k.iter().map(|r| r.lost).sum();

@@ -19,6 +19,13 @@ fn color_of(mechanism: &str) -> RGBColor {
         ("Unix", RGBColor(214, 39, 40)),
         ("UDP", RGBColor(148, 103, 189)),
     ];
+    if mechanism.contains("sleep alone") {
+        return if mechanism.contains(" 100 Hz") {
+            RGBColor(140, 190, 230)
+        } else {
+            RGBColor(150, 215, 140)
+        };
+    }
     if mechanism.starts_with("closed loop 100 ") || mechanism.starts_with("controller 100 ") {
         return RGBColor(31, 119, 180);
     }
@@ -162,7 +169,7 @@ pub fn distributions(path: &Path, rows: &[Row]) -> Result<(), String> {
     let wake = rows
         .iter()
         .filter(with_samples)
-        .filter(|r| r.measures == "wake-up lateness")
+        .filter(|r| matches!(r.measures.as_str(), "wake-up lateness" | "sleep lateness"))
         .map(|r| curve(r, r.mechanism.clone()))
         .collect();
     panel(

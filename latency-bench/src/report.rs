@@ -43,7 +43,8 @@ pub struct Row {
     pub mechanism: String,
     /// "VesselState", "ActuatorCommand", or "VesselState -> ActuatorCommand".
     pub payload: String,
-    /// What is timed: "one-way", "sensor to actuator", "wake-up lateness".
+    /// What is timed: "one-way", "sensor to actuator", "wake-up lateness" (against the
+    /// instant the loop must be awake), "sleep lateness" (against the wake-up asked for).
     pub measures: String,
     pub rate_hz: f64,
     pub sent: u64,

@@ -107,7 +107,7 @@ fn main() {
 
 fn run(cli: Cli) -> Result<()> {
     let shutdown = Shutdown::install().context("installing signal handlers")?;
-    let setup = cli.common.resolve().map_err(anyhow::Error::msg)?;
+    let setup = cli.common.resolve("plant").map_err(anyhow::Error::msg)?;
     let mission = &setup.mission;
     let params = params_from_mission(mission).context("plant configuration")?;
     let trajectory = Trajectory::new(&trajectory_from_mission(mission)?)?;

@@ -31,7 +31,10 @@ fn main() {
 
 fn run(cli: Cli) -> Result<()> {
     let shutdown = Shutdown::install().context("installing signal handlers")?;
-    let setup = cli.common.resolve().map_err(anyhow::Error::msg)?;
+    let setup = cli
+        .common
+        .resolve("reference")
+        .map_err(anyhow::Error::msg)?;
     let trajectory = Trajectory::new(&trajectory_from_mission(&setup.mission)?)
         .context("building the trajectory")?;
     let names = &setup.names;

@@ -166,6 +166,52 @@ pub struct SupervisorSection {
     pub hang_timeout: f64,
 }
 
+/// Scheduling requests of one process.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ProcessScheduling {
+    /// SCHED_FIFO priority, 1-99.
+    pub fifo_priority: Option<u8>,
+    /// CPUs to pin the process to.
+    pub cpus: Option<Vec<usize>>,
+    #[serde(default)]
+    pub mlockall: bool,
+}
+
+impl ProcessScheduling {
+    pub fn to_rt_args(&self) -> crate::rt::RtArgs {
+        crate::rt::RtArgs {
+            fifo: self.fifo_priority,
+            cpus: self.cpus.clone().map(crate::rt::CpuList),
+            mlockall: self.mlockall,
+        }
+    }
+}
+
+/// `[scheduling]`: one table per process.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SchedulingSection {
+    #[serde(default)]
+    pub reference: ProcessScheduling,
+    #[serde(default)]
+    pub controller: ProcessScheduling,
+    #[serde(default)]
+    pub plant: ProcessScheduling,
+}
+
+impl SchedulingSection {
+    /// The table of `process` ("reference", "controller" or "plant").
+    pub fn of(&self, process: &str) -> Option<&ProcessScheduling> {
+        match process {
+            "reference" => Some(&self.reference),
+            "controller" => Some(&self.controller),
+            "plant" => Some(&self.plant),
+            _ => None,
+        }
+    }
+}
+
 /// A whole mission.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -188,6 +234,10 @@ pub struct MissionConfig {
     pub plant: PlantSection,
     #[serde(default)]
     pub supervisor: SupervisorSection,
+    /// Realtime scheduling of each process (`[scheduling.controller]`, ...); a process's
+    /// own `--fifo`, `--cpus`, `--mlockall` override it.
+    #[serde(default)]
+    pub scheduling: SchedulingSection,
     /// Folder of the mission file, for relative paths; not part of the file.
     #[serde(skip)]
     pub base_dir: PathBuf,
@@ -457,6 +507,24 @@ impl MissionConfig {
                 "must be finite".into(),
             ));
         }
+        for (name, p) in [
+            ("scheduling.reference", &self.scheduling.reference),
+            ("scheduling.controller", &self.scheduling.controller),
+            ("scheduling.plant", &self.scheduling.plant),
+        ] {
+            if p.fifo_priority.is_some_and(|f| !(1..=99).contains(&f)) {
+                return Err(invalid(name, "fifo_priority must be in 1-99".into()));
+            }
+            if p.cpus
+                .as_ref()
+                .is_some_and(|c| c.is_empty() || c.iter().any(|&c| c >= libc::CPU_SETSIZE as usize))
+            {
+                return Err(invalid(
+                    name,
+                    "cpus must be a non-empty list of CPU numbers".into(),
+                ));
+            }
+        }
         let s = &self.supervisor;
         positive("supervisor.hang_timeout", s.hang_timeout)?;
         positive("plant.failsafe_shaft_ramp", self.plant.failsafe_shaft_ramp)?;
@@ -520,6 +588,39 @@ mod tests {
             MissionConfig::load(Path::new("/nonexistent/mission.toml")),
             Err(MissionError::Read { .. })
         ));
+    }
+
+    #[test]
+    fn scheduling_tables_parse_and_bad_ones_are_named() {
+        let p = Path::new("m.toml");
+        let base = "name = \"x\"\nduration = 1.0\n[reference]\n[controller]\n[plant]\n";
+        let m = MissionConfig::parse(
+            &format!(
+                "{base}[scheduling.controller]\nfifo_priority = 80\ncpus = [1]\nmlockall = true\n"
+            ),
+            p,
+        )
+        .unwrap();
+        let rt = m.scheduling.of("controller").unwrap().to_rt_args();
+        assert_eq!(rt.fifo, Some(80));
+        assert_eq!(rt.cpus.unwrap().0, vec![1]);
+        assert!(rt.mlockall);
+        assert_eq!(
+            m.scheduling.of("plant"),
+            Some(&ProcessScheduling::default())
+        );
+        assert!(m.scheduling.of("recorder").is_none());
+        for (bad, needle) in [
+            ("[scheduling.plant]\nfifo_priority = 0\n", "1-99"),
+            ("[scheduling.plant]\ncpus = []\n", "non-empty"),
+            ("[scheduling.plant]\npriority = 3\n", "priority"),
+            ("[scheduling.boat]\n", "boat"),
+        ] {
+            let e = MissionConfig::parse(&format!("{base}{bad}"), p)
+                .unwrap_err()
+                .to_string();
+            assert!(e.contains(needle), "{bad}: {e}");
+        }
     }
 
     #[test]

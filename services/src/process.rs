@@ -61,7 +61,9 @@ pub struct Setup {
 }
 
 impl CommonArgs {
-    pub fn resolve(&self) -> Result<Setup, String> {
+    /// The mission, names, clock and scheduling of `process` ("reference",
+    /// "controller" or "plant": which `[scheduling]` table applies).
+    pub fn resolve(&self, process: &str) -> Result<Setup, String> {
         let mut mission = match &self.mission {
             Some(path) => MissionConfig::load(path).map_err(|e| e.to_string())?,
             None => MissionConfig::builtin_default(),
@@ -96,7 +98,12 @@ impl CommonArgs {
                 .join(names.namespace())
         });
         create_private_dir(&state_dir)?;
-        let rt = self.rt.apply();
+        let from_mission = mission
+            .scheduling
+            .of(process)
+            .map(|p| p.to_rt_args())
+            .unwrap_or_default();
+        let rt = self.rt.or(&from_mission).apply();
         tracing::info!(
             "scheduling: {}, CPUs {:?}, memory {}",
             rt.policy,

@@ -116,6 +116,15 @@ impl RtArgs {
         }
     }
 
+    /// These options, each one not given taken from `fallback` (a mission's table).
+    pub fn or(&self, fallback: &RtArgs) -> RtArgs {
+        RtArgs {
+            fifo: self.fifo.or(fallback.fifo),
+            cpus: self.cpus.clone().or_else(|| fallback.cpus.clone()),
+            mlockall: self.mlockall || fallback.mlockall,
+        }
+    }
+
     /// The same options as command-line arguments, to hand to a child process.
     pub fn to_args(&self) -> Vec<String> {
         let mut args = Vec::new();
@@ -220,6 +229,23 @@ mod tests {
         assert_eq!(report.warnings.len(), 1, "{:?}", report.warnings);
         assert!(report.warnings[0].contains("CPU affinity 1000 refused"));
         assert_eq!(report.cpus, before);
+    }
+
+    #[test]
+    fn command_line_options_win_over_the_mission() {
+        let cli = RtArgs {
+            fifo: Some(50),
+            ..RtArgs::default()
+        };
+        let mission = RtArgs {
+            fifo: Some(80),
+            cpus: Some(CpuList(vec![1])),
+            mlockall: true,
+        };
+        let merged = cli.or(&mission);
+        assert_eq!(merged.fifo, Some(50));
+        assert_eq!(merged.cpus, Some(CpuList(vec![1])));
+        assert!(merged.mlockall);
     }
 
     #[test]

@@ -538,6 +538,19 @@ fn judge_recording(recording: &Path, dir: &Path, plots: bool) -> Result<Metrics>
             );
         }
     }
+    if let Some(plant) = run.last_plant_status {
+        let f = plant.sensor_to_actuator;
+        if f.max_ns > 0 {
+            println!(
+                "plant: sensor to actuator p50 {:.1} us, p99 {:.1} us, p99.9 {:.1} us, max {:.1} us; {} states unanswered by the next tick",
+                f.p50_ns as f64 / 1e3,
+                f.p99_ns as f64 / 1e3,
+                f.p999_ns as f64 / 1e3,
+                f.max_ns as f64 / 1e3,
+                plant.unanswered_states
+            );
+        }
+    }
     Ok(metrics)
 }
 

@@ -19,6 +19,7 @@ pub struct Recording {
     /// (mission time, sequence) of every reference sample.
     pub references: Vec<(f64, u64)>,
     pub last_status: Option<ControllerStatus>,
+    pub last_plant_status: Option<services::PlantStatus>,
     /// The file ended without MCAP's footer (the recorder was killed): read up to there.
     pub truncated: bool,
     pub messages: u64,
@@ -36,6 +37,7 @@ pub fn read(path: &Path) -> Result<Recording> {
     let mut commands = Vec::new();
     let mut references = Vec::new();
     let mut last_status = None;
+    let mut last_plant_status = None;
     let mut truncated = false;
     let mut messages = 0;
     let mut mission = None;
@@ -69,6 +71,8 @@ pub fn read(path: &Path) -> Result<Recording> {
             mission = serde_json::from_slice(&message.data).ok();
         } else if topic.ends_with("/controller_status") {
             last_status = serde_json::from_slice(&message.data).ok();
+        } else if topic.ends_with("/plant_status") {
+            last_plant_status = serde_json::from_slice(&message.data).ok();
         }
     }
     if rows.is_empty() {
@@ -80,6 +84,7 @@ pub fn read(path: &Path) -> Result<Recording> {
         commands,
         references,
         last_status,
+        last_plant_status,
         truncated,
         messages,
         mission,

@@ -202,6 +202,8 @@ mod tests {
             release_ns: 11_000,
             // Woke ahead of the release: lateness 0, recorded as the 1 ns floor.
             woke_ns: 10_990,
+            // Asked to wake at 10 960 (a 40 ns lead): the sleep itself was 30 ns late.
+            slept_until_ns: Some(10_960),
             spin_ns: 600,
             blocked: true,
             compute_ns: 300,
@@ -212,6 +214,7 @@ mod tests {
         assert_eq!((t.cycles, t.deadline_misses, t.blocked_waits), (2, 1, 1));
         assert_eq!(figures(&t.lateness).max_ns, 50);
         assert_eq!(t.lateness.min(), 1);
+        assert_eq!((t.sleep_lateness.len(), t.sleep_lateness.max()), (1, 30));
         assert_eq!(t.running_ns(), 21_000);
         assert!((t.spin_share() - 1_000.0 / 21_000.0).abs() < 1e-12);
         assert!(t.summary().contains("2 cycles, 1 deadline misses"));

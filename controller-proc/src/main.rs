@@ -260,8 +260,10 @@ fn run(cli: Cli) -> Result<()> {
                             lead_ns,
                             spin_window_ns: lead_ns + spin_past_due,
                         };
-                        // Past half a period, compute with what there is (degraded if old).
-                        let out = wait.wait(release_ns, release_ns + period_ns / 2, &mut hooks);
+                        // A quarter period on, compute with what there is (degraded if
+                        // old): a later command would miss the plant's next tick anyway,
+                        // and a wake-up from the blocked wait can itself be late.
+                        let out = wait.wait(release_ns, release_ns + period_ns / 4, &mut hooks);
                         if let Some(e) = hooks.error {
                             return Err(e);
                         }

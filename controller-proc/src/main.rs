@@ -85,12 +85,6 @@ struct StateWait<'a> {
 }
 
 impl WaitHooks for StateWait<'_> {
-    fn now_ns(&mut self) -> u64 {
-        monotonic_ns()
-    }
-    fn sleep_until_ns(&mut self, deadline_ns: u64) {
-        sleep_until_ns(deadline_ns);
-    }
     fn poll(&mut self) -> bool {
         if let Err(e) = take(self.inputs, self.ports) {
             self.error.get_or_insert(e);

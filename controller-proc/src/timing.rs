@@ -2,7 +2,7 @@
 
 use hdrhistogram::Histogram;
 use serde::{Deserialize, Serialize};
-use services::histogram::{new_ns, record, HistogramDump};
+use services::histogram::{new_ns, record, table_us, HistogramDump};
 
 pub use services::histogram::figures;
 
@@ -109,37 +109,22 @@ impl LoopTiming {
 
     /// A table of the figures in microseconds, for the log at exit.
     pub fn summary(&self) -> String {
-        let mut out = format!(
-            "{} cycles, {} deadline misses, {} stale inputs, {} blocked waits, {:.2} % of a core spinning\n{:<22}{:>10}{:>10}{:>10}{:>10}  (us)\n",
+        let head = format!(
+            "{} cycles, {} deadline misses, {} stale inputs, {} blocked waits, {:.2} % of a core spinning\n",
             self.cycles,
             self.deadline_misses,
             self.stale_inputs,
             self.blocked_waits,
             100.0 * self.spin_share(),
-            "figure",
-            "p50",
-            "p99",
-            "p99.9",
-            "max"
         );
-        for (name, h) in [
+        head + &table_us(&[
             ("wake-up lateness", &self.lateness),
             ("sleep lateness", &self.sleep_lateness),
             ("spin time", &self.spin),
             ("compute time", &self.compute),
             ("state age at use", &self.state_age),
             ("publish after release", &self.publish_offset),
-        ] {
-            let f = figures(h);
-            out.push_str(&format!(
-                "{name:<22}{:>10.1}{:>10.1}{:>10.1}{:>10.1}\n",
-                f.p50_ns as f64 / 1e3,
-                f.p99_ns as f64 / 1e3,
-                f.p999_ns as f64 / 1e3,
-                f.max_ns as f64 / 1e3
-            ));
-        }
-        out
+        ])
     }
 
     /// Everything, histograms in full, for `--timing-out` (read by latency-bench).

@@ -528,20 +528,7 @@ fn receive<P: Payload>(spec: &RunSpec) -> Result<()> {
             socket.set_read_timeout(Some(Duration::from_millis(100)))?;
             let start = handshake(0)?;
             let end = spec.end_ns(start);
-            let mut buf = vec![0u8; 2 * size];
-            while !tracker.complete() && monotonic_ns() < end {
-                match socket.recv(&mut buf) {
-                    Ok(n) => {
-                        let now = monotonic_ns();
-                        if let Some(p) = P::from_bytes(&buf[..n]) {
-                            let (seq, sent) = p.stamp(start);
-                            tracker.on_sample(seq, now.saturating_sub(sent));
-                        }
-                    }
-                    Err(e) if is_timeout(&e) => {}
-                    Err(e) => return Err(e.into()),
-                }
-            }
+            receive_datagrams::<P>(&mut tracker, start, end, |buf| socket.recv(buf))?;
             let _ = std::fs::remove_file(&spec.uds);
             (start, end)
         }
@@ -550,26 +537,37 @@ fn receive<P: Payload>(spec: &RunSpec) -> Result<()> {
             socket.set_read_timeout(Some(Duration::from_millis(100)))?;
             let start = handshake(socket.local_addr()?.port())?;
             let end = spec.end_ns(start);
-            let mut buf = vec![0u8; 2 * size];
-            while !tracker.complete() && monotonic_ns() < end {
-                match socket.recv(&mut buf) {
-                    Ok(n) => {
-                        let now = monotonic_ns();
-                        if let Some(p) = P::from_bytes(&buf[..n]) {
-                            let (seq, sent) = p.stamp(start);
-                            tracker.on_sample(seq, now.saturating_sub(sent));
-                        }
-                    }
-                    Err(e) if is_timeout(&e) => {}
-                    Err(e) => return Err(e.into()),
-                }
-            }
+            receive_datagrams::<P>(&mut tracker, start, end, |buf| socket.recv(buf))?;
             (start, end)
         }
     };
     let wall = monotonic_ns().min(end_ns).saturating_sub(start_ns);
     let result: Received = tracker.finish(spin_ns, wall);
     println!("result {}", serde_json::to_string(&result)?);
+    Ok(())
+}
+
+/// A socket's blocking receive loop (`recv` times out every 100 ms, so the end is seen).
+fn receive_datagrams<P: Payload>(
+    tracker: &mut Tracker,
+    start: u64,
+    end: u64,
+    mut recv: impl FnMut(&mut [u8]) -> std::io::Result<usize>,
+) -> Result<()> {
+    let mut buf = vec![0u8; 2 * std::mem::size_of::<P>()];
+    while !tracker.complete() && monotonic_ns() < end {
+        match recv(&mut buf) {
+            Ok(n) => {
+                let now = monotonic_ns();
+                if let Some(p) = P::from_bytes(&buf[..n]) {
+                    let (seq, sent) = p.stamp(start);
+                    tracker.on_sample(seq, now.saturating_sub(sent));
+                }
+            }
+            Err(e) if is_timeout(&e) => {}
+            Err(e) => return Err(e.into()),
+        }
+    }
     Ok(())
 }
 
@@ -591,12 +589,6 @@ struct ControllerWait<'a, P: Payload> {
 }
 
 impl<P: Payload> WaitHooks for ControllerWait<'_, P> {
-    fn now_ns(&mut self) -> u64 {
-        monotonic_ns()
-    }
-    fn sleep_until_ns(&mut self, deadline_ns: u64) {
-        sleep_until_ns(deadline_ns);
-    }
     fn poll(&mut self) -> bool {
         let (tracker, start) = (&mut *self.tracker, self.start_ns);
         if let Err(e) = self.inlet.drain(|p| {

@@ -3,7 +3,7 @@
 
 use hdrhistogram::Histogram;
 use serde::{Deserialize, Serialize};
-use services::histogram::{figures, new_ns, record, HistogramDump};
+use services::histogram::{figures, new_ns, record, table_us, HistogramDump};
 use services::TimingFigures;
 
 /// Per-tick timing of the realtime plant, ns.
@@ -78,33 +78,17 @@ impl PlantTiming {
     }
 
     pub fn summary(&self) -> String {
-        let us = |ns: u64| ns as f64 / 1e3;
-        let mut out = format!(
-            "{} ticks, {} unanswered states, {:.2} % of a core spinning for answers\n{:<22}{:>10}{:>10}{:>10}{:>10}  (us)\n",
+        let head = format!(
+            "{} ticks, {} unanswered states, {:.2} % of a core spinning\n",
             self.ticks,
             self.unanswered,
             100.0 * self.spin_share(),
-            "figure",
-            "p50",
-            "p99",
-            "p99.9",
-            "max"
         );
-        for (name, h) in [
+        head + &table_us(&[
             ("tick lateness", &self.lateness),
             ("sensor to actuator", &self.sensor_to_actuator),
-            ("answer spin", &self.answer_spin),
-        ] {
-            let f = figures(h);
-            out.push_str(&format!(
-                "{name:<22}{:>10.1}{:>10.1}{:>10.1}{:>10.1}\n",
-                us(f.p50_ns),
-                us(f.p99_ns),
-                us(f.p999_ns),
-                us(f.max_ns)
-            ));
-        }
-        out
+            ("spin (tick and answer)", &self.answer_spin),
+        ])
     }
 
     pub fn dump(&self) -> PlantTimingDump {

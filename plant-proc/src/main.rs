@@ -51,12 +51,6 @@ struct AnswerWait<'a> {
 }
 
 impl WaitHooks for AnswerWait<'_> {
-    fn now_ns(&mut self) -> u64 {
-        monotonic_ns()
-    }
-    fn sleep_until_ns(&mut self, deadline_ns: u64) {
-        sleep_until_ns(deadline_ns);
-    }
     fn poll(&mut self) -> bool {
         let (state, watchdog) = (self.state, &mut *self.watchdog);
         let mut answered = false;
@@ -85,12 +79,6 @@ struct TickWait {
 }
 
 impl WaitHooks for TickWait {
-    fn now_ns(&mut self) -> u64 {
-        monotonic_ns()
-    }
-    fn sleep_until_ns(&mut self, deadline_ns: u64) {
-        sleep_until_ns(deadline_ns);
-    }
     fn poll(&mut self) -> bool {
         monotonic_ns() >= self.tick_ns
     }

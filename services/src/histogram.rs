@@ -30,6 +30,26 @@ pub fn figures(h: &Histogram<u64>) -> TimingFigures {
     }
 }
 
+/// A table of p50, p99, p99.9 and max in microseconds, one row per named histogram.
+pub fn table_us(rows: &[(&str, &Histogram<u64>)]) -> String {
+    let us = |ns: u64| ns as f64 / 1e3;
+    let mut out = format!(
+        "{:<22}{:>10}{:>10}{:>10}{:>10}  (us)\n",
+        "figure", "p50", "p99", "p99.9", "max"
+    );
+    for (name, h) in rows {
+        let f = figures(h);
+        out.push_str(&format!(
+            "{name:<22}{:>10.1}{:>10.1}{:>10.1}{:>10.1}\n",
+            us(f.p50_ns),
+            us(f.p99_ns),
+            us(f.p999_ns),
+            us(f.max_ns)
+        ));
+    }
+    out
+}
+
 /// A histogram as (value, count) pairs of its non-empty buckets: exact, and small
 /// (a few thousand pairs at most).
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]

@@ -260,17 +260,7 @@ impl<T: ZeroCopySend + Debug + Copy + 'static> Outlet<T> {
 
     /// Loans a sample, writes `value` into shared memory, sends it.
     pub fn publish(&self, value: T) -> Result<(), IpcError> {
-        let fail = |reason: String| IpcError::Send {
-            service: self.service.clone(),
-            reason,
-        };
-        let sample = self
-            .publisher
-            .loan_uninit()
-            .map_err(|e| fail(format!("{e:?}")))?;
-        let sample = sample.write_payload(value);
-        sample.send().map_err(|e| fail(format!("{e:?}")))?;
-        Ok(())
+        self.publish_with(|| value)
     }
 
     /// Loans a sample first and only then asks `make` for the value, so what `make`

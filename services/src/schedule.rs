@@ -20,9 +20,13 @@ pub struct TimeTriggered {
 /// What the loop needs from its clock and its input.
 pub trait WaitHooks {
     /// CLOCK_MONOTONIC, ns.
-    fn now_ns(&mut self) -> u64;
+    fn now_ns(&mut self) -> u64 {
+        crate::clock::monotonic_ns()
+    }
     /// Absolute-time sleep.
-    fn sleep_until_ns(&mut self, deadline_ns: u64);
+    fn sleep_until_ns(&mut self, deadline_ns: u64) {
+        crate::clock::sleep_until_ns(deadline_ns);
+    }
     /// Takes what arrived; true once the due sample is in hand.
     fn poll(&mut self) -> bool;
     /// Blocks on the input's wake-up event until it fires or `deadline_ns`.

@@ -319,6 +319,7 @@ fn bench(args: BenchArgs) -> Result<()> {
     let mut done = 0;
     let count = args.samples + args.warmup;
     let mut rows = Vec::new();
+    let mut leaked = Vec::new();
     for &payload in &args.payload {
         for &mechanism in &mechanisms {
             done += 1;
@@ -347,6 +348,7 @@ fn bench(args: BenchArgs) -> Result<()> {
             }
             .with_context(|| format!("{} with {}", mechanism.label(), payload.name()))?;
             let _ = std::fs::remove_file(&spec.shm);
+            leaked.extend(release_namespace(&spec.namespace));
             let h = received.latency.to_histogram();
             let mut row = Row::new(mechanism.label(), payload.name(), "one-way", args.rate, &h);
             row.sent = received.sent;
@@ -376,6 +378,7 @@ fn bench(args: BenchArgs) -> Result<()> {
             "[{done}/{total_runs}] closed loop through the process set at {rate} Hz ({:.1} s)",
             args.closed_loop_warmup + args.closed_loop_seconds + 0.5
         );
+        let namespace = format!("lb{}c{}", std::process::id(), rate as u64);
         let result = closed_loop::run(
             bin_dir,
             &closed_loop::LoopSpec {
@@ -386,10 +389,12 @@ fn bench(args: BenchArgs) -> Result<()> {
                 spin_past_due_us: args.spin_past_due_us,
                 cpus: pair,
                 fifo: args.fifo,
-                namespace: format!("lb{}c{}", std::process::id(), rate as u64),
+                namespace: namespace.clone(),
                 work_dir: tmp.join(format!("closed-loop-{rate}")),
             },
-        )?;
+        );
+        leaked.extend(release_namespace(&namespace));
+        let result = result?;
         let (c, p) = (&result.controller, &result.plant);
         let s2a = p.sensor_to_actuator.to_histogram();
         let mut row = Row::new(
@@ -455,6 +460,11 @@ fn bench(args: BenchArgs) -> Result<()> {
     let _ = std::fs::remove_dir_all(&tmp);
 
     let targets = judge(&rows, &loops);
+    if leaked.is_empty() {
+        eprintln!("iceoryx2 files left behind: none");
+    } else {
+        eprintln!("warning: iceoryx2 files left behind: {leaked:?}");
+    }
     println!("{}", table(&rows));
     println!(
         "one-way runs at {} Hz; policy {policy}; CPUs {:?}",
@@ -515,6 +525,7 @@ fn bench(args: BenchArgs) -> Result<()> {
             rows,
             controller: loops,
             targets,
+            leftover_ipc_files: leaked,
             wall_s,
         };
         std::fs::write(path, serde_json::to_string_pretty(&result)?)
@@ -523,6 +534,19 @@ fn bench(args: BenchArgs) -> Result<()> {
     }
     eprintln!("finished in {wall_s:.1} s");
     Ok(())
+}
+
+/// After a run: removes the namespace's node counter (iceoryx2 keeps it for ever) and
+/// returns whatever else of the namespace is still on disk (nothing, when all went well).
+fn release_namespace(namespace: &str) -> Vec<String> {
+    let Ok(names) = services::ServiceNames::new(namespace) else {
+        return Vec::new();
+    };
+    services::ipc::remove_namespace_segment(&names);
+    services::ipc::leftover_files(&names)
+        .into_iter()
+        .map(|p| p.display().to_string())
+        .collect()
 }
 
 fn ratio(a: u64, b: u64) -> f64 {

@@ -115,6 +115,8 @@ pub struct BenchResult {
     pub rows: Vec<Row>,
     pub controller: Vec<LoopFigures>,
     pub targets: Vec<Target>,
+    /// iceoryx2 files of the bench's namespaces still on disk after its runs.
+    pub leftover_ipc_files: Vec<String>,
     pub wall_s: f64,
 }
 

@@ -96,6 +96,12 @@ fn every_mechanism_delivers_and_every_closed_loop_answers() {
         }
     }
     assert!(!result["targets"].as_array().unwrap().is_empty());
+    assert_eq!(
+        result["leftover_ipc_files"].as_array().unwrap().len(),
+        0,
+        "{}",
+        result["leftover_ipc_files"]
+    );
     assert!(std::fs::metadata(&png).unwrap().len() > 10_000);
     let _ = std::fs::remove_file(&json);
     let _ = std::fs::remove_file(&png);

@@ -399,8 +399,25 @@ mod tests {
         x: f64,
     }
 
-    fn test_names(tag: &str) -> ServiceNames {
-        ServiceNames::new(&format!("test-{tag}-{}", std::process::id())).unwrap()
+    /// A test's namespace; declared before the test's node, it is dropped after it and
+    /// removes the node counter iceoryx2 would otherwise leave in /dev/shm.
+    struct TestNamespace(ServiceNames);
+
+    impl std::ops::Deref for TestNamespace {
+        type Target = ServiceNames;
+        fn deref(&self) -> &ServiceNames {
+            &self.0
+        }
+    }
+
+    impl Drop for TestNamespace {
+        fn drop(&mut self) {
+            remove_namespace_segment(&self.0);
+        }
+    }
+
+    fn test_names(tag: &str) -> TestNamespace {
+        TestNamespace(ServiceNames::new(&format!("test-{tag}-{}", std::process::id())).unwrap())
     }
 
     #[test]

@@ -259,6 +259,25 @@ fn bench(args: BenchArgs) -> Result<()> {
     if args.samples == 0 {
         bail!("--samples must be at least 1");
     }
+    if !(args.closed_loop_seconds.is_finite() && args.closed_loop_seconds > 0.0) {
+        bail!(
+            "--closed-loop-seconds must be positive, got {}",
+            args.closed_loop_seconds
+        );
+    }
+    if !(args.closed_loop_warmup.is_finite() && args.closed_loop_warmup >= 0.0) {
+        bail!(
+            "--closed-loop-warmup must be >= 0, got {}",
+            args.closed_loop_warmup
+        );
+    }
+    if let Some(r) = args
+        .closed_loop
+        .iter()
+        .find(|r| !r.is_finite() || **r < 0.0 || **r > 10_000.0)
+    {
+        bail!("--closed-loop rates must be in (0, 10000] Hz (0 for none), got {r}");
+    }
     let allowed = services::rt::current_affinity();
     let pair = if args.no_pin {
         None

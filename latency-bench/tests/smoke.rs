@@ -116,6 +116,9 @@ fn bad_options_are_refused_with_a_reason() {
     let out = bench().args(["--cpus", "3"]).output().unwrap();
     assert_eq!(out.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&out.stderr).contains("--cpus needs two CPUs"));
+    let out = bench().args(["--closed-loop", "20000"]).output().unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("(0, 10000] Hz"));
     let out = bench().args(["--fifo", "0"]).output().unwrap();
     assert_eq!(
         out.status.code(),

@@ -31,6 +31,12 @@ pub trait WaitHooks {
     fn poll(&mut self) -> bool;
     /// Blocks on the input's wake-up event until it fires or `deadline_ns`.
     fn block_until_ns(&mut self, deadline_ns: u64);
+    /// Between two polls of the spin: hands the CPU to any other runnable thread on it
+    /// (`sched_yield`, about a microsecond when there is none), so that a spinning
+    /// reader never keeps its own producer off a shared core.
+    fn relax(&mut self) {
+        std::thread::yield_now();
+    }
 }
 
 /// How one wait went; times on CLOCK_MONOTONIC, ns.
@@ -65,7 +71,7 @@ impl TimeTriggered {
         let mut now = woke_ns;
         let mut arrived = hooks.poll();
         while !arrived && now < spin_end {
-            std::hint::spin_loop();
+            hooks.relax();
             arrived = hooks.poll();
             now = hooks.now_ns();
         }

@@ -167,10 +167,12 @@ impl RunSpec {
 // what any shared-memory IPC costs at least. A ring rather than one slot, so that a
 // reader descheduled for a moment reads late instead of losing samples.
 
-const RING_SLOTS: u64 = 64;
+/// 1024 slots ride out a reader stalled for a second at 1 kHz (this VM has stalled one
+/// for 63 ms, which lapped a 64-slot ring).
+const RING_SLOTS: u64 = 1024;
 const SLOT_STRIDE: usize = 128;
 const RING_OFFSET: usize = 64;
-const RING_BYTES: usize = 3 * 4096;
+const RING_BYTES: usize = RING_OFFSET + RING_SLOTS as usize * SLOT_STRIDE;
 
 pub struct SharedRing {
     ptr: *mut u8,
@@ -220,7 +222,7 @@ impl SharedRing {
     }
 
     fn slot(&self, k: u64) -> *mut u8 {
-        // SAFETY: RING_OFFSET + RING_SLOTS * SLOT_STRIDE < RING_BYTES.
+        // SAFETY: the slot index is below RING_SLOTS, so the slot ends within RING_BYTES.
         unsafe {
             self.ptr
                 .add(RING_OFFSET + (k % RING_SLOTS) as usize * SLOT_STRIDE)
@@ -625,12 +627,13 @@ mod tests {
             assert!(reader.try_read(&mut tail, &mut out));
             assert_eq!(u64::from_le_bytes(out), k);
         }
-        // Lapped: 70 more written, the reader resumes at the oldest still in the ring.
-        for k in 3..73u64 {
+        // Lapped: more than a ring written, the reader resumes at the oldest still there.
+        let last = 3 + RING_SLOTS + 7;
+        for k in 3..last {
             writer.write(k, &k.to_le_bytes());
         }
         assert!(reader.try_read(&mut tail, &mut out));
-        assert_eq!(u64::from_le_bytes(out), 73 - RING_SLOTS);
+        assert_eq!(u64::from_le_bytes(out), last - RING_SLOTS);
         drop((writer, reader));
         std::fs::remove_file(path).unwrap();
     }

@@ -167,6 +167,12 @@ impl RunSpec {
 // what any shared-memory IPC costs at least. A ring rather than one slot, so that a
 // reader descheduled for a moment reads late instead of losing samples.
 
+/// Samples every receiver can hold: a second at 1 kHz, as the floor's ring and the
+/// sockets' kernel buffers do, so that a stall of the VM shows as latency, not loss. (The
+/// project's control subscribers keep 16: a controller wants the newest state, not a
+/// backlog.)
+const RECEIVE_BUFFER: usize = 1024;
+
 /// 1024 slots ride out a reader stalled for a second at 1 kHz (this VM has stalled one
 /// for 63 ms, which lapped a 64-slot ring).
 const RING_SLOTS: u64 = 1024;
@@ -423,7 +429,7 @@ fn receive<P: Payload>(spec: &RunSpec) -> Result<()> {
         Mechanism::IoxPoll => {
             let names = ServiceNames::new(&spec.namespace)?;
             let node = create_node(&names, "latency-bench-receiver")?;
-            let inlet = Inlet::<P>::new(&node, &P::service(&names))?;
+            let inlet = Inlet::<P>::with_buffer(&node, &P::service(&names), RECEIVE_BUFFER)?;
             let start = handshake(0)?;
             let end = spec.end_ns(start);
             let mut polls = 0u32;
@@ -444,7 +450,7 @@ fn receive<P: Payload>(spec: &RunSpec) -> Result<()> {
         Mechanism::IoxWaitset => {
             let names = ServiceNames::new(&spec.namespace)?;
             let node = create_node(&names, "latency-bench-receiver")?;
-            let inlet = Inlet::<P>::new(&node, &P::service(&names))?;
+            let inlet = Inlet::<P>::with_buffer(&node, &P::service(&names), RECEIVE_BUFFER)?;
             let listener = open_event(&node, &wakeup_service(&names))?
                 .listener_builder()
                 .create()
@@ -485,7 +491,7 @@ fn receive<P: Payload>(spec: &RunSpec) -> Result<()> {
         Mechanism::IoxController => {
             let names = ServiceNames::new(&spec.namespace)?;
             let node = create_node(&names, "latency-bench-receiver")?;
-            let inlet = Inlet::<P>::new(&node, &P::service(&names))?;
+            let inlet = Inlet::<P>::with_buffer(&node, &P::service(&names), RECEIVE_BUFFER)?;
             let inbox = Inbox::new(&node, &wakeup_service(&names))?;
             let mut lead = AdaptiveLead::standard((spec.max_wake_lead_us * 1e3) as u64);
             let spin_past_due = (spec.spin_past_due_us * 1e3) as u64;

@@ -87,12 +87,16 @@ pub struct FaultResult {
     /// Controller faults: from the last command before the fault to the first state the
     /// plant flagged failsafe, s of mission time.
     pub time_to_failsafe_s: Option<f64>,
-    /// From the fault until tracking is back within the no-fault band (cross-track error
+    /// From the fault until tracking is back within `recovery_bound_m` (cross-track error
     /// inside it, controller tracking, for `HOLD_S`), s of mission time; None if never.
     pub recovery_s: Option<f64>,
     /// Along-track error when tracking was back, m: the schedule lag the outage left,
     /// which Table I's slow position loop (1/500 rad/s) takes minutes to work off.
     pub along_track_at_recovery_m: Option<f64>,
+    /// The cross-track bound recovery was judged against: the no-fault band, or, if the
+    /// boat was already outside it just before the fault (an earlier fault or a stall of
+    /// the machine still decaying), its own error then plus the margin, m.
+    pub recovery_bound_m: f64,
     /// Largest |cross-track error| between the fault and the recovery, m.
     pub max_cross_track_m: f64,
     /// Samples missing by sequence number on the other processes' streams (lost in
@@ -102,6 +106,9 @@ pub struct FaultResult {
 
 /// Tracking must stay inside the band this long to count as recovered, s.
 pub const HOLD_S: f64 = 5.0;
+
+/// The span before a fault whose cross-track error sets the fault's own bound, s.
+pub const PRE_FAULT_S: f64 = 5.0;
 
 /// Error band of a no-fault run: |x_b| and |y_b| bounds. Recovery is judged on the
 /// cross-track bound; the along-track one is reported.
@@ -175,7 +182,17 @@ pub fn analyse(
                 .iter()
                 .filter(|r| r.t >= back && r.t <= t0 + window)
                 .collect();
-            let inside = |r: &&crate::trace::TraceRow| r.e_yb.abs() <= band.y_b;
+            // Back to the no-fault band, or to where the boat was just before the fault
+            // when something else had already pushed it out of that band: a fault is
+            // judged on what it did, not on what came before it.
+            let pre_fault = recording
+                .rows
+                .iter()
+                .filter(|r| r.t >= t0 - PRE_FAULT_S && r.t <= t0)
+                .map(|r| r.e_yb.abs())
+                .fold(0.0f64, f64::max);
+            let recovery_bound_m = band.y_b.max(pre_fault + BAND_MARGIN_M);
+            let inside = |r: &&crate::trace::TraceRow| r.e_yb.abs() <= recovery_bound_m;
             let mut recovered_at = None;
             let mut run_start: Option<f64> = None;
             let mut previous_t = f64::NEG_INFINITY;
@@ -242,6 +259,7 @@ pub fn analyse(
                 downtime_s,
                 time_to_failsafe_s,
                 recovery_s: recovered_at.map(|t| t - t0),
+                recovery_bound_m,
                 along_track_at_recovery_m,
                 max_cross_track_m,
                 samples_lost,

@@ -707,7 +707,7 @@ fn run_faults(args: FaultsArgs) -> Result<()> {
         plan.duration() / args.time_scale
     );
     let report = vessel::faults::run_campaign(&options, plan, None, &shutdown)?;
-    println!("fault  process          kind           at [s]  down [s]  failsafe [s]  recovery [s]  max |y_b| [m]  x_b then [m]  lost");
+    println!("fault  process          kind           at [s]  down [s]  failsafe [s]  recovery [s]  bound [m]  max |y_b| [m]  x_b then [m]  lost");
     for (i, r) in report.results.iter().enumerate() {
         let kind = match r.kind {
             vessel::launch::FaultKind::Kill => "kill".to_owned(),
@@ -720,7 +720,7 @@ fn run_faults(args: FaultsArgs) -> Result<()> {
         };
         let opt = |v: Option<f64>| v.map_or("-".to_owned(), |v| format!("{v:.3}"));
         println!(
-            "{:>5}  {:<16} {:<12} {:>8.1} {:>9.2} {:>13} {:>13} {:>14.3} {:>13} {:>5}",
+            "{:>5}  {:<16} {:<12} {:>8.1} {:>9.2} {:>13} {:>13} {:>10.3} {:>14.3} {:>13} {:>5}",
             i + 1,
             r.process,
             kind,
@@ -728,6 +728,7 @@ fn run_faults(args: FaultsArgs) -> Result<()> {
             r.downtime_s,
             opt(r.time_to_failsafe_s),
             opt(r.recovery_s),
+            r.recovery_bound_m,
             r.max_cross_track_m,
             opt(r.along_track_at_recovery_m),
             r.samples_lost
@@ -735,7 +736,7 @@ fn run_faults(args: FaultsArgs) -> Result<()> {
     }
     println!("(* hang detected by the launcher and ended with a restart)");
     println!(
-        "\nno-fault band (vessel sim of the same mission after the warm-up, + 0.1 m): |y_b| <= {:.3} m judges recovery (|x_b| <= {:.3} m for reference); failsafe bound {:.3} s (watchdog timeout + one plant period)",
+        "\nno-fault band (vessel sim of the same mission after the warm-up, + 0.1 m): |y_b| <= {:.3} m judges recovery (|x_b| <= {:.3} m for reference), or the boat's own |y_b| in the 5 s before the fault + 0.1 m where that is larger (the bound column); failsafe bound {:.3} s (watchdog timeout + one plant period)",
         report.band.y_b, report.band.x_b, report.failsafe_bound_s
     );
     println!("process          kills  hangs (detected)  recovered  worst down [s]  worst failsafe [s]  worst recovery [s]  worst |y_b| [m]  lost");

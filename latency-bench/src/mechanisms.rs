@@ -427,9 +427,7 @@ fn receive<P: Payload>(spec: &RunSpec) -> Result<()> {
             (start, end)
         }
         Mechanism::IoxPoll => {
-            let names = ServiceNames::new(&spec.namespace)?;
-            let node = create_node(&names, "latency-bench-receiver")?;
-            let inlet = Inlet::<P>::with_buffer(&node, &P::service(&names), RECEIVE_BUFFER)?;
+            let (_names, _node, inlet) = iox_receiver::<P>(spec)?;
             let start = handshake(0)?;
             let end = spec.end_ns(start);
             let mut polls = 0u32;
@@ -448,9 +446,7 @@ fn receive<P: Payload>(spec: &RunSpec) -> Result<()> {
             (start, end)
         }
         Mechanism::IoxWaitset => {
-            let names = ServiceNames::new(&spec.namespace)?;
-            let node = create_node(&names, "latency-bench-receiver")?;
-            let inlet = Inlet::<P>::with_buffer(&node, &P::service(&names), RECEIVE_BUFFER)?;
+            let (names, node, inlet) = iox_receiver::<P>(spec)?;
             let listener = open_event(&node, &wakeup_service(&names))?
                 .listener_builder()
                 .create()
@@ -489,9 +485,7 @@ fn receive<P: Payload>(spec: &RunSpec) -> Result<()> {
             (start, end)
         }
         Mechanism::IoxController => {
-            let names = ServiceNames::new(&spec.namespace)?;
-            let node = create_node(&names, "latency-bench-receiver")?;
-            let inlet = Inlet::<P>::with_buffer(&node, &P::service(&names), RECEIVE_BUFFER)?;
+            let (names, node, inlet) = iox_receiver::<P>(spec)?;
             let inbox = Inbox::new(&node, &wakeup_service(&names))?;
             let mut lead = AdaptiveLead::standard((spec.max_wake_lead_us * 1e3) as u64);
             let spin_past_due = (spec.spin_past_due_us * 1e3) as u64;
@@ -584,6 +578,16 @@ fn is_timeout(e: &std::io::Error) -> bool {
         e.kind(),
         std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut
     )
+}
+
+/// The receiving side of an iceoryx2 run: its names, node and subscriber.
+fn iox_receiver<P: Payload>(
+    spec: &RunSpec,
+) -> Result<(ServiceNames, Node<ipc::Service>, Inlet<P>)> {
+    let names = ServiceNames::new(&spec.namespace)?;
+    let node = create_node(&names, "latency-bench-receiver")?;
+    let inlet = Inlet::<P>::with_buffer(&node, &P::service(&names), RECEIVE_BUFFER)?;
+    Ok((names, node, inlet))
 }
 
 /// The controller's wait over the bench's ports: the due sample is number `want`.

@@ -1,104 +1,21 @@
-//! The MNL-TLC trajectory-tracking controller of `controller-proc`, as plain Rust with
-//! no IPC. Each of the paper's four nested loops is a type of its own with a nominal
-//! (open-loop) part and a feedback part:
-//!
-//! | loop | module | equations |
-//! |---|---|---|
-//! | lateral-force generation | [`lateral_force`] | (19), (25)-(32) |
-//! | 1 translational kinematics P -> V | [`translational_kinematics`] | (17), (22), (37), (38), (42) |
-//! | 2 translational dynamics V -> F | [`translational_dynamics`] | (18), (23), (39), (43) |
-//! | 3 rotational kinematics psi -> r | [`rotational_kinematics`] | (20), (40), (44), (45) |
-//! | 4 rotational dynamics r -> N | [`rotational_dynamics`] | (21), (24), (41), (46) |
-//! | allocation | [`allocation`] | (49)-(53) |
-//! | gains | [`gains`] | (47)-(48) |
-//! | pseudo-differentiator | [`pseudo_differentiator`] | (22) |
-//!
-//! The vessel-model terms the inversions need (F_H, F_D, N_H, N_D, thrust, lift, drag)
-//! are the plant library's own functions, evaluated with the controller's own model
-//! parameters, so each equation lives in one place.
+//! `controller-proc` as a library: the controller node (the MNL-TLC of `mnl-tlc` behind
+//! its input checks, degraded mode and warm start) and its ports. The binary is a short
+//! wiring of node, ports and a driver of `runtime`.
 
-pub mod allocation;
-pub mod config;
-pub mod controller;
-pub mod gains;
 pub mod inputs;
-pub mod lateral_force;
-pub mod mission;
 pub mod node;
-pub mod pseudo_differentiator;
-pub mod rotational_dynamics;
-pub mod rotational_kinematics;
-pub mod timing;
-pub mod translational_dynamics;
-pub mod translational_kinematics;
+pub mod ports;
 
-pub use config::{ConfigError, ControllerConfig};
-pub use controller::{ControllerSignals, IntegratorState, MnlTlc};
-pub use node::{ControllerNode, CycleOutput};
+pub use node::{ControllerNode, CycleOutput, Guarded};
 
-/// The nominal trajectory at one instant, as the planner publishes it.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct Reference {
-    pub time: f64,
-    pub position: [f64; 2],
-    pub velocity: [f64; 2],
-    pub acceleration: [f64; 2],
-    /// Course chi_nom of the path, rad, continuous.
-    pub course: f64,
-}
-
-impl Reference {
-    /// The reference carried to time `t` along its velocity and acceleration (second
-    /// order; for the short gaps of a late wake-up).
-    pub fn extrapolated_to(&self, t: f64) -> Self {
-        let tau = t - self.time;
-        let (_, _, course_rate) = lateral_force::reference_kinematics(self);
-        let p = |i: usize| {
-            self.position[i] + self.velocity[i] * tau + 0.5 * self.acceleration[i] * tau * tau
-        };
-        let v = |i: usize| self.velocity[i] + self.acceleration[i] * tau;
-        Self {
-            time: t,
-            position: [p(0), p(1)],
-            velocity: [v(0), v(1)],
-            acceleration: self.acceleration,
-            course: self.course + course_rate * tau,
-        }
-    }
-}
-
-impl From<&services::ReferenceSample> for Reference {
-    fn from(s: &services::ReferenceSample) -> Self {
-        Self {
-            time: s.header.mission_time_s,
-            position: [s.x, s.y],
-            velocity: [s.x_dot, s.y_dot],
-            acceleration: [s.x_ddot, s.y_ddot],
-            course: s.course,
-        }
-    }
-}
-
-/// The measured motion state (Assumption 3: all of it is measured).
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct Measurement {
-    pub x: f64,
-    pub y: f64,
-    pub psi: f64,
-    pub u: f64,
-    pub v: f64,
-    pub r: f64,
-}
-
-impl From<&services::VesselState> for Measurement {
-    fn from(s: &services::VesselState) -> Self {
-        Self {
-            x: s.x,
-            y: s.y,
-            psi: s.psi,
-            u: s.u,
-            v: s.v,
-            r: s.r,
-        }
-    }
+/// What the controller process can fail with.
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    #[error(transparent)]
+    Ipc(#[from] runtime::ipc::IpcError),
+    #[error("writing {path}: {source}")]
+    TimingFile {
+        path: std::path::PathBuf,
+        source: std::io::Error,
+    },
 }

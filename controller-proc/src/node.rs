@@ -1,19 +1,49 @@
-//! One controller cycle on the contract's samples: what `controller-proc` runs per
-//! period and what `vessel sim` runs per step, so the two cannot drift apart.
+//! The controller as a node: the MNL-TLC behind its input checks, degraded mode and
+//! warm start, on the contract's samples. What `controller-proc` runs every period (in
+//! lockstep and in realtime) and what `vessel sim` runs every step: the same guarded
+//! cycle, so the two cannot drift apart.
 
+use mnl_tlc::rotational_kinematics::wrap_angle;
+use mnl_tlc::{ControllerSignals, IntegratorState, Measurement, MnlTlc, Reference};
+use runtime::driver::{Node, Tick};
 use services::{
     telemetry_flags, ActuatorCommand, ControllerMode, ControllerTelemetry, Header, ReferenceSample,
-    VesselState,
+    ValidationError, VesselState,
 };
 
-use crate::controller::{ControllerSignals, IntegratorState, MnlTlc};
-use crate::rotational_kinematics::wrap_angle;
-use crate::{Measurement, Reference};
+use crate::inputs::Inputs;
+
+/// The contract's reference sample as the controller's reference.
+pub fn reference_of(s: &ReferenceSample) -> Reference {
+    Reference {
+        time: s.header.mission_time_s,
+        position: [s.x, s.y],
+        velocity: [s.x_dot, s.y_dot],
+        acceleration: [s.x_ddot, s.y_ddot],
+        course: s.course,
+    }
+}
+
+/// The contract's vessel state as the controller's measurement.
+pub fn measurement_of(s: &VesselState) -> Measurement {
+    Measurement {
+        x: s.x,
+        y: s.y,
+        psi: s.psi,
+        u: s.u,
+        v: s.v,
+        r: s.r,
+    }
+}
 
 /// The controller with the bookkeeping of a node: command sequence numbers and mode.
 #[derive(Debug, Clone)]
 pub struct ControllerNode {
     controller: MnlTlc,
+    /// The newest valid state and reference, and the counts of what was not.
+    pub inputs: Inputs,
+    /// Inputs older than this (mission s) put the controller in degraded mode.
+    stale_after: f64,
     sequence: u64,
     /// In degraded mode: the safe command held.
     degraded: Option<ActuatorCommand>,
@@ -55,9 +85,11 @@ pub struct CycleOutput {
 }
 
 impl ControllerNode {
-    pub fn new(controller: MnlTlc) -> Self {
+    pub fn new(controller: MnlTlc, stale_after: f64) -> Self {
         Self {
             controller,
+            inputs: Inputs::default(),
+            stale_after,
             sequence: 0,
             degraded: None,
             last_command: None,
@@ -66,6 +98,16 @@ impl ControllerNode {
             pending_warm_start: None,
             degraded_cycles: 0,
         }
+    }
+
+    /// A received state: kept if it validates, counted if not.
+    pub fn offer_state(&mut self, s: &VesselState) -> Result<(), ValidationError> {
+        self.inputs.offer_state(s)
+    }
+
+    /// A received reference: kept if it validates, counted if not.
+    pub fn offer_reference(&mut self, r: &ReferenceSample) -> Result<(), ValidationError> {
+        self.inputs.offer_reference(r)
     }
 
     /// Starts a restarted controller from a checkpoint's integrators (warm start).
@@ -104,7 +146,7 @@ impl ControllerNode {
                 let missed = self
                     .last_tracking
                     .map_or(0, |last| ((t - last) / dt).round().max(1.0) as u64 - 1);
-                let (reference, measured) = (Reference::from(r), Measurement::from(s));
+                let (reference, measured) = (reference_of(r), measurement_of(s));
                 let long_gap = missed > MAX_CATCH_UP;
                 if (1..=MAX_CATCH_UP).contains(&missed) && self.degraded.is_none() {
                     let last = self.last_tracking.unwrap_or(t);
@@ -121,11 +163,8 @@ impl ControllerNode {
                     self.pending_warm_start.take()
                 };
                 if let Some(integrators) = resume {
-                    self.controller.warm_start(
-                        &Reference::from(r),
-                        &Measurement::from(s),
-                        integrators,
-                    );
+                    self.controller
+                        .warm_start(&reference, &measured, integrators);
                 }
                 self.degraded_since = None;
                 self.last_tracking = Some(t);
@@ -172,21 +211,6 @@ impl ControllerNode {
         }
     }
 
-    /// Runs the controller on a state and a reference, stamped with `mission_time`.
-    pub fn cycle(
-        &mut self,
-        mission_time: f64,
-        state: &VesselState,
-        reference: &ReferenceSample,
-    ) -> CycleOutput {
-        self.cycle_on(
-            mission_time,
-            state,
-            reference.header.sequence,
-            &Reference::from(reference),
-        )
-    }
-
     fn cycle_on(
         &mut self,
         mission_time: f64,
@@ -194,7 +218,7 @@ impl ControllerNode {
         reference_sequence: u64,
         reference: &Reference,
     ) -> CycleOutput {
-        let signals = self.controller.step(reference, &Measurement::from(state));
+        let signals = self.controller.step(reference, &measurement_of(state));
         let header = Header::new(self.sequence, mission_time);
         self.sequence += 1;
         let mode = self.mode() as u32;
@@ -256,10 +280,34 @@ impl ControllerNode {
     }
 }
 
+impl Node for ControllerNode {
+    type Output = Guarded;
+
+    /// Lockstep: a state and a reference of the same step.
+    fn lockstep_due(&self) -> Option<u64> {
+        match (&self.inputs.state, &self.inputs.reference) {
+            (Some(s), Some(r)) if s.header.sequence == r.header.sequence => Some(s.header.sequence),
+            _ => None,
+        }
+    }
+
+    fn step(&mut self, tick: &Tick) -> Guarded {
+        let (state, reference) = (self.inputs.state, self.inputs.reference);
+        let max_age = self.stale_after;
+        self.cycle_guarded(
+            tick.t,
+            state.as_ref(),
+            reference.as_ref(),
+            max_age,
+            tick.period,
+        )
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::ControllerConfig;
+    use mnl_tlc::ControllerConfig;
 
     fn inputs(t: f64, k: u64) -> (VesselState, ReferenceSample) {
         let state = VesselState {
@@ -278,7 +326,7 @@ mod tests {
 
     #[test]
     fn stale_inputs_degrade_to_a_safe_command_and_fresh_ones_resume() {
-        let mut node = ControllerNode::new(MnlTlc::new(ControllerConfig::default()).unwrap());
+        let mut node = ControllerNode::new(MnlTlc::new(ControllerConfig::default()).unwrap(), 0.03);
         let (s, r) = inputs(1.0, 100);
         let Guarded::Tracking(first) = node.cycle_guarded(1.0, Some(&s), Some(&r), 0.03, 0.01)
         else {

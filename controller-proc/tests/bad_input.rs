@@ -4,11 +4,11 @@
 //! must always be valid and within the actuator limits.
 
 use controller_proc::inputs::Inputs;
-use controller_proc::node::Guarded;
-use controller_proc::{ControllerConfig, ControllerNode, MnlTlc};
-use services::{
-    Header, ReferenceSample, VesselState, RUDDER_ANGLE_LIMIT_RAD, SHAFT_SPEED_LIMIT_RAD_S,
-};
+use controller_proc::{ControllerNode, Guarded};
+use mnl_tlc::{ControllerConfig, MnlTlc};
+use runtime::rng::SplitMix64;
+use services::{Header, ReferenceSample, VesselState};
+use vessel_model::{RUDDER_ANGLE_LIMIT_RAD, SHAFT_SPEED_LIMIT_RAD_S};
 
 const BAD: [f64; 8] = [
     f64::NAN,
@@ -21,14 +21,6 @@ const BAD: [f64; 8] = [
     -0.0,
 ];
 
-fn splitmix(state: &mut u64) -> u64 {
-    *state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
-    let mut z = *state;
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    z ^ (z >> 31)
-}
-
 /// `value` with the 8 bytes at `offset` replaced.
 fn patched<T: Copy>(value: T, offset: usize, bytes: [u8; 8]) -> T {
     let mut raw = value;
@@ -40,14 +32,14 @@ fn patched<T: Copy>(value: T, offset: usize, bytes: [u8; 8]) -> T {
     raw
 }
 
-fn random<T: Copy + Default>(rng: &mut u64) -> T {
+fn random<T: Copy + Default>(rng: &mut SplitMix64) -> T {
     let mut raw = T::default();
     // SAFETY: as above.
     let view = unsafe {
         std::slice::from_raw_parts_mut(&mut raw as *mut T as *mut u8, std::mem::size_of::<T>())
     };
     for b in view.iter_mut() {
-        *b = splitmix(rng) as u8;
+        *b = rng.next_u64() as u8;
     }
     raw
 }
@@ -81,9 +73,9 @@ fn assert_safe(out: Guarded) {
 
 #[test]
 fn corrupted_inputs_are_rejected_and_the_command_stays_safe() {
-    let mut node = ControllerNode::new(MnlTlc::new(ControllerConfig::default()).unwrap());
+    let mut node = ControllerNode::new(MnlTlc::new(ControllerConfig::default()).unwrap(), 0.03);
     let mut inputs = Inputs::default();
-    let mut rng = 12345u64;
+    let mut rng = SplitMix64::new(12345);
     let (mut tried, mut rejected) = (0u64, 0u64);
     let mut k = 0u64;
     let step = |inputs: &mut Inputs, node: &mut ControllerNode, k: &mut u64| {
@@ -104,7 +96,7 @@ fn corrupted_inputs_are_rejected_and_the_command_stays_safe() {
                 inputs.offer_reference(&r).unwrap();
                 let before = inputs.rejected;
                 let bytes = if round == 3 {
-                    splitmix(&mut rng).to_le_bytes()
+                    rng.next_u64().to_le_bytes()
                 } else {
                     bad.to_le_bytes()
                 };
@@ -120,7 +112,7 @@ fn corrupted_inputs_are_rejected_and_the_command_stays_safe() {
                 inputs.offer_state(&s).unwrap();
                 let before = inputs.rejected;
                 let bytes = if round == 3 {
-                    splitmix(&mut rng).to_le_bytes()
+                    rng.next_u64().to_le_bytes()
                 } else {
                     bad.to_le_bytes()
                 };

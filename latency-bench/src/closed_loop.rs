@@ -8,11 +8,11 @@ use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
 use anyhow::{bail, Context, Result};
-use controller_proc::timing::TimingDump;
-use plant_proc::latency::PlantTimingDump;
-use services::clock::{monotonic_ns, sleep_until_ns};
-use services::histogram::{new_ns, record, HistogramDump};
-use services::rt::RtArgs;
+use runtime::clock::{monotonic_ns, sleep_until_ns};
+use runtime::histogram::{new_ns, record, HistogramDump};
+use runtime::loop_timing::TimingDump;
+use runtime::plant_timing::PlantTimingDump;
+use runtime::rt::RtArgs;
 
 pub const PROCESSES: [&str; 3] = ["reference-proc", "controller-proc", "plant-proc"];
 
@@ -121,7 +121,7 @@ pub fn run(bin_dir: &Path, spec: &LoopSpec) -> Result<LoopResult> {
     let _ = std::fs::remove_file(&plant_out);
     let rt_for = |cpu: Option<usize>| RtArgs {
         fifo: spec.fifo,
-        cpus: cpu.map(|c| services::rt::CpuList(vec![c])),
+        cpus: cpu.map(|c| runtime::rt::CpuList(vec![c])),
         mlockall: false,
     };
     let mut running = Vec::new();

@@ -21,9 +21,9 @@ use latency_bench::report::{
 };
 use latency_bench::tracker::Received;
 use mechanisms::{Mechanism, PayloadKind, RunSpec, Sender};
-use services::clock::monotonic_ns;
-use services::histogram::HistogramDump;
-use services::rt::{CpuList, RtArgs};
+use runtime::clock::monotonic_ns;
+use runtime::histogram::HistogramDump;
+use runtime::rt::{CpuList, RtArgs};
 
 /// Latency of the vessel's IPC, side by side with the machine's floor, UDS and UDP.
 #[derive(Parser)]
@@ -85,7 +85,7 @@ struct BenchArgs {
     closed_loop_warmup: f64,
     /// Two CPUs, sender/plant first and receiver/controller second; default the first
     /// two this process may use (no pinning with one).
-    #[arg(long, value_parser = services::rt::parse_cpu_list)]
+    #[arg(long, value_parser = runtime::rt::parse_cpu_list)]
     cpus: Option<CpuList>,
     /// Do not pin anything.
     #[arg(long, conflicts_with = "cpus")]
@@ -114,7 +114,7 @@ struct BenchArgs {
 }
 
 fn main() {
-    services::process::run_process("latency-bench", || {
+    runtime::process::run_process("latency-bench", || {
         let cli = Cli::parse();
         match cli.role {
             Some(Role::Receive { spec, rt }) => {
@@ -159,7 +159,7 @@ fn machine(policy: &str, pinned: &[usize]) -> Machine {
             read("/proc/sys/kernel/osrelease").trim(),
             read("/proc/sys/kernel/version").trim()
         ),
-        preempt_rt: services::rt::kernel_is_preempt_rt(),
+        preempt_rt: runtime::rt::kernel_is_preempt_rt(),
         policy: policy.to_owned(),
         pinned_cpus: pinned.to_vec(),
         cpu_model,
@@ -278,7 +278,7 @@ fn bench(args: BenchArgs) -> Result<()> {
     {
         bail!("--closed-loop rates must be in (0, 10000] Hz (0 for none), got {r}");
     }
-    let allowed = services::rt::current_affinity();
+    let allowed = runtime::rt::current_affinity();
     let pair = if args.no_pin {
         None
     } else if let Some(c) = &args.cpus {
@@ -561,8 +561,8 @@ fn release_namespace(namespace: &str) -> Vec<String> {
     let Ok(names) = services::ServiceNames::new(namespace) else {
         return Vec::new();
     };
-    services::ipc::remove_namespace_segment(&names);
-    services::ipc::leftover_files(&names)
+    runtime::ipc::remove_namespace_segment(&names);
+    runtime::ipc::leftover_files(&names)
         .into_iter()
         .map(|p| p.display().to_string())
         .collect()
@@ -576,7 +576,7 @@ fn ratio(a: u64, b: u64) -> f64 {
     }
 }
 
-/// The targets, each judged from figures of this run.
+/// The latency targets (README, Latency), each judged from figures of this run.
 fn judge(rows: &[Row], loops: &[LoopFigures]) -> Vec<Target> {
     let mut targets = Vec::new();
     let find = |mechanism: &str, payload: &str| {

@@ -12,9 +12,9 @@ use clap::ValueEnum;
 use iceoryx2::prelude::*;
 use latency_bench::payload::Payload;
 use latency_bench::tracker::{Received, Tracker};
-use services::clock::{monotonic_ns, sleep_until_ns};
-use services::ipc::{create_node, open_event, Inbox, Inlet, Outlet, Wakeup};
-use services::schedule::{AdaptiveLead, TimeTriggered, WaitHooks};
+use runtime::clock::{monotonic_ns, sleep_until_ns};
+use runtime::ipc::{create_node, open_event, Inbox, Inlet, Outlet, Wakeup};
+use runtime::schedule::{AdaptiveLead, TimeTriggered, WaitHooks};
 use services::ServiceNames;
 
 /// The ways a sample goes from one process to another.
@@ -294,7 +294,7 @@ pub struct IoxSender<P: Payload> {
 }
 
 pub fn wakeup_service(names: &ServiceNames) -> String {
-    names.wakeup("bench-receiver")
+    names.event("bench-receiver")
 }
 
 impl<P: Payload> Sender<P> {

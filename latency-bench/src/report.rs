@@ -1,9 +1,9 @@
 //! The bench's result: one row per measured distribution, the table on stdout, the
-//! targets of the issue judged from ratios within the run, and the JSON of it all.
+//! latency targets judged from ratios within the run, and the JSON of it all.
 
 use hdrhistogram::Histogram;
+use runtime::histogram::HistogramDump;
 use serde::{Deserialize, Serialize};
-use services::histogram::HistogramDump;
 
 /// Percentiles of one distribution, ns.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
@@ -88,7 +88,7 @@ impl Row {
     }
 }
 
-/// One target of the issue, judged in this run.
+/// One latency target, judged in this run.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Target {
     pub what: String,
@@ -206,7 +206,7 @@ pub fn fill_floor_ratios(rows: &mut [Row], floor_name: &str) {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use services::histogram::{new_ns, record};
+    use runtime::histogram::{new_ns, record};
 
     fn row(mechanism: &str, payload: &str, values: &[u64]) -> Row {
         let mut h = new_ns();

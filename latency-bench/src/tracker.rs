@@ -2,8 +2,8 @@
 //! lost, reordered or seen twice, from their sequence numbers.
 
 use hdrhistogram::Histogram;
+use runtime::histogram::{new_ns, record, HistogramDump};
 use serde::{Deserialize, Serialize};
-use services::histogram::{new_ns, record, HistogramDump};
 
 /// Receiver-side bookkeeping for `count` samples numbered 0..count.
 pub struct Tracker {

@@ -7,7 +7,7 @@
 use services::sequence::SequenceMonitor;
 use services::{ActuatorCommand, PlantStatus, ValidationError};
 
-use crate::ActuatorInput;
+use vessel_model::ActuatorInput;
 
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct WatchdogConfig {
@@ -25,6 +25,16 @@ pub enum Rejection {
     Stale,
     /// Answers a state the plant has not published.
     Future,
+}
+
+impl WatchdogConfig {
+    /// The mission's watchdog timeout and failsafe ramp.
+    pub fn of(mission: &runtime::MissionConfig) -> Self {
+        Self {
+            timeout: mission.watchdog_timeout(),
+            shaft_ramp_rate: mission.plant.failsafe_shaft_ramp,
+        }
+    }
 }
 
 #[derive(Debug, Clone)]

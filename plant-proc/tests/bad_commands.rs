@@ -3,8 +3,9 @@
 //! count them, never panic, and the actuators must stay within their limits.
 
 use plant_proc::watchdog::{Watchdog, WatchdogConfig};
-use plant_proc::{PlantState, Vessel, VesselParams};
+use runtime::rng::SplitMix64;
 use services::{ActuatorCommand, ControllerMode, Header};
+use vessel_model::{PlantState, Vessel, VesselParams};
 
 const BAD: [f64; 7] = [
     f64::NAN,
@@ -15,14 +16,6 @@ const BAD: [f64; 7] = [
     -1.0,
     17.0,
 ];
-
-fn splitmix(state: &mut u64) -> u64 {
-    *state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
-    let mut z = *state;
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    z ^ (z >> 31)
-}
 
 fn patched(value: ActuatorCommand, offset: usize, bytes: &[u8]) -> ActuatorCommand {
     let mut raw = value;
@@ -45,7 +38,7 @@ fn corrupted_commands_never_reach_the_actuators_out_of_limits() {
         timeout: 0.03,
         shaft_ramp_rate: 4.0,
     });
-    let mut rng = 99u64;
+    let mut rng = SplitMix64::new(99);
     let mut tried = 0u64;
     let mut k = 0u64;
     let tick = |watchdog: &mut Watchdog, vessel: &mut Vessel, k: u64| {
@@ -70,7 +63,7 @@ fn corrupted_commands_never_reach_the_actuators_out_of_limits() {
                     _reserved: 0,
                 };
                 let bytes = if round == 2 {
-                    splitmix(&mut rng).to_le_bytes()
+                    rng.next_u64().to_le_bytes()
                 } else {
                     bad.to_le_bytes()
                 };
@@ -84,7 +77,7 @@ fn corrupted_commands_never_reach_the_actuators_out_of_limits() {
         k += 1;
         let mut bytes = [0u8; std::mem::size_of::<ActuatorCommand>()];
         for b in bytes.iter_mut() {
-            *b = splitmix(&mut rng) as u8;
+            *b = rng.next_u64() as u8;
         }
         let _ = watchdog.offer(&patched(ActuatorCommand::default(), 0, &bytes), k);
         tried += 1;

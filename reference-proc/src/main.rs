@@ -1,19 +1,18 @@
 //! `reference-proc`: publishes the nominal trajectory over iceoryx2.
 //!
 //! lockstep: answers each vessel state k with the reference at the same mission time.
-//! realtime: publishes at its own rate against the mission clock.
-
-use std::time::Duration;
+//! realtime: publishes at its own rate against the mission clock, half a plant period
+//! ahead of each sample's instant.
 
 use anyhow::{Context, Result};
 use clap::Parser;
-use reference_proc::mission::trajectory_from_mission;
-use reference_proc::Trajectory;
-use services::ipc::{create_node, Inbox, Inlet, Outlet, Wakeup};
-use services::process::CommonArgs;
-use services::shutdown::Shutdown;
-use services::{Mode, ReferenceSample, VesselState};
+use reference_proc::{ReferenceNode, ReferencePorts};
+use runtime::driver::{run_lockstep, run_realtime, Timeline};
+use runtime::process::CommonArgs;
+use runtime::Mode;
+use services::ProcessId;
 use tracing::info;
+use trajectory::Trajectory;
 
 /// The trajectory planner of the vessel's process set.
 #[derive(Parser)]
@@ -24,88 +23,35 @@ struct Cli {
 }
 
 fn main() {
-    services::process::run_process("reference-proc", || {
-        run(Cli::parse()).map_err(|e| format!("{e:#}"))
-    });
+    runtime::process::run_process(ProcessId::Reference, || run(Cli::parse()));
 }
 
 fn run(cli: Cli) -> Result<()> {
-    let shutdown = Shutdown::install().context("installing signal handlers")?;
-    let setup = cli
-        .common
-        .resolve("reference")
-        .map_err(anyhow::Error::msg)?;
-    let trajectory = Trajectory::new(&trajectory_from_mission(&setup.mission)?)
-        .context("building the trajectory")?;
-    let names = &setup.names;
-    let node = create_node(names, "reference-proc")?;
-    let reference = Outlet::<ReferenceSample>::new(&node, &names.reference())?;
-    let wake_controller = Wakeup::new(&node, &names.wakeup("controller"))?;
+    let (setup, shutdown) = cli.common.start(ProcessId::Reference)?;
+    let mission = &setup.mission;
+    let config = mission
+        .trajectory_config()
+        .context("reference configuration")?;
+    let mut node = ReferenceNode::new(Trajectory::new(&config)?);
+    let mut ports = ReferencePorts::open(&setup)?;
     info!(
         "reference-proc up: namespace {}, {:?}",
-        names.namespace(),
-        setup.mission.mode
+        setup.names.namespace(),
+        mission.mode
     );
-    match setup.mission.mode {
+    match mission.mode {
         Mode::Lockstep => {
-            let states = Inlet::<VesselState>::new(&node, &names.vessel_state())?;
-            let inbox = Inbox::new(&node, &names.wakeup("reference"))?;
-            let last_step = setup.mission.steps();
-            let mut answered: Option<u64> = None;
-            while !shutdown.requested() {
-                if !inbox.wait(Duration::from_millis(5)) {
-                    reference.refresh();
-                }
-                let mut newest: Option<VesselState> = None;
-                states.drain(|s| {
-                    if s.validate().is_ok() {
-                        newest = Some(*s);
-                    }
-                })?;
-                let Some(state) = newest else { continue };
-                let k = state.header.sequence;
-                if answered == Some(k) {
-                    continue;
-                }
-                // The same mission time the plant stamped: bit-identical to `vessel sim`.
-                let sample = trajectory.at(state.header.mission_time_s).to_sample(k);
-                reference.publish(sample)?;
-                wake_controller.notify();
-                answered = Some(k);
-                if k >= last_step {
-                    break;
-                }
-            }
+            let (period, last) = (mission.controller_step(), mission.steps());
+            run_lockstep(&mut node, &mut ports, period, last, &shutdown)?;
         }
         Mode::Realtime => {
-            let clock = setup.clock;
-            let period = 1.0 / setup.mission.reference.rate_hz;
-            // The trajectory is known ahead: each sample goes out half a plant period
-            // early, so it is there before the controller's cycle, and the reference
-            // never wakes on the plant's tick and delays its state.
-            let ahead = 0.5 / setup.mission.plant.rate_hz;
-            // Rejoin the timeline: the first tick not yet passed.
-            let mut k = (clock.now() / period).ceil().max(0.0) as u64;
-            // Sequence numbers count published samples; a restart starts again from 0.
-            let mut published = 0u64;
-            while !shutdown.requested() {
-                let t = k as f64 * period;
-                if t > setup.mission.duration {
-                    break;
-                }
-                clock.sleep_until(t - ahead);
-                // Woken far too late (the process was stopped, or starved): skip the
-                // missed ticks instead of replaying them with stale time stamps.
-                let now = clock.now();
-                if now - t > 5.0 * period {
-                    k = (now / period).ceil() as u64;
-                    continue;
-                }
-                reference.publish(trajectory.at(t).to_sample(published))?;
-                published += 1;
-                wake_controller.notify();
-                k += 1;
-            }
+            let timeline = Timeline {
+                clock: setup.clock,
+                period: 1.0 / mission.reference.rate_hz,
+                phase: 0.0,
+                duration: mission.duration,
+            };
+            run_realtime(&mut node, &mut ports, &timeline, &shutdown)?;
         }
     }
     info!("reference-proc stopping");

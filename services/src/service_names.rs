@@ -69,8 +69,13 @@ impl ServiceNames {
     }
 
     /// Event service that wakes a process when one of its inputs has new data.
-    pub fn wakeup(&self, process: &str) -> String {
-        self.name(&format!("wakeup/{process}"))
+    pub fn wakeup(&self, process: crate::ProcessId) -> String {
+        self.event(process.name())
+    }
+
+    /// An event service of the namespace outside the set (latency-bench's receivers).
+    pub fn event(&self, leaf: &str) -> String {
+        self.name(&format!("wakeup/{leaf}"))
     }
 
     /// Every publish-subscribe service of the set, for recorders and clean-up checks.

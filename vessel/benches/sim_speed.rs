@@ -7,21 +7,22 @@
 use std::hint::black_box;
 use std::time::Instant;
 
-use controller_proc::{ControllerConfig, Measurement, MnlTlc, Reference};
+use controller_proc::node::reference_of;
 use hdrhistogram::Histogram;
-use plant_proc::{ActuatorInput, Vessel, VesselParams};
-use reference_proc::{Trajectory, TrajectoryConfig};
+use mnl_tlc::{ControllerConfig, Measurement, MnlTlc};
+use reference_proc::reference_sample;
+use trajectory::{Trajectory, TrajectoryConfig};
 use vessel::sim::{simulate, SimConfig};
+use vessel_model::{ActuatorInput, Vessel, VesselParams};
 
 fn main() {
-    let config = SimConfig {
-        scenario: "circle".into(),
-        trajectory: TrajectoryConfig::paper_circle(),
-        controller: ControllerConfig::default(),
-        vessel: VesselParams::default(),
-        duration: 2000.0,
-        plant_step: 0.01,
-    };
+    let config = SimConfig::with(
+        "circle",
+        TrajectoryConfig::paper_circle(),
+        ControllerConfig::default(),
+        VesselParams::default(),
+        2000.0,
+    );
     let mut rates = Vec::new();
     for _ in 0..5 {
         let started = Instant::now();
@@ -44,7 +45,7 @@ fn main() {
     let mut plant_ns = Histogram::<u64>::new_with_bounds(1, 10_000_000, 3).unwrap();
     for k in 0..200_000u64 {
         let t = k as f64 * 0.01;
-        let reference = Reference::from(&trajectory.at(t).to_sample(k));
+        let reference = reference_of(&reference_sample(&trajectory.at(t), k));
         let s = *plant.state();
         let measured = Measurement {
             x: s.x,

@@ -7,32 +7,10 @@ use services::state_flags;
 
 use anyhow::Result;
 
-use crate::launch::{
-    launch, Fault, FaultKind, InjectedFault, LaunchOptions, LaunchOutcome, PROCESSES,
-};
+use crate::launch::{launch, Fault, FaultKind, InjectedFault, LaunchOptions, LaunchOutcome};
 use crate::report::Recording;
-
-/// splitmix64: a small, well-mixed generator, so a seed gives the same campaign anywhere.
-pub struct SplitMix64(u64);
-
-impl SplitMix64 {
-    pub fn new(seed: u64) -> Self {
-        Self(seed)
-    }
-
-    pub fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-
-    /// Uniform in [0, 1).
-    pub fn next_f64(&mut self) -> f64 {
-        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
-    }
-}
+use runtime::rng::SplitMix64;
+use services::ProcessId;
 
 /// How faults are spread over a mission.
 #[derive(Debug, Clone, Copy, Serialize)]
@@ -61,7 +39,7 @@ impl CampaignPlan {
         (0..self.faults)
             .map(|i| {
                 let at = self.warmup + (i as f64 + 0.2 + 0.3 * rng.next_f64()) * self.spacing;
-                let process = (rng.next_u64() % PROCESSES.len() as u64) as usize;
+                let process = ProcessId::ALL[(rng.next_u64() % 3) as usize];
                 let kind = if rng.next_f64() < self.hang_fraction {
                     FaultKind::Stop {
                         wall_s: 0.2 + (self.max_hang_wall_s - 0.2) * rng.next_f64(),
@@ -78,7 +56,7 @@ impl CampaignPlan {
 /// What one fault did.
 #[derive(Debug, Clone, Serialize)]
 pub struct FaultResult {
-    pub process: String,
+    pub process: ProcessId,
     pub kind: FaultKind,
     pub injected_at: f64,
     pub hang_detected: bool,
@@ -126,6 +104,157 @@ fn gaps_in(samples: impl Iterator<Item = u64>) -> u64 {
     monitor.gaps
 }
 
+/// Mission times of the samples `process` publishes.
+fn output_times(recording: &Recording, process: ProcessId) -> Vec<f64> {
+    match process {
+        ProcessId::Reference => recording.references.iter().map(|r| r.0).collect(),
+        ProcessId::Controller => recording.commands.iter().map(|c| c.0).collect(),
+        ProcessId::Plant => recording.states.iter().map(|s| s.0).collect(),
+    }
+}
+
+/// The gap in a process's output around `t0`: its last sample then and its first after.
+fn outage(times: &[f64], t0: f64, period: f64) -> (f64, f64) {
+    let before = times
+        .iter()
+        .copied()
+        .filter(|&t| t <= t0 + 0.5 * period)
+        .fold(f64::NEG_INFINITY, f64::max);
+    let after = times
+        .iter()
+        .copied()
+        .filter(|&t| t > before)
+        .fold(f64::INFINITY, f64::min);
+    (before, after)
+}
+
+/// From the controller's last command before `t0` to the first state flagged failsafe.
+fn time_to_failsafe(recording: &Recording, t0: f64, period: f64) -> Option<f64> {
+    let last_command = recording
+        .commands
+        .iter()
+        .filter(|c| c.0 <= t0 + 0.5 * period)
+        .map(|c| c.0)
+        .fold(f64::NEG_INFINITY, f64::max);
+    recording
+        .states
+        .iter()
+        .find(|s| s.0 > last_command && s.2 & state_flags::FAILSAFE != 0)
+        .map(|s| s.0 - last_command)
+}
+
+/// The first time from `back` on when |y_b| is within `bound` and stays there for
+/// [`HOLD_S`] of tracking, before `until`.
+fn recovered_at(recording: &Recording, back: f64, until: f64, bound: f64) -> Option<f64> {
+    let mut run_start: Option<f64> = None;
+    let mut previous_t = f64::NEG_INFINITY;
+    for r in recording
+        .rows
+        .iter()
+        .filter(|r| r.t >= back && r.t <= until)
+    {
+        // Telemetry comes only from tracking cycles: a hole is a degraded spell.
+        if r.t - previous_t > 0.5 {
+            run_start = None;
+        }
+        previous_t = r.t;
+        if r.e_yb.abs() <= bound {
+            let start = *run_start.get_or_insert(r.t);
+            if r.t - start >= HOLD_S {
+                return Some(start);
+            }
+        } else {
+            run_start = None;
+        }
+    }
+    None
+}
+
+/// Samples missing by sequence number on the other processes' streams in `[t0, end]`.
+fn samples_lost(recording: &Recording, faulted: ProcessId, t0: f64, end: f64) -> u64 {
+    let in_window = |t: f64| t >= t0 && t <= end;
+    let stream = |p: ProcessId| -> Vec<u64> {
+        match p {
+            ProcessId::Reference => recording
+                .references
+                .iter()
+                .filter(|r| in_window(r.0))
+                .map(|r| r.1)
+                .collect(),
+            ProcessId::Controller => recording
+                .commands
+                .iter()
+                .filter(|c| in_window(c.0))
+                .map(|c| c.1)
+                .collect(),
+            ProcessId::Plant => recording
+                .states
+                .iter()
+                .filter(|s| in_window(s.0))
+                .map(|s| s.1)
+                .collect(),
+        }
+    };
+    ProcessId::ALL
+        .into_iter()
+        .filter(|&p| p != faulted)
+        .map(|p| gaps_in(stream(p).into_iter()))
+        .sum()
+}
+
+/// What one fault did, from the recording.
+fn analyse_fault(
+    recording: &Recording,
+    f: &InjectedFault,
+    band: Band,
+    window: f64,
+    period: f64,
+) -> FaultResult {
+    let t0 = f.injected_at;
+    let process = f.fault.process;
+    let (before, after) = outage(&output_times(recording, process), t0, period);
+    let downtime_s = if before.is_finite() && after.is_finite() {
+        after - before
+    } else {
+        f64::NAN
+    };
+    let back = if after.is_finite() { after } else { t0 };
+    // Back to the no-fault band, or to where the boat was just before the fault when
+    // something else had already pushed it out of that band: a fault is judged on what
+    // it did, not on what came before it.
+    let pre_fault = recording
+        .rows
+        .iter()
+        .filter(|r| r.t >= t0 - PRE_FAULT_S && r.t <= t0)
+        .map(|r| r.e_yb.abs())
+        .fold(0.0f64, f64::max);
+    let recovery_bound_m = band.y_b.max(pre_fault + BAND_MARGIN_M);
+    let recovered = recovered_at(recording, back, t0 + window, recovery_bound_m);
+    let end = recovered.unwrap_or(t0 + window);
+    FaultResult {
+        process,
+        kind: f.fault.kind,
+        injected_at: t0,
+        hang_detected: f.hang_detected,
+        downtime_s,
+        time_to_failsafe_s: (process == ProcessId::Controller)
+            .then(|| time_to_failsafe(recording, t0, period))
+            .flatten(),
+        recovery_s: recovered.map(|t| t - t0),
+        recovery_bound_m,
+        along_track_at_recovery_m: recovered
+            .and_then(|t| recording.rows.iter().find(|r| r.t >= t))
+            .map(|r| r.e_xb),
+        max_cross_track_m: recording
+            .rows
+            .iter()
+            .filter(|r| r.t >= t0 && r.t <= end)
+            .map(|r| r.e_yb.abs())
+            .fold(0.0, f64::max),
+        samples_lost: samples_lost(recording, process, t0, end),
+    }
+}
+
 pub fn analyse(
     recording: &Recording,
     faults: &[InjectedFault],
@@ -135,143 +264,14 @@ pub fn analyse(
 ) -> Vec<FaultResult> {
     faults
         .iter()
-        .map(|f| {
-            let t0 = f.injected_at;
-            let times: Vec<f64> = match f.fault.process {
-                0 => recording.references.iter().map(|r| r.0).collect(),
-                1 => recording.commands.iter().map(|c| c.0).collect(),
-                _ => recording.states.iter().map(|s| s.0).collect(),
-            };
-            let before = times
-                .iter()
-                .copied()
-                .filter(|&t| t <= t0 + 0.5 * period)
-                .fold(f64::NEG_INFINITY, f64::max);
-            let after = times
-                .iter()
-                .copied()
-                .filter(|&t| t > before)
-                .fold(f64::INFINITY, f64::min);
-            let downtime_s = if before.is_finite() && after.is_finite() {
-                after - before
-            } else {
-                f64::NAN
-            };
-            let back = if after.is_finite() { after } else { t0 };
-
-            let time_to_failsafe_s = (f.fault.process == 1)
-                .then(|| {
-                    let last_command = recording
-                        .commands
-                        .iter()
-                        .filter(|c| c.0 <= t0 + 0.5 * period)
-                        .map(|c| c.0)
-                        .fold(f64::NEG_INFINITY, f64::max);
-                    recording
-                        .states
-                        .iter()
-                        .find(|s| s.0 > last_command && s.2 & state_flags::FAILSAFE != 0)
-                        .map(|s| s.0 - last_command)
-                })
-                .flatten();
-
-            // Recovery: the first time after the process is back when the errors are in
-            // the band and stay there for HOLD_S.
-            let rows: Vec<_> = recording
-                .rows
-                .iter()
-                .filter(|r| r.t >= back && r.t <= t0 + window)
-                .collect();
-            // Back to the no-fault band, or to where the boat was just before the fault
-            // when something else had already pushed it out of that band: a fault is
-            // judged on what it did, not on what came before it.
-            let pre_fault = recording
-                .rows
-                .iter()
-                .filter(|r| r.t >= t0 - PRE_FAULT_S && r.t <= t0)
-                .map(|r| r.e_yb.abs())
-                .fold(0.0f64, f64::max);
-            let recovery_bound_m = band.y_b.max(pre_fault + BAND_MARGIN_M);
-            let inside = |r: &&crate::trace::TraceRow| r.e_yb.abs() <= recovery_bound_m;
-            let mut recovered_at = None;
-            let mut run_start: Option<f64> = None;
-            let mut previous_t = f64::NEG_INFINITY;
-            for r in &rows {
-                // Telemetry comes only from tracking cycles: a hole is a degraded spell.
-                if r.t - previous_t > 0.5 {
-                    run_start = None;
-                }
-                previous_t = r.t;
-                if inside(r) {
-                    let start = *run_start.get_or_insert(r.t);
-                    if r.t - start >= HOLD_S {
-                        recovered_at = Some(start);
-                        break;
-                    }
-                } else {
-                    run_start = None;
-                }
-            }
-            let end = recovered_at.unwrap_or(t0 + window);
-            let along_track_at_recovery_m = recovered_at
-                .and_then(|t| recording.rows.iter().find(|r| r.t >= t))
-                .map(|r| r.e_xb);
-            let max_cross_track_m = recording
-                .rows
-                .iter()
-                .filter(|r| r.t >= t0 && r.t <= end)
-                .map(|r| r.e_yb.abs())
-                .fold(0.0, f64::max);
-            let in_window = |t: f64| t >= t0 && t <= end;
-            let mut samples_lost = 0;
-            if f.fault.process != 0 {
-                samples_lost += gaps_in(
-                    recording
-                        .references
-                        .iter()
-                        .filter(|r| in_window(r.0))
-                        .map(|r| r.1),
-                );
-            }
-            if f.fault.process != 1 {
-                samples_lost += gaps_in(
-                    recording
-                        .commands
-                        .iter()
-                        .filter(|c| in_window(c.0))
-                        .map(|c| c.1),
-                );
-            }
-            if f.fault.process != 2 {
-                samples_lost += gaps_in(
-                    recording
-                        .states
-                        .iter()
-                        .filter(|s| in_window(s.0))
-                        .map(|s| s.1),
-                );
-            }
-            FaultResult {
-                process: f.process.clone(),
-                kind: f.fault.kind,
-                injected_at: t0,
-                hang_detected: f.hang_detected,
-                downtime_s,
-                time_to_failsafe_s,
-                recovery_s: recovered_at.map(|t| t - t0),
-                recovery_bound_m,
-                along_track_at_recovery_m,
-                max_cross_track_m,
-                samples_lost,
-            }
-        })
+        .map(|f| analyse_fault(recording, f, band, window, period))
         .collect()
 }
 
 /// Per-process summary of a campaign.
 #[derive(Debug, Clone, Serialize)]
 pub struct ProcessSummary {
-    pub process: String,
+    pub process: ProcessId,
     pub kills: usize,
     pub hangs: usize,
     pub hangs_detected: usize,
@@ -284,14 +284,14 @@ pub struct ProcessSummary {
 }
 
 pub fn summarise(results: &[FaultResult]) -> Vec<ProcessSummary> {
-    PROCESSES
-        .iter()
-        .map(|name| {
-            let mine: Vec<&FaultResult> = results.iter().filter(|r| r.process == *name).collect();
+    ProcessId::ALL
+        .into_iter()
+        .map(|process| {
+            let mine: Vec<&FaultResult> = results.iter().filter(|r| r.process == process).collect();
             let worst =
                 |f: &dyn Fn(&FaultResult) -> f64| mine.iter().map(|r| f(r)).fold(0.0, f64::max);
             ProcessSummary {
-                process: name.to_string(),
+                process,
                 kills: mine.iter().filter(|r| r.kind == FaultKind::Kill).count(),
                 hangs: mine
                     .iter()
@@ -332,10 +332,10 @@ pub fn run_campaign(
     options: &LaunchOptions,
     plan: CampaignPlan,
     faults: Option<Vec<Fault>>,
-    shutdown: &services::shutdown::Shutdown,
+    shutdown: &runtime::shutdown::Shutdown,
 ) -> Result<CampaignReport> {
     let mut options = options.clone();
-    options.mode = Some(services::Mode::Realtime);
+    options.mode = Some(runtime::Mode::Realtime);
     options.duration = Some(options.duration.unwrap_or(0.0).max(plan.duration()));
     options.faults = faults.unwrap_or_else(|| plan.schedule());
     // Every fault may cost a restart; the mission's own limit guards against crash loops.
@@ -386,7 +386,7 @@ pub fn run_campaign(
                     r.process, r.injected_at
                 ));
             }
-        } else if r.process == PROCESSES[1] && r.kind == FaultKind::Kill {
+        } else if r.process == ProcessId::Controller && r.kind == FaultKind::Kill {
             problems.push(format!(
                 "controller kill at {:.1} s: no failsafe",
                 r.injected_at
@@ -443,7 +443,7 @@ mod tests {
             assert!(f.at >= slot + 0.2 * plan.spacing && f.at <= slot + 0.5 * plan.spacing);
         }
         assert!(a.iter().any(|f| matches!(f.kind, FaultKind::Stop { .. })));
-        for p in 0..3 {
+        for p in ProcessId::ALL {
             assert!(
                 a.iter().any(|f| f.process == p),
                 "every process gets faults"

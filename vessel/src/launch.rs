@@ -7,22 +7,20 @@ use std::process::{Child, Command, ExitStatus, Stdio};
 use std::time::{Duration, Instant};
 
 use anyhow::{bail, Context, Result};
-use services::shutdown::Shutdown;
-use services::{MissionConfig, Mode, ServiceNames};
+use runtime::mission::Overrides;
+use runtime::shutdown::Shutdown;
+use runtime::{MissionConfig, Mode};
+use services::{ProcessId, ServiceNames};
 use tracing::{info, warn};
 
 use crate::lock::NamespaceLock;
-use crate::recorder::{MissionInfo, RecordSummary, Recorder};
+use crate::recorder::{Heartbeats, MissionInfo, RecordSummary, Recorder};
 
 /// A lockstep set silent this long is stuck.
 const NO_PROGRESS: Duration = Duration::from_secs(30);
 
 /// A process that ran this long before dying restarts with the shortest back-off.
 const STABLE_RUN: Duration = Duration::from_secs(10);
-
-/// The three processes of a set, in start order (consumers before producers, so the
-/// plant's first state finds its subscribers).
-pub const PROCESSES: [&str; 3] = ["reference-proc", "controller-proc", "plant-proc"];
 
 /// What to launch.
 #[derive(Debug, Clone)]
@@ -60,8 +58,7 @@ pub enum FaultKind {
 pub struct Fault {
     /// Mission time of the fault, s.
     pub at: f64,
-    /// Index into [`PROCESSES`].
-    pub process: usize,
+    pub process: ProcessId,
     pub kind: FaultKind,
 }
 
@@ -69,7 +66,6 @@ pub struct Fault {
 #[derive(Debug, Clone, serde::Serialize)]
 pub struct InjectedFault {
     pub fault: Fault,
-    pub process: String,
     /// Mission time at which the signal was sent, s.
     pub injected_at: f64,
     /// The launcher found the process hung and killed it.
@@ -104,7 +100,7 @@ pub struct LaunchOutcome {
 }
 
 struct Supervised {
-    name: &'static str,
+    process: ProcessId,
     binary: PathBuf,
     args: Vec<String>,
     child: Option<Child>,
@@ -153,6 +149,23 @@ fn cpu_seconds(pid: u32) -> Option<f64> {
 }
 
 impl Supervised {
+    fn new(process: ProcessId, binary: PathBuf, args: Vec<String>) -> Self {
+        Self {
+            process,
+            binary,
+            args,
+            child: None,
+            restarts: 0,
+            restart_at: None,
+            done: false,
+            cpu_past: 0.0,
+            cpu_now: 0.0,
+            spawned_at: Instant::now(),
+            quick_deaths: 0,
+            resume_at: None,
+        }
+    }
+
     fn spawn(&mut self, verbose: bool) -> Result<()> {
         let mut command = Command::new(&self.binary);
         command.args(&self.args).stdin(Stdio::null());
@@ -165,7 +178,7 @@ impl Supervised {
         let child = command
             .spawn()
             .with_context(|| format!("cannot start {}", self.binary.display()))?;
-        info!("started {} (pid {})", self.name, child.id());
+        info!("started {} (pid {})", self.process, child.id());
         self.child = Some(child);
         self.spawned_at = Instant::now();
         self.resume_at = None;
@@ -205,148 +218,58 @@ fn describe(status: ExitStatus) -> String {
 }
 
 pub fn load_mission(options: &LaunchOptions) -> Result<MissionConfig> {
-    let mut mission = match &options.mission_file {
-        Some(path) => MissionConfig::load(path)?,
-        None => MissionConfig::builtin_default(),
+    let overrides = Overrides {
+        namespace: options.namespace.clone(),
+        mode: options.mode,
+        time_scale: options.time_scale,
+        duration: options.duration,
     };
-    if let Some(ns) = &options.namespace {
-        mission.namespace = ns.clone();
-    }
-    if let Some(mode) = options.mode {
-        mission.mode = mode;
-    }
-    if let Some(scale) = options.time_scale {
-        if !(scale.is_finite() && scale > 0.0) {
-            bail!("--time-scale must be positive, got {scale}");
+    let mission = MissionConfig::open(options.mission_file.as_deref())?.edited(|m| {
+        overrides.apply(m);
+        if let Some(n) = options.max_restarts {
+            m.supervisor.max_restarts = n;
         }
-        mission.time_scale = scale;
-    }
-    if let Some(n) = options.max_restarts {
-        mission.supervisor.max_restarts = n;
-    }
-    if let Some(duration) = options.duration {
-        if !(duration.is_finite() && duration > 0.0) {
-            bail!("--duration must be positive, got {duration}");
-        }
-        mission.duration = duration;
-    }
-    ServiceNames::new(&mission.namespace)?;
+    })?;
     Ok(mission)
 }
 
-/// Runs a mission to its end (or to a stop request) and reports how it went.
-pub fn launch(options: &LaunchOptions, shutdown: &Shutdown) -> Result<LaunchOutcome> {
-    let mission = load_mission(options)?;
-    let names = ServiceNames::new(&mission.namespace)?;
-    let _lock = NamespaceLock::acquire(&mission.namespace)?;
-    let bin_dir = match &options.bin_dir {
-        Some(dir) => dir.clone(),
-        None => default_bin_dir()?,
-    };
-    for name in PROCESSES {
-        let binary = bin_dir.join(name);
-        if !binary.exists() {
-            bail!(
-                "process binary {} not found; build the workspace first (cargo build --release --workspace) or set VESSEL_BIN_DIR",
-                binary.display()
-            );
-        }
-    }
-    let record_path = options
-        .record
-        .clone()
-        .unwrap_or_else(|| mission.record_path());
-    let info = MissionInfo::of(&mission)?;
-    let recorder = Recorder::start(&names, &record_path, &info)?;
+/// The launch's view of its processes, the faults still to inject and the failure, if
+/// any, that ends the mission.
+struct Supervisor<'a> {
+    mission: &'a MissionConfig,
+    options: &'a LaunchOptions,
+    clock: runtime::MissionClock,
+    children: Vec<Supervised>,
+    /// Faults still to come, the next one last.
+    pending_faults: Vec<Fault>,
+    injected: Vec<InjectedFault>,
+    hangs_detected: u32,
+    started: Instant,
+    failure: Option<String>,
+}
 
-    // Mission time 0 a moment from now, so every process is up before the first tick.
-    let start_delay = match mission.mode {
-        Mode::Lockstep => 0,
-        Mode::Realtime => 500_000_000,
-    };
-    let epoch_ns = services::clock::monotonic_ns() + start_delay;
-    let mut common = vec![
-        "--namespace".to_owned(),
-        mission.namespace.clone(),
-        "--epoch-ns".to_owned(),
-        epoch_ns.to_string(),
-        "--mode".to_owned(),
-        match mission.mode {
-            Mode::Lockstep => "lockstep".to_owned(),
-            Mode::Realtime => "realtime".to_owned(),
-        },
-        "--time-scale".to_owned(),
-        mission.time_scale.to_string(),
-        "--duration".to_owned(),
-        mission.duration.to_string(),
-    ];
-    if let Some(file) = &options.mission_file {
-        let absolute = std::fs::canonicalize(file)
-            .with_context(|| format!("cannot resolve {}", file.display()))?;
-        common.extend(["--mission".to_owned(), absolute.display().to_string()]);
+impl Supervisor<'_> {
+    fn child(&mut self, process: ProcessId) -> &mut Supervised {
+        &mut self.children[process.index()]
     }
-    let mut children: Vec<Supervised> = PROCESSES
-        .iter()
-        .map(|name| Supervised {
-            name,
-            binary: bin_dir.join(name),
-            args: common.clone(),
-            child: None,
-            restarts: 0,
-            restart_at: None,
-            done: false,
-            cpu_past: 0.0,
-            cpu_now: 0.0,
-            spawned_at: Instant::now(),
-            quick_deaths: 0,
-            resume_at: None,
-        })
-        .collect();
-    let clock = services::MissionClock {
-        epoch_ns,
-        time_scale: mission.time_scale,
-    };
-    let mut pending_faults = options.faults.clone();
-    pending_faults.sort_by(|a, b| a.at.total_cmp(&b.at));
-    pending_faults.reverse();
-    let mut injected: Vec<InjectedFault> = Vec::new();
-    let mut hangs_detected = 0;
-    let hang_timeout = Duration::from_secs_f64(mission.supervisor.hang_timeout);
-    let mut last_cpu_sample = Instant::now();
-    let started = Instant::now();
-    info!(
-        "launching mission `{}` ({:?}, {} s, time scale {}) in namespace `{}`",
-        mission.name, mission.mode, mission.duration, mission.time_scale, mission.namespace
-    );
-    let mut failure: Option<String> = None;
-    for child in &mut children {
-        if let Err(e) = child.spawn(options.verbose_children) {
-            failure = Some(format!("{e:#}"));
-            break;
-        }
-    }
-    let supervisor = &mission.supervisor;
-    while failure.is_none() && !children.iter().all(|c| c.done) {
-        if last_cpu_sample.elapsed() >= Duration::from_millis(250) {
-            last_cpu_sample = Instant::now();
-            for c in children.iter_mut() {
-                if let Some(cpu) = c.child.as_ref().and_then(|ch| cpu_seconds(ch.id())) {
-                    c.cpu_now = cpu;
-                }
+
+    fn sample_cpu(&mut self) {
+        for c in self.children.iter_mut() {
+            if let Some(cpu) = c.child.as_ref().and_then(|ch| cpu_seconds(ch.id())) {
+                c.cpu_now = cpu;
             }
         }
-        if shutdown.requested() {
-            failure = Some("stopped by a signal before the mission ended".into());
-            break;
-        }
-        let now = clock.now();
-        while pending_faults.last().is_some_and(|f| f.at <= now) {
-            let fault = pending_faults.pop().expect("checked");
-            let c = &mut children[fault.process];
+    }
+
+    fn inject_due_faults(&mut self) {
+        let now = self.clock.now();
+        while self.pending_faults.last().is_some_and(|f| f.at <= now) {
+            let fault = self.pending_faults.pop().expect("checked");
+            let c = self.child(fault.process);
             if c.child.is_none() || c.resume_at.is_some() {
                 warn!(
                     "fault at {:.1} s skipped: {} is not running",
-                    fault.at, c.name
+                    fault.at, c.process
                 );
                 continue;
             }
@@ -358,34 +281,34 @@ pub fn launch(options: &LaunchOptions, shutdown: &Shutdown) -> Result<LaunchOutc
                 }
             }
             info!(
-                "fault: {:?} {} at mission time {:.2} s",
-                fault.kind, c.name, now
+                "fault: {:?} {} at mission time {now:.2} s",
+                fault.kind, fault.process
             );
-            injected.push(InjectedFault {
+            self.injected.push(InjectedFault {
                 fault,
-                process: c.name.to_owned(),
                 injected_at: now,
                 hang_detected: false,
             });
         }
-        // Lockstep has no clock to miss: a set that makes no progress at all for
-        // NO_PROGRESS is stuck, and the mission fails instead of hanging for ever.
-        if mission.mode == Mode::Lockstep
-            && started.elapsed() > NO_PROGRESS
-            && (0..PROCESSES.len()).all(|i| {
-                children[i].done
-                    || recorder
-                        .heartbeats
-                        .silent_for(i)
-                        .is_none_or(|s| s > NO_PROGRESS)
+    }
+
+    /// Lockstep has no clock to miss: a set that makes no progress at all for
+    /// [`NO_PROGRESS`] is stuck, and the mission fails instead of hanging for ever.
+    fn lockstep_stuck(&self, heartbeats: &Heartbeats) -> bool {
+        self.mission.mode == Mode::Lockstep
+            && self.started.elapsed() > NO_PROGRESS
+            && ProcessId::ALL.iter().all(|&p| {
+                self.children[p.index()].done
+                    || heartbeats.silent_for(p).is_none_or(|s| s > NO_PROGRESS)
             })
-        {
-            failure = Some(format!(
-                "no progress for {NO_PROGRESS:?}: the lockstep set is stuck"
-            ));
-            break;
-        }
-        for (index, c) in children.iter_mut().enumerate() {
+    }
+
+    /// Continues the processes whose hang is over; kills (for a restart) the ones silent
+    /// beyond the hang timeout, in realtime, where each publishes on its own clock.
+    fn handle_hangs(&mut self, heartbeats: &Heartbeats) {
+        let hang_timeout = Duration::from_secs_f64(self.mission.supervisor.hang_timeout);
+        let realtime = self.mission.mode == Mode::Realtime && self.clock.now() > 0.0;
+        for c in self.children.iter_mut() {
             if c.child.is_none() || c.done {
                 continue;
             }
@@ -393,42 +316,50 @@ pub fn launch(options: &LaunchOptions, shutdown: &Shutdown) -> Result<LaunchOutc
                 c.resume_at = None;
                 c.signal(libc::SIGCONT);
             }
-            // A process silent beyond the hang timeout is hung (realtime: each one
-            // publishes on its own clock). Give a new process time to come up.
-            let silent = recorder.heartbeats.silent_for(index);
-            let up_for = c.spawned_at.elapsed();
-            if mission.mode == Mode::Realtime
-                && up_for > 2 * hang_timeout
+            // Give a new process time to come up.
+            let silent = heartbeats.silent_for(c.process);
+            if realtime
+                && c.spawned_at.elapsed() > 2 * hang_timeout
                 && silent.is_none_or(|s| s > hang_timeout)
-                && clock.now() > 0.0
             {
                 warn!(
-                    "{} silent for over {:?}: hung; killing it for a restart",
-                    c.name, hang_timeout
+                    "{} silent for over {hang_timeout:?}: hung; killing it for a restart",
+                    c.process
                 );
                 c.signal(libc::SIGKILL);
-                hangs_detected += 1;
-                if let Some(f) = injected.iter_mut().rev().find(|f| f.fault.process == index) {
+                self.hangs_detected += 1;
+                let process = c.process;
+                if let Some(f) = self
+                    .injected
+                    .iter_mut()
+                    .rev()
+                    .find(|f| f.fault.process == process)
+                {
                     f.hang_detected = true;
                 }
                 // Not again before the kill is reaped.
                 c.spawned_at = Instant::now();
             }
         }
-        for c in children.iter_mut().filter(|c| !c.done) {
+    }
+
+    /// Reaps the processes that exited; restarts the ones that failed, with a back-off
+    /// that doubles with each quick death and starts over once a process has run for a
+    /// while (systemd's restart interval, in kind).
+    fn reap_and_restart(&mut self) {
+        let supervisor = &self.mission.supervisor;
+        let verbose = self.options.verbose_children;
+        for c in self.children.iter_mut().filter(|c| !c.done) {
             if let Some(at) = c.restart_at {
                 if Instant::now() >= at {
                     c.restart_at = None;
-                    if let Err(e) = c.spawn(options.verbose_children) {
-                        failure = Some(format!("{e:#}"));
+                    if let Err(e) = c.spawn(verbose) {
+                        self.failure = Some(format!("{e:#}"));
                     }
                 }
                 continue;
             }
-            let Some(child) = c.child.as_ref() else {
-                continue;
-            };
-            let Some((status, cpu)) = reap(child.id()) else {
+            let Some((status, cpu)) = c.child.as_ref().and_then(|child| reap(child.id())) else {
                 continue;
             };
             c.child = None;
@@ -436,11 +367,9 @@ pub fn launch(options: &LaunchOptions, shutdown: &Shutdown) -> Result<LaunchOutc
             c.cpu_past += cpu;
             c.cpu_now = 0.0;
             if status.success() {
-                info!("{} finished", c.name);
+                info!("{} finished", c.process);
                 c.done = true;
             } else if c.restarts < supervisor.max_restarts {
-                // The back-off doubles with each quick death and starts over once a
-                // process has run for a while (systemd's restart interval, in kind).
                 if c.spawned_at.elapsed() > STABLE_RUN {
                     c.quick_deaths = 0;
                 }
@@ -449,53 +378,183 @@ pub fn launch(options: &LaunchOptions, shutdown: &Shutdown) -> Result<LaunchOutc
                 c.quick_deaths += 1;
                 c.restarts += 1;
                 warn!(
-                    "{} died ({}); restart {} of {} in {:.2} s",
-                    c.name,
+                    "{} died ({}); restart {} of {} in {backoff:.2} s",
+                    c.process,
                     describe(status),
                     c.restarts,
-                    supervisor.max_restarts,
-                    backoff
+                    supervisor.max_restarts
                 );
                 c.restart_at = Some(Instant::now() + Duration::from_secs_f64(backoff));
             } else {
-                failure = Some(format!(
+                let why = format!(
                     "{} died ({}) after {} restarts",
-                    c.name,
+                    c.process,
                     describe(status),
                     c.restarts
-                ));
+                );
+                self.failure = Some(why);
             }
         }
-        std::thread::sleep(Duration::from_millis(10));
     }
-    stop_all(&mut children);
+
+    /// Supervises until every process finished, one failed for good, or a stop request.
+    fn supervise(&mut self, recorder: &Recorder, shutdown: &Shutdown) {
+        let mut last_cpu_sample = Instant::now();
+        while self.failure.is_none() && !self.children.iter().all(|c| c.done) {
+            if last_cpu_sample.elapsed() >= Duration::from_millis(250) {
+                last_cpu_sample = Instant::now();
+                self.sample_cpu();
+            }
+            if shutdown.requested() {
+                self.failure = Some("stopped by a signal before the mission ended".into());
+                break;
+            }
+            self.inject_due_faults();
+            if self.lockstep_stuck(&recorder.heartbeats) {
+                self.failure = Some(format!(
+                    "no progress for {NO_PROGRESS:?}: the lockstep set is stuck"
+                ));
+                break;
+            }
+            self.handle_hangs(&recorder.heartbeats);
+            self.reap_and_restart();
+            std::thread::sleep(Duration::from_millis(10));
+        }
+    }
+
+    fn reports(&self, wall_s: f64) -> Vec<ProcessReport> {
+        self.children
+            .iter()
+            .map(|c| {
+                let cpu_s = c.cpu_past + c.cpu_now;
+                ProcessReport {
+                    name: c.process.binary().to_owned(),
+                    restarts: c.restarts,
+                    exit_ok: c.done,
+                    cpu_s,
+                    cpu_percent: 100.0 * cpu_s / wall_s.max(1e-9),
+                }
+            })
+            .collect()
+    }
+}
+
+/// The binaries of the set in `bin_dir`, each checked to exist.
+fn binaries(options: &LaunchOptions) -> Result<PathBuf> {
+    let bin_dir = match &options.bin_dir {
+        Some(dir) => dir.clone(),
+        None => default_bin_dir()?,
+    };
+    for process in ProcessId::ALL {
+        let binary = bin_dir.join(process.binary());
+        if !binary.exists() {
+            bail!(
+                "process binary {} not found; build the workspace first (cargo build --release --workspace) or set VESSEL_BIN_DIR",
+                binary.display()
+            );
+        }
+    }
+    Ok(bin_dir)
+}
+
+/// The command line every process of the set gets: the mission, its overrides and the
+/// mission clock's epoch.
+fn common_args(
+    mission: &MissionConfig,
+    options: &LaunchOptions,
+    epoch_ns: u64,
+) -> Result<Vec<String>> {
+    let mode = match mission.mode {
+        Mode::Lockstep => "lockstep",
+        Mode::Realtime => "realtime",
+    };
+    let mut args: Vec<String> = [
+        "--namespace",
+        &mission.namespace,
+        "--epoch-ns",
+        &epoch_ns.to_string(),
+        "--mode",
+        mode,
+        "--time-scale",
+        &mission.time_scale.to_string(),
+        "--duration",
+        &mission.duration.to_string(),
+    ]
+    .map(str::to_owned)
+    .into();
+    if let Some(file) = &options.mission_file {
+        let absolute = std::fs::canonicalize(file)
+            .with_context(|| format!("cannot resolve {}", file.display()))?;
+        args.extend(["--mission".to_owned(), absolute.display().to_string()]);
+    }
+    Ok(args)
+}
+
+/// Runs a mission to its end (or to a stop request) and reports how it went.
+pub fn launch(options: &LaunchOptions, shutdown: &Shutdown) -> Result<LaunchOutcome> {
+    let mission = load_mission(options)?;
+    let names = ServiceNames::new(&mission.namespace)?;
+    let _lock = NamespaceLock::acquire(&mission.namespace)?;
+    let bin_dir = binaries(options)?;
+    let record_path = options
+        .record
+        .clone()
+        .unwrap_or_else(|| mission.record_path());
+    let recorder = Recorder::start(&names, &record_path, &MissionInfo::of(&mission)?)?;
+    // Mission time 0 a moment from now, so every process is up before the first tick.
+    let start_delay = match mission.mode {
+        Mode::Lockstep => 0,
+        Mode::Realtime => 500_000_000,
+    };
+    let epoch_ns = runtime::clock::monotonic_ns() + start_delay;
+    let args = common_args(&mission, options, epoch_ns)?;
+    let mut pending_faults = options.faults.clone();
+    pending_faults.sort_by(|a, b| b.at.total_cmp(&a.at));
+    let mut supervisor = Supervisor {
+        mission: &mission,
+        options,
+        clock: runtime::MissionClock {
+            epoch_ns,
+            time_scale: mission.time_scale,
+        },
+        children: ProcessId::ALL
+            .map(|p| Supervised::new(p, bin_dir.join(p.binary()), args.clone()))
+            .into(),
+        pending_faults,
+        injected: Vec::new(),
+        hangs_detected: 0,
+        started: Instant::now(),
+        failure: None,
+    };
+    info!(
+        "launching mission `{}` ({:?}, {} s, time scale {}) in namespace `{}`",
+        mission.name, mission.mode, mission.duration, mission.time_scale, mission.namespace
+    );
+    for child in &mut supervisor.children {
+        if let Err(e) = child.spawn(options.verbose_children) {
+            supervisor.failure = Some(format!("{e:#}"));
+            break;
+        }
+    }
+    supervisor.supervise(&recorder, shutdown);
+    stop_all(&mut supervisor.children);
     let record = recorder.finish()?;
     let leftover_files = settle_leftovers(&names);
-    let wall_s = started.elapsed().as_secs_f64();
-    let processes = children
-        .iter()
-        .map(|c| {
-            let cpu_s = c.cpu_past + c.cpu_now;
-            ProcessReport {
-                name: c.name.to_owned(),
-                restarts: c.restarts,
-                exit_ok: c.done,
-                cpu_s,
-                cpu_percent: 100.0 * cpu_s / wall_s.max(1e-9),
-            }
-        })
-        .collect();
+    let wall_s = supervisor.started.elapsed().as_secs_f64();
     Ok(LaunchOutcome {
-        success: failure.is_none(),
-        reason: failure.unwrap_or_else(|| "mission completed".into()),
+        success: supervisor.failure.is_none(),
+        processes: supervisor.reports(wall_s),
+        reason: supervisor
+            .failure
+            .take()
+            .unwrap_or_else(|| "mission completed".into()),
         mission: mission.name.clone(),
         namespace: mission.namespace.clone(),
         wall_s,
-        processes,
         record,
         leftover_files,
-        faults: injected,
-        hangs_detected,
+        faults: supervisor.injected,
+        hangs_detected: supervisor.hangs_detected,
     })
 }
 
@@ -516,7 +575,7 @@ fn stop_all(children: &mut [Supervised]) {
                     std::thread::sleep(Duration::from_millis(10))
                 }
                 Ok(None) => {
-                    warn!("{} ignored SIGTERM; killing it", c.name);
+                    warn!("{} ignored SIGTERM; killing it", c.process);
                     let _ = child.kill();
                     let _ = child.wait();
                     break;
@@ -531,9 +590,9 @@ fn stop_all(children: &mut [Supervised]) {
 /// (and the resources of any process that died), then lists what is left.
 fn settle_leftovers(names: &ServiceNames) -> Vec<PathBuf> {
     // Creating and dropping a node cleans up dead nodes' resources.
-    if let Ok(node) = services::ipc::create_node(names, "launcher-cleanup") {
+    if let Ok(node) = runtime::ipc::create_node(names, "launcher-cleanup") {
         drop(node);
     }
-    services::ipc::remove_namespace_segment(names);
-    services::ipc::leftover_files(names)
+    runtime::ipc::remove_namespace_segment(names);
+    runtime::ipc::leftover_files(names)
 }

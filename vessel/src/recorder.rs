@@ -15,11 +15,11 @@ use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result};
 use iceoryx2::prelude::ZeroCopySend;
+use runtime::ipc::{create_node, Inlet};
 use serde::Serialize;
-use services::ipc::{create_node, Inlet};
 use services::{
-    ActuatorCommand, ControllerStatus, ControllerTelemetry, Header, PlantStatus, ReferenceSample,
-    ServiceNames, VesselState,
+    ActuatorCommand, ControllerStatus, ControllerTelemetry, Header, PlantStatus, ProcessId,
+    ReferenceSample, ServiceNames, VesselState,
 };
 
 /// Topic of the one message that describes the recorded mission.
@@ -37,7 +37,7 @@ pub struct MissionInfo {
 }
 
 impl MissionInfo {
-    pub fn of(mission: &services::MissionConfig) -> Result<Self> {
+    pub fn of(mission: &runtime::MissionConfig) -> Result<Self> {
         let sim = crate::sim::SimConfig::from_mission(mission)?;
         Ok(Self {
             name: mission.name.clone(),
@@ -74,14 +74,21 @@ pub struct Heartbeats {
 }
 
 impl Heartbeats {
-    fn beat(&self, index: usize) {
-        self.last_ms[index].store(self.started.elapsed().as_millis() as u64, Ordering::Relaxed);
+    fn new() -> Self {
+        Self {
+            started: Instant::now(),
+            last_ms: std::array::from_fn(|_| std::sync::atomic::AtomicU64::new(u64::MAX)),
+        }
     }
 
-    /// How long process `index` (order of [`crate::launch::PROCESSES`]) has been
-    /// silent; None if it never spoke.
-    pub fn silent_for(&self, index: usize) -> Option<Duration> {
-        let last = self.last_ms[index].load(Ordering::Relaxed);
+    fn beat(&self, process: ProcessId) {
+        let now = self.started.elapsed().as_millis() as u64;
+        self.last_ms[process.index()].store(now, Ordering::Relaxed);
+    }
+
+    /// How long `process` has been silent; None if it never spoke.
+    pub fn silent_for(&self, process: ProcessId) -> Option<Duration> {
+        let last = self.last_ms[process.index()].load(Ordering::Relaxed);
         if last == u64::MAX {
             return None;
         }
@@ -99,32 +106,56 @@ struct Channel<T: ZeroCopySend + std::fmt::Debug + Copy + Serialize + 'static> {
     topic: String,
     last_sequence: Option<u64>,
     header: fn(&T) -> Header,
+    /// The process whose liveness this channel shows.
+    heartbeat: Option<ProcessId>,
+}
+
+type Writer = mcap::Writer<BufWriter<File>>;
+
+/// One recorded service, whatever its sample type.
+trait Pump {
+    /// Writes what arrived; the number of samples.
+    fn pump(
+        &mut self,
+        writer: &mut Writer,
+        summary: &mut RecordSummary,
+        started: Instant,
+    ) -> Result<usize>;
+    fn heartbeat(&self) -> Option<ProcessId>;
 }
 
 impl<T: ZeroCopySend + std::fmt::Debug + Copy + Serialize + 'static> Channel<T> {
     fn open(
         node: &iceoryx2::prelude::Node<iceoryx2::prelude::ipc::Service>,
-        writer: &mut mcap::Writer<BufWriter<File>>,
+        writer: &mut Writer,
         service: String,
         header: fn(&T) -> Header,
-    ) -> Result<Self> {
+        heartbeat: Option<ProcessId>,
+    ) -> Result<Box<dyn Pump>> {
         // SAFETY: type_name only returns the literal of the derive.
         let type_name = unsafe { <T as ZeroCopySend>::type_name() };
         let schema = format!(r#"{{"type": "object", "title": "{type_name}"}}"#);
         let schema_id = writer.add_schema(type_name, "jsonschema", schema.as_bytes())?;
         let id = writer.add_channel(schema_id, &service, "json", &BTreeMap::new())?;
-        Ok(Self {
-            inlet: Inlet::with_buffer(node, &service, services::ipc::RECORDER_BUFFER)?,
+        Ok(Box::new(Self {
+            inlet: Inlet::with_buffer(node, &service, runtime::ipc::RECORDER_BUFFER)?,
             id,
             topic: service,
             last_sequence: None,
             header,
-        })
+            heartbeat,
+        }))
+    }
+}
+
+impl<T: ZeroCopySend + std::fmt::Debug + Copy + Serialize + 'static> Pump for Channel<T> {
+    fn heartbeat(&self) -> Option<ProcessId> {
+        self.heartbeat
     }
 
     fn pump(
         &mut self,
-        writer: &mut mcap::Writer<BufWriter<File>>,
+        writer: &mut Writer,
         summary: &mut RecordSummary,
         started: Instant,
     ) -> Result<usize> {
@@ -157,6 +188,97 @@ impl<T: ZeroCopySend + std::fmt::Debug + Copy + Serialize + 'static> Channel<T> 
     }
 }
 
+/// The mission description, then one channel per service of the set.
+fn open_channels(
+    node: &iceoryx2::prelude::Node<iceoryx2::prelude::ipc::Service>,
+    writer: &mut Writer,
+    names: &ServiceNames,
+    mission_json: &[u8],
+) -> Result<Vec<Box<dyn Pump>>> {
+    let schema = writer.add_schema("vessel.MissionInfo", "jsonschema", br#"{"type": "object"}"#)?;
+    let channel = writer.add_channel(schema, MISSION_TOPIC, "json", &BTreeMap::new())?;
+    let header = mcap::records::MessageHeader {
+        channel_id: channel,
+        sequence: 0,
+        log_time: 0,
+        publish_time: 0,
+    };
+    writer.write_to_known_channel(&header, mission_json)?;
+    let (reference, controller, plant) = (
+        Some(ProcessId::Reference),
+        Some(ProcessId::Controller),
+        Some(ProcessId::Plant),
+    );
+    let channels = vec![
+        Channel::<VesselState>::open(node, writer, names.vessel_state(), |s| s.header, plant)?,
+        Channel::<ReferenceSample>::open(node, writer, names.reference(), |s| s.header, reference)?,
+        Channel::<ActuatorCommand>::open(
+            node,
+            writer,
+            names.actuator_command(),
+            |s| s.header,
+            controller,
+        )?,
+        Channel::<ControllerStatus>::open(
+            node,
+            writer,
+            names.controller_status(),
+            |s| s.header,
+            None,
+        )?,
+        Channel::<ControllerTelemetry>::open(
+            node,
+            writer,
+            names.controller_telemetry(),
+            |s| s.header,
+            None,
+        )?,
+        Channel::<PlantStatus>::open(node, writer, names.plant_status(), |s| s.header, None)?,
+    ];
+    writer.flush()?;
+    Ok(channels)
+}
+
+/// The recorder thread's loop: pump every channel until told to stop and drained,
+/// flushing every 200 ms so a killed run stays readable.
+fn record(
+    mut writer: Writer,
+    mut channels: Vec<Box<dyn Pump>>,
+    path: PathBuf,
+    stop: &AtomicBool,
+    beats: &Heartbeats,
+) -> Result<RecordSummary> {
+    let started = Instant::now();
+    let mut summary = RecordSummary {
+        path,
+        ..Default::default()
+    };
+    let mut last_flush = Instant::now();
+    loop {
+        let stopping = stop.load(Ordering::Relaxed);
+        let mut n = 0;
+        for channel in channels.iter_mut() {
+            let count = channel.pump(&mut writer, &mut summary, started)?;
+            if let (true, Some(p)) = (count > 0, channel.heartbeat()) {
+                beats.beat(p);
+            }
+            n += count;
+        }
+        if last_flush.elapsed() > Duration::from_millis(200) {
+            writer.flush()?;
+            last_flush = Instant::now();
+        }
+        if stopping && n == 0 {
+            break;
+        }
+        if n == 0 {
+            std::thread::sleep(Duration::from_millis(2));
+        }
+    }
+    writer.finish()?;
+    Ok(summary)
+}
+
 impl Recorder {
     /// Starts recording; returns once every subscription is in place, so no sample
     /// published after this returns is missed.
@@ -168,145 +290,38 @@ impl Recorder {
         let file = File::create(path)
             .with_context(|| format!("cannot create recording {}", path.display()))?;
         let stop = Arc::new(AtomicBool::new(false));
-        let heartbeats = Arc::new(Heartbeats {
-            started: Instant::now(),
-            last_ms: std::array::from_fn(|_| std::sync::atomic::AtomicU64::new(u64::MAX)),
-        });
+        let heartbeats = Arc::new(Heartbeats::new());
         let (ready_tx, ready_rx) = mpsc::channel::<Result<()>>();
-        let names = names.clone();
-        let path = path.to_owned();
+        let (names, path) = (names.clone(), path.to_owned());
         let mission_json = serde_json::to_vec(mission)?;
-        let stop_flag = Arc::clone(&stop);
-        let beats = Arc::clone(&heartbeats);
-        let handle = std::thread::Builder::new().name("recorder".into()).spawn(
-            move || -> Result<RecordSummary> {
-                let setup = || -> Result<_> {
-                    let node = create_node(&names, "recorder")?;
-                    let options = mcap::WriteOptions::new()
-                        .use_chunks(false)
-                        .library("vessel-tlc recorder");
-                    let mut writer = options.create(BufWriter::new(file))?;
-                    let schema = writer.add_schema(
-                        "vessel.MissionInfo",
-                        "jsonschema",
-                        br#"{"type": "object"}"#,
-                    )?;
-                    let channel =
-                        writer.add_channel(schema, MISSION_TOPIC, "json", &BTreeMap::new())?;
-                    writer.write_to_known_channel(
-                        &mcap::records::MessageHeader {
-                            channel_id: channel,
-                            sequence: 0,
-                            log_time: 0,
-                            publish_time: 0,
-                        },
-                        &mission_json,
-                    )?;
-                    let state = Channel::<VesselState>::open(
-                        &node,
-                        &mut writer,
-                        names.vessel_state(),
-                        |s| s.header,
-                    )?;
-                    let reference = Channel::<ReferenceSample>::open(
-                        &node,
-                        &mut writer,
-                        names.reference(),
-                        |s| s.header,
-                    )?;
-                    let command = Channel::<ActuatorCommand>::open(
-                        &node,
-                        &mut writer,
-                        names.actuator_command(),
-                        |s| s.header,
-                    )?;
-                    let status = Channel::<ControllerStatus>::open(
-                        &node,
-                        &mut writer,
-                        names.controller_status(),
-                        |s| s.header,
-                    )?;
-                    let telemetry = Channel::<ControllerTelemetry>::open(
-                        &node,
-                        &mut writer,
-                        names.controller_telemetry(),
-                        |s| s.header,
-                    )?;
-                    let plant_status = Channel::<PlantStatus>::open(
-                        &node,
-                        &mut writer,
-                        names.plant_status(),
-                        |s| s.header,
-                    )?;
-                    writer.flush()?;
-                    Ok((
-                        node,
-                        writer,
-                        state,
-                        reference,
-                        command,
-                        status,
-                        telemetry,
-                        plant_status,
-                    ))
-                };
-                let (
-                    node,
-                    mut writer,
-                    mut state,
-                    mut reference,
-                    mut command,
-                    mut status,
-                    mut telemetry,
-                    mut plant_status,
-                ) = match setup() {
-                    Ok(all) => {
-                        let _ = ready_tx.send(Ok(()));
-                        all
-                    }
-                    Err(e) => {
-                        let _ = ready_tx.send(Err(anyhow::anyhow!("{e:#}")));
-                        return Err(e);
-                    }
-                };
-                let started = Instant::now();
-                let mut summary = RecordSummary {
-                    path,
-                    ..Default::default()
-                };
-                let mut last_flush = Instant::now();
-                loop {
-                    let stopping = stop_flag.load(Ordering::Relaxed);
-                    let mut n = 0;
-                    for (index, count) in [
-                        (0, reference.pump(&mut writer, &mut summary, started)?),
-                        (1, command.pump(&mut writer, &mut summary, started)?),
-                        (2, state.pump(&mut writer, &mut summary, started)?),
-                    ] {
-                        if count > 0 {
-                            beats.beat(index);
-                        }
-                        n += count;
-                    }
-                    n += status.pump(&mut writer, &mut summary, started)?;
-                    n += telemetry.pump(&mut writer, &mut summary, started)?;
-                    n += plant_status.pump(&mut writer, &mut summary, started)?;
-                    if last_flush.elapsed() > Duration::from_millis(200) {
-                        writer.flush()?;
-                        last_flush = Instant::now();
-                    }
-                    if stopping && n == 0 {
-                        break;
-                    }
-                    if n == 0 {
-                        std::thread::sleep(Duration::from_millis(2));
-                    }
+        let (stop_flag, beats) = (Arc::clone(&stop), Arc::clone(&heartbeats));
+        let thread = move || -> Result<RecordSummary> {
+            let setup = || -> Result<_> {
+                let node = create_node(&names, "recorder")?;
+                let options = mcap::WriteOptions::new()
+                    .use_chunks(false)
+                    .library("vessel-tlc recorder");
+                let mut writer = options.create(BufWriter::new(file))?;
+                let channels = open_channels(&node, &mut writer, &names, &mission_json)?;
+                Ok((node, writer, channels))
+            };
+            let (node, writer, channels) = match setup() {
+                Ok(all) => {
+                    let _ = ready_tx.send(Ok(()));
+                    all
                 }
-                writer.finish()?;
-                drop(node);
-                Ok(summary)
-            },
-        )?;
+                Err(e) => {
+                    let _ = ready_tx.send(Err(anyhow::anyhow!("{e:#}")));
+                    return Err(e);
+                }
+            };
+            let summary = record(writer, channels, path, &stop_flag, &beats);
+            drop(node);
+            summary
+        };
+        let handle = std::thread::Builder::new()
+            .name("recorder".into())
+            .spawn(thread)?;
         ready_rx
             .recv()
             .context("recorder thread ended before it was ready")??;

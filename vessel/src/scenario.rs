@@ -1,6 +1,6 @@
 //! Named scenarios of the paper, and the steady window each is judged over.
 
-use reference_proc::{Shape, TrajectoryConfig};
+use trajectory::{Shape, TrajectoryConfig};
 
 /// Length of one lap (circle) or one period along the path (sine), s; for other shapes
 /// the last tenth of the run.

@@ -1,10 +1,17 @@
-//! The in-process closed loop: reference, controller and vessel in one process, no IPC,
-//! deterministic. The same step functions the processes call.
+//! The in-process driver: the reference, controller and plant nodes of the process set,
+//! stepped in lockstep order in one process with no IPC, deterministically. The same
+//! nodes, the same guarded controller cycle and the same watchdog the processes run;
+//! only the ports are missing.
 
-use controller_proc::{ControllerConfig, ControllerNode, MnlTlc};
-use plant_proc::{ActuatorInput, PlantState, Vessel, VesselParams};
-use reference_proc::{Trajectory, TrajectoryConfig};
-use services::{Header, MissionConfig};
+use controller_proc::{ControllerNode, Guarded};
+use mnl_tlc::{ControllerConfig, MnlTlc};
+use plant_proc::watchdog::WatchdogConfig;
+use plant_proc::PlantNode;
+use reference_proc::ReferenceNode;
+use runtime::driver::{Node, Tick};
+use runtime::MissionConfig;
+use trajectory::{Trajectory, TrajectoryConfig};
+use vessel_model::{PlantState, VesselParams};
 
 use crate::trace::TraceRow;
 
@@ -20,40 +27,116 @@ pub struct SimConfig {
     pub duration: f64,
     /// Largest RK4 step of the plant, s; the plant sub-steps each controller period.
     pub plant_step: f64,
+    /// The controller's staleness bound and the plant's watchdog, as in the processes.
+    pub stale_after: f64,
+    pub watchdog: WatchdogConfig,
 }
 
 #[derive(Debug, thiserror::Error)]
 pub enum SimError {
     #[error(transparent)]
-    Reference(#[from] reference_proc::ReferenceError),
+    Config(#[from] runtime::ConfigError),
     #[error(transparent)]
-    Controller(#[from] controller_proc::ConfigError),
+    Reference(#[from] trajectory::ReferenceError),
+    #[error(transparent)]
+    Controller(#[from] mnl_tlc::ConfigError),
     #[error("vessel: {0}")]
-    Plant(#[from] plant_proc::PlantError),
-    #[error(transparent)]
-    PlantConfig(#[from] plant_proc::mission::PlantConfigError),
+    Model(#[from] vessel_model::ModelError),
     #[error("duration must be a positive number of seconds, got {0}")]
     BadDuration(f64),
+    #[error("{steps} controller steps is more than the {MAX_STEPS} one run keeps")]
+    TooLong { steps: f64 },
+    #[error("at t = {t:.2} s the controller went to degraded mode: {why}")]
+    Degraded { t: f64, why: String },
 }
 
+/// One run keeps a trace row per step in memory: 1e8 rows (about 28 h at 1 kHz, 11 d at
+/// 100 Hz) is a few tens of GB, the most a run may ask for.
+pub const MAX_STEPS: u64 = 100_000_000;
+
 impl SimConfig {
-    /// The simulation of a mission file: the same configs the processes build from it.
+    /// The simulation of a mission: the configurations the processes resolve from it.
     pub fn from_mission(mission: &MissionConfig) -> Result<Self, SimError> {
         Ok(Self {
             scenario: mission.name.clone(),
-            trajectory: reference_proc::mission::trajectory_from_mission(mission)?,
-            controller: controller_proc::mission::config_from_mission(mission)?,
-            vessel: plant_proc::mission::params_from_mission(mission)?,
+            trajectory: mission.trajectory_config()?,
+            controller: mission.controller_config()?,
+            vessel: mission.vessel_params()?,
             duration: mission.steps() as f64 * mission.controller_step(),
             plant_step: mission.plant.integration_step,
+            stale_after: mission.stale_after(),
+            watchdog: WatchdogConfig::of(mission),
         })
+    }
+
+    /// A run of the built-in mission's set-up with these parts (tests and benchmarks).
+    pub fn with(
+        scenario: &str,
+        trajectory: TrajectoryConfig,
+        controller: ControllerConfig,
+        vessel: VesselParams,
+        duration: f64,
+    ) -> Self {
+        let mission = MissionConfig::builtin_default();
+        Self {
+            scenario: scenario.to_owned(),
+            trajectory,
+            controller,
+            vessel,
+            duration,
+            plant_step: mission.plant.integration_step,
+            stale_after: mission.stale_after(),
+            watchdog: WatchdogConfig::of(&mission),
+        }
     }
 }
 
-/// The vessel's initial state: at rest at the trajectory's start, bow along its course.
-pub fn initial_state(trajectory: &Trajectory) -> PlantState {
-    let start = trajectory.at(0.0);
-    PlantState::at_rest(start.position, start.course)
+/// The three nodes of the set, wired in process.
+struct InProcess {
+    reference: ReferenceNode,
+    controller: ControllerNode,
+    plant: PlantNode,
+}
+
+impl InProcess {
+    fn new(config: &SimConfig) -> Result<Self, SimError> {
+        let trajectory = Trajectory::new(&config.trajectory)?;
+        let start = trajectory.at(0.0);
+        let plant = PlantNode::new(
+            config.vessel,
+            PlantState::at_rest(start.position, start.course),
+            config.watchdog,
+            config.plant_step,
+        )?;
+        let controller = MnlTlc::new(config.controller)?;
+        Ok(Self {
+            reference: ReferenceNode::new(trajectory),
+            controller: ControllerNode::new(controller, config.stale_after),
+            plant,
+        })
+    }
+
+    /// One step in lockstep order: the plant's state k, the reference k, command k.
+    fn step(&mut self, tick: &Tick) -> Result<TraceRow, SimError> {
+        let state = self.plant.step(tick)?;
+        self.reference.offer_state(&state);
+        let reference = self.reference.step(tick);
+        let rejected = self.controller.offer_state(&state).err();
+        // A reference the trajectory made is always valid; a state can fail the
+        // contract's bounds only if the boat diverged.
+        let _ = self.controller.offer_reference(&reference);
+        match self.controller.step(tick) {
+            Guarded::Tracking(out) => {
+                // Every command answers the state just published: never refused.
+                let _ = self.plant.offer_command(&out.command);
+                Ok(TraceRow::from(&out.telemetry))
+            }
+            Guarded::Degraded(_) => Err(SimError::Degraded {
+                t: tick.t,
+                why: rejected.map_or("stale inputs".to_owned(), |e| e.to_string()),
+            }),
+        }
+    }
 }
 
 /// Runs the closed loop for `config.duration` and returns one row per controller step.
@@ -65,28 +148,24 @@ pub fn simulate(
     if !(config.duration.is_finite() && config.duration > 0.0) {
         return Err(SimError::BadDuration(config.duration));
     }
-    let trajectory = Trajectory::new(&config.trajectory)?;
-    let controller = MnlTlc::new(config.controller)?;
-    let mut vessel = Vessel::new(config.vessel, initial_state(&trajectory))?;
     let dt = config.controller.step;
-    let steps = (config.duration / dt).round() as usize;
-    let mut rows = Vec::with_capacity(steps + 1);
-    let mut node = ControllerNode::new(controller);
+    let steps = (config.duration / dt).round();
+    if steps > MAX_STEPS as f64 {
+        return Err(SimError::TooLong { steps });
+    }
+    let steps = steps as u64;
+    let mut set = InProcess::new(config)?;
+    let mut rows = Vec::with_capacity(steps as usize + 1);
     for k in 0..=steps {
         // Mission time from the step index, not by accumulation: lockstep does the same.
-        let t = k as f64 * dt;
-        let reference = trajectory.at(t).to_sample(k as u64);
-        let state = vessel.state().to_sample(Header::new(k as u64, t), 0);
-        let out = node.cycle(t, &state, &reference);
-        rows.push(TraceRow::from(&out.telemetry));
-        if k == steps {
-            break;
-        }
-        let input = ActuatorInput {
-            shaft_speed: out.command.shaft_speed,
-            rudder_angle: out.command.rudder_angle,
+        let tick = Tick {
+            k,
+            t: k as f64 * dt,
+            period: dt,
+            since_last: (k > 0).then_some(dt),
+            sequence: k,
         };
-        vessel.advance(input, dt, config.plant_step)?;
+        rows.push(set.step(&tick)?);
         if k % 2000 == 0 {
             progress(k as f64 / steps as f64);
         }

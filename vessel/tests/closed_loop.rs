@@ -1,12 +1,12 @@
-//! Shortened closed-loop runs of the in-process simulation. The bounds are the issue's
-//! requirements for the paper's scenarios; they are not fitted to our results.
+//! Shortened closed-loop runs of the in-process simulation. The bounds are the paper's
+//! Table II figures for its scenarios, with margin; they are not fitted to our results.
 
-use controller_proc::ControllerConfig;
-use plant_proc::VesselParams;
-use reference_proc::TrajectoryConfig;
+use mnl_tlc::ControllerConfig;
+use trajectory::TrajectoryConfig;
 use vessel::metrics::{compute, Metrics};
 use vessel::sim::{simulate, SimConfig};
 use vessel::trace::TraceRow;
+use vessel_model::VesselParams;
 
 fn run(
     trajectory: TrajectoryConfig,
@@ -14,14 +14,7 @@ fn run(
     vessel: VesselParams,
     duration: f64,
 ) -> (Vec<TraceRow>, Metrics) {
-    let config = SimConfig {
-        scenario: "test".into(),
-        trajectory,
-        controller,
-        vessel,
-        duration,
-        plant_step: 0.01,
-    };
+    let config = SimConfig::with("test", trajectory, controller, vessel, duration);
     let rows = simulate(&config, |_| {}).unwrap();
     let metrics = compute("test", &rows, 100.0);
     (rows, metrics)

@@ -1,7 +1,8 @@
 //! Fault injection against the real process set: each process killed once (SIGKILL) and
 //! one hung (SIGSTOP beyond the hang timeout) during a short time-scaled mission.
 
-use services::shutdown::Shutdown;
+use runtime::shutdown::Shutdown;
+use services::ProcessId;
 use vessel::faults::{run_campaign, CampaignPlan};
 use vessel::launch::{Fault, FaultKind, LaunchOptions};
 
@@ -24,23 +25,23 @@ fn every_process_killed_once_and_one_hung_recovers_without_leaks() {
     let faults = vec![
         Fault {
             at: at(0),
-            process: 1,
+            process: ProcessId::Controller,
             kind: FaultKind::Kill,
         },
         Fault {
             at: at(1),
-            process: 2,
+            process: ProcessId::Plant,
             kind: FaultKind::Kill,
         },
         Fault {
             at: at(2),
-            process: 0,
+            process: ProcessId::Reference,
             kind: FaultKind::Kill,
         },
         // Longer than the 1 s hang timeout: the launcher must find it and restart it.
         Fault {
             at: at(3),
-            process: 1,
+            process: ProcessId::Controller,
             kind: FaultKind::Stop { wall_s: 2.5 },
         },
     ];

@@ -3,7 +3,7 @@
 
 use std::path::PathBuf;
 
-use services::shutdown::Shutdown;
+use runtime::shutdown::Shutdown;
 use vessel::launch::{launch, LaunchOptions, LaunchOutcome};
 use vessel::sim::{simulate, SimConfig};
 
@@ -17,7 +17,7 @@ fn workdir(tag: &str) -> PathBuf {
 
 fn bin_dir() -> PathBuf {
     let dir = vessel::launch::default_bin_dir().unwrap();
-    for name in vessel::launch::PROCESSES {
+    for name in services::ProcessId::ALL.map(|p| p.binary()) {
         assert!(
             dir.join(name).exists(),
             "{} missing: run the workspace's tests (cargo test --workspace), which build it",
@@ -84,7 +84,7 @@ fn lockstep_reproduces_vessel_sim_bit_for_bit() {
     let recorded = vessel::report::read(&record).unwrap();
     assert!(!recorded.truncated);
 
-    let mission = services::MissionConfig::load(&mission_path).unwrap();
+    let mission = runtime::MissionConfig::load(&mission_path).unwrap();
     let simulated = simulate(&SimConfig::from_mission(&mission).unwrap(), |_| {}).unwrap();
     assert_eq!(
         recorded.rows.len(),

@@ -1,0 +1,121 @@
+//! Control allocation (49)-(53): commanded surge force and yaw moment to shaft speed
+//! and rudder angle, by inverting the actuator model (11)-(14).
+#![allow(non_snake_case)]
+
+use crate::config::{ControllerModel, Guards};
+use vessel_model::actuator::{rudder_drag, thrust};
+
+/// What the allocation asks of the actuators, and whether it had to clip.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Allocation {
+    /// Shaft speed command omega_sh,com (52), rad/s.
+    pub shaft_speed: f64,
+    /// Rudder angle command delta_rd,com (53), rad.
+    pub rudder_angle: f64,
+    /// Propeller thrust T_sh asked for (51), N.
+    pub thrust: f64,
+    pub shaft_saturated: bool,
+    pub rudder_saturated: bool,
+}
+
+/// Shaft speed for a thrust (52), docs/controller.md C4: reverse thrust uses k_Tn,
+/// omega = -sqrt(|T| / k_Tn).
+pub fn shaft_speed_for_thrust(m: &ControllerModel, thrust: f64) -> f64 {
+    let p = &m.propeller_rudder;
+    if thrust >= 0.0 {
+        (thrust / p.k_Tp).sqrt()
+    } else {
+        -(-thrust / p.k_Tn).sqrt()
+    }
+}
+
+/// Allocates F_Cx,com = F_Cx,nom + F_x,ctrl (49) and N_C,com = N_nom + N_ctrl (50).
+///
+/// Rudder drag depends on the rudder angle it is solving for, so (51)-(53) is an
+/// algebraic loop (docs/controller.md C4): it is iterated from the previous rudder angle. (53)
+/// reads "I_x" for l_x and divides by the thrust: below `min_lift_thrust` the guard value
+/// is used, and astern there is no wash over the rudder, so the rudder is held at zero.
+pub fn allocate(
+    m: &ControllerModel,
+    guards: &Guards,
+    surge_force: f64,
+    yaw_moment: f64,
+    previous_rudder_angle: f64,
+) -> Allocation {
+    let p = &m.propeller_rudder;
+    let mut rudder_angle = previous_rudder_angle.clamp(-m.rudder_angle_limit, m.rudder_angle_limit);
+    let mut shaft_speed = shaft_speed_for_thrust(m, surge_force.max(0.0));
+    let mut thrust_sh = surge_force;
+    let mut rudder_saturated = false;
+    for _ in 0..guards.allocation_iterations {
+        thrust_sh = surge_force + rudder_drag(p, shaft_speed, rudder_angle); // (51)
+        shaft_speed = shaft_speed_for_thrust(m, thrust_sh) // (52)
+            .clamp(-m.shaft_speed_limit, m.shaft_speed_limit);
+        if shaft_speed < 0.0 {
+            rudder_angle = 0.0;
+            rudder_saturated = false;
+            continue;
+        }
+        // Lift per radian at the thrust the shaft will actually give.
+        let t = thrust(p, shaft_speed).max(guards.min_lift_thrust);
+        let lift_slope = p.l_x * t * (1.0 + p.k_Ln * shaft_speed) * p.k_Ldelta1;
+        let delta = yaw_moment / lift_slope; // (53)
+        rudder_saturated = delta.abs() > m.rudder_angle_limit;
+        rudder_angle = delta.clamp(-m.rudder_angle_limit, m.rudder_angle_limit);
+    }
+    Allocation {
+        shaft_speed,
+        rudder_angle,
+        thrust: thrust_sh,
+        shaft_saturated: shaft_speed.abs() >= m.shaft_speed_limit,
+        rudder_saturated,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::ControllerConfig;
+    use vessel_model::actuator::control_force;
+
+    #[test]
+    fn allocation_then_actuator_model_returns_the_commanded_force_and_moment() {
+        let c = ControllerConfig::default();
+        for (f, n) in [
+            (0.13, 0.003),
+            (0.05, -0.002),
+            (0.4, 0.0),
+            (0.2, -0.02),
+            (0.02, 0.0005),
+        ] {
+            let a = allocate(&c.model, &c.guards, f, n, 0.0);
+            assert!(!a.rudder_saturated && !a.shaft_saturated, "{a:?}");
+            let tau = control_force(&c.model.propeller_rudder, a.shaft_speed, a.rudder_angle);
+            // Iterating from delta = 0 the drag loop converges geometrically.
+            assert!(
+                (tau[0] - f).abs() < 1e-6 * f.abs().max(1e-3),
+                "F: {f} -> {}",
+                tau[0]
+            );
+            assert!(
+                (tau[2] - n).abs() < 1e-6 * n.abs().max(1e-4),
+                "N: {n} -> {}",
+                tau[2]
+            );
+        }
+    }
+
+    #[test]
+    fn negative_thrust_and_zero_thrust_are_handled() {
+        let c = ControllerConfig::default();
+        let a = allocate(&c.model, &c.guards, -0.05, 0.01, 0.1);
+        assert!(a.shaft_speed < 0.0 && a.rudder_angle == 0.0);
+        let tau = control_force(&c.model.propeller_rudder, a.shaft_speed, a.rudder_angle);
+        assert!((tau[0] + 0.05).abs() < 1e-12);
+        let a = allocate(&c.model, &c.guards, 0.0, 0.01, 0.0);
+        assert!(a.rudder_angle.is_finite() && a.rudder_angle.abs() <= c.model.rudder_angle_limit);
+        assert!(a.rudder_saturated);
+        let a = allocate(&c.model, &c.guards, 10.0, 0.0, 0.0);
+        assert!(a.shaft_saturated && a.shaft_speed == c.model.shaft_speed_limit);
+    }
+}

@@ -1,0 +1,381 @@
+//! Controller configuration: Table I of the paper plus every limit and design choice the
+//! paper leaves open, each a named field. Loaded from TOML; an unknown, missing or bad
+//! field is an error that names it.
+
+use serde::{Deserialize, Serialize};
+use thiserror::Error;
+use vessel_model::params::{Damping, PropellerRudder, RigidBody};
+
+use crate::gains::Bandwidth;
+
+#[derive(Debug, Error)]
+pub enum ConfigError {
+    #[error("controller config: {0}")]
+    Parse(String),
+    #[error("controller config: `{field}` {problem}")]
+    Invalid { field: String, problem: String },
+}
+
+/// Pseudo-differentiator (22) of a two-channel loop: [x, y] or [u, v].
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PairFilter {
+    pub zeta: [f64; 2],
+    pub omega_n: [f64; 2],
+}
+
+/// Feedback design of a two-channel loop, (47)-(48) per channel.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PairFeedback {
+    pub zeta: [f64; 2],
+    pub omega_n: [Bandwidth; 2],
+}
+
+/// Pseudo-differentiator (22) of a one-channel loop.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Filter {
+    pub zeta: f64,
+    pub omega_n: f64,
+}
+
+/// Feedback design of a one-channel loop.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Feedback {
+    pub zeta: f64,
+    pub omega_n: Bandwidth,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PairLoop {
+    pub nominal: PairFilter,
+    pub feedback: PairFeedback,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SingleLoop {
+    pub nominal: Filter,
+    pub feedback: Feedback,
+}
+
+/// Lateral-force generation, steps 1-5 (25)-(32).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LateralForce {
+    /// Off: beta_nom = 0, psi_nom = chi_nom (the paper's "without it" ablation).
+    pub enabled: bool,
+    /// omega_B of (32), rad/s. The paper gives no value. 1 rad/s: docs/controller.md C1
+    /// gives the trade-off against 0.05 rad/s.
+    pub omega_b: f64,
+    /// Adds the path's course rate chi-dot to (32): psi_nom-dot = chi-dot + omega_B
+    /// (psi_req - psi_nom). Not in the paper (false reproduces (32) as printed); with it,
+    /// omega_B shapes only the start-up and psi_nom has no steady lag r / omega_B in turns.
+    pub course_rate_feedforward: bool,
+}
+
+/// The sideslip-error path (44): beta_ctrl = atan(v_err / u_nom), through a first-order
+/// lag, subtracted from psi_nom to form psi_com.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SideslipFeedback {
+    pub enabled: bool,
+    /// Bandwidth of the lag, rad/s: Table I's lateral guidance inner-loop feedback
+    /// bandwidth (1/75), the loop that has no lateral actuator of its own.
+    pub lag_omega: f64,
+}
+
+/// Guards the paper leaves implicit.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Guards {
+    /// Below this surge speed, m/s, the sideslip terms (30) and (44), which divide by
+    /// u_nom, fade out linearly to zero (docs/controller.md C3).
+    pub fade_speed: f64,
+    /// Thrust below which (53) uses this value instead, N: the rudder's authority goes
+    /// to zero with thrust and the inversion would be singular (docs/controller.md C5).
+    pub min_lift_thrust: f64,
+    /// Fixed-point iterations of the allocation's drag-thrust-rudder loop (51)-(53).
+    pub allocation_iterations: u32,
+}
+
+/// The vessel model the controller inverts: its own copy, so plant mismatch is a
+/// plant-side change only.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ControllerModel {
+    pub rigid_body: RigidBody,
+    pub damping: Damping,
+    pub propeller_rudder: PropellerRudder,
+    /// Shaft speed limit, rad/s.
+    pub shaft_speed_limit: f64,
+    /// Rudder angle limit, rad.
+    pub rudder_angle_limit: f64,
+}
+
+/// Everything that defines the controller.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ControllerConfig {
+    /// Controller step, s.
+    pub step: f64,
+    /// Feedback on (full MNL-TLC) or off (nominal controller alone, as in Figs. 6-7).
+    pub feedback_enabled: bool,
+    /// Feedback gains use m11 = m - X_udot and I_z - N_rdot (the inertia the plant has)
+    /// instead of the paper's m and I_z, so that the realised bandwidths are the
+    /// designed ones (docs/controller.md C6). false gives the paper's gains as printed.
+    pub gains_use_added_mass: bool,
+    /// Loop 1, translational kinematics P -> V ("guidance outer loop").
+    pub guidance_outer: PairLoop,
+    /// Loop 2, translational dynamics V -> F ("guidance inner loop").
+    pub guidance_inner: PairLoop,
+    /// Loop 3, rotational kinematics psi -> r ("steering outer loop").
+    pub steering_outer: SingleLoop,
+    /// Loop 4, rotational dynamics r -> N ("steering inner loop").
+    pub steering_inner: SingleLoop,
+    pub lateral_force: LateralForce,
+    pub sideslip_feedback: SideslipFeedback,
+    pub guards: Guards,
+    pub model: ControllerModel,
+}
+
+impl Default for ControllerConfig {
+    /// Table I, with docs/controller.md C7 (".0.9" is 0.9).
+    fn default() -> Self {
+        let c = Bandwidth::Constant;
+        Self {
+            step: 0.01,
+            feedback_enabled: true,
+            gains_use_added_mass: true,
+            guidance_outer: PairLoop {
+                nominal: PairFilter {
+                    zeta: [0.9, 0.9],
+                    omega_n: [10.0, 10.0],
+                },
+                feedback: PairFeedback {
+                    zeta: [0.9, 0.9],
+                    omega_n: [c(1.0 / 500.0), c(1.0 / 500.0)],
+                },
+            },
+            guidance_inner: PairLoop {
+                nominal: PairFilter {
+                    zeta: [1.4, 1.4],
+                    omega_n: [1.0 / 27.0, 1.0 / 21.0],
+                },
+                feedback: PairFeedback {
+                    zeta: [1.4, 0.7],
+                    omega_n: [c(1.0 / 45.0), c(1.0 / 75.0)],
+                },
+            },
+            steering_outer: SingleLoop {
+                nominal: Filter {
+                    zeta: 1.4,
+                    omega_n: 1.0 / 5.0,
+                },
+                feedback: Feedback {
+                    zeta: 1.4,
+                    omega_n: c(1.0 / 15.0),
+                },
+            },
+            steering_inner: SingleLoop {
+                nominal: Filter {
+                    zeta: 1.4,
+                    omega_n: 1.0,
+                },
+                feedback: Feedback {
+                    zeta: 0.9,
+                    omega_n: c(1.0 / 3.0),
+                },
+            },
+            lateral_force: LateralForce {
+                enabled: true,
+                omega_b: 1.0,
+                course_rate_feedforward: false,
+            },
+            sideslip_feedback: SideslipFeedback {
+                enabled: true,
+                lag_omega: 1.0 / 75.0,
+            },
+            guards: Guards {
+                fade_speed: 0.02,
+                min_lift_thrust: 1e-3,
+                allocation_iterations: 4,
+            },
+            model: ControllerModel {
+                rigid_body: RigidBody::default(),
+                damping: Damping::default(),
+                propeller_rudder: PropellerRudder::default(),
+                shaft_speed_limit: vessel_model::SHAFT_SPEED_LIMIT_RAD_S,
+                rudder_angle_limit: vessel_model::RUDDER_ANGLE_LIMIT_RAD,
+            },
+        }
+    }
+}
+
+impl ControllerConfig {
+    pub fn from_toml(text: &str) -> Result<Self, ConfigError> {
+        let config: Self = toml::from_str(text).map_err(|e| ConfigError::Parse(e.to_string()))?;
+        config.validate()?;
+        Ok(config)
+    }
+
+    pub fn to_toml(&self) -> String {
+        toml::to_string_pretty(self).expect("the controller config serialises")
+    }
+
+    /// Checks every number; the error names the first bad field.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        let bad = |field: &str, problem: &str| ConfigError::Invalid {
+            field: field.to_owned(),
+            problem: problem.to_owned(),
+        };
+        let positive = |field: &str, v: f64| {
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                Err(bad(field, &format!("must be a positive number, got {v}")))
+            }
+        };
+        positive("step", self.step)?;
+        let pairs = [
+            ("guidance_outer", &self.guidance_outer),
+            ("guidance_inner", &self.guidance_inner),
+        ];
+        for (name, l) in pairs {
+            for i in 0..2 {
+                positive(&format!("{name}.nominal.zeta[{i}]"), l.nominal.zeta[i])?;
+                positive(
+                    &format!("{name}.nominal.omega_n[{i}]"),
+                    l.nominal.omega_n[i],
+                )?;
+                positive(&format!("{name}.feedback.zeta[{i}]"), l.feedback.zeta[i])?;
+                if !l.feedback.omega_n[i].is_valid() {
+                    return Err(bad(
+                        &format!("{name}.feedback.omega_n[{i}]"),
+                        "must be positive",
+                    ));
+                }
+            }
+        }
+        let singles = [
+            ("steering_outer", &self.steering_outer),
+            ("steering_inner", &self.steering_inner),
+        ];
+        for (name, l) in singles {
+            positive(&format!("{name}.nominal.zeta"), l.nominal.zeta)?;
+            positive(&format!("{name}.nominal.omega_n"), l.nominal.omega_n)?;
+            positive(&format!("{name}.feedback.zeta"), l.feedback.zeta)?;
+            if !l.feedback.omega_n.is_valid() {
+                return Err(bad(&format!("{name}.feedback.omega_n"), "must be positive"));
+            }
+        }
+        positive("lateral_force.omega_b", self.lateral_force.omega_b)?;
+        positive(
+            "sideslip_feedback.lag_omega",
+            self.sideslip_feedback.lag_omega,
+        )?;
+        positive("guards.fade_speed", self.guards.fade_speed)?;
+        positive("guards.min_lift_thrust", self.guards.min_lift_thrust)?;
+        if self.guards.allocation_iterations == 0 || self.guards.allocation_iterations > 50 {
+            return Err(bad("guards.allocation_iterations", "must be in 1..=50"));
+        }
+        positive("model.shaft_speed_limit", self.model.shaft_speed_limit)?;
+        positive("model.rudder_angle_limit", self.model.rudder_angle_limit)?;
+        positive("model.rigid_body.m", self.model.rigid_body.m)?;
+        positive("model.rigid_body.I_z", self.model.rigid_body.I_z)?;
+        positive(
+            "model.propeller_rudder.k_Tp",
+            self.model.propeller_rudder.k_Tp,
+        )?;
+        positive(
+            "model.propeller_rudder.k_Tn",
+            self.model.propeller_rudder.k_Tn,
+        )?;
+        positive(
+            "model.propeller_rudder.k_Ldelta1",
+            self.model.propeller_rudder.k_Ldelta1,
+        )?;
+        if !(self.model.propeller_rudder.l_x.is_finite() && self.model.propeller_rudder.l_x != 0.0)
+        {
+            return Err(bad(
+                "model.propeller_rudder.l_x",
+                "must be finite and non-zero",
+            ));
+        }
+        let d = &self.model.damping;
+        if !(d.Y_v < 0.0 && d.Y_absv_v < 0.0) {
+            return Err(bad(
+                "model.damping",
+                "Y_v and Y_absv_v must be negative (SNAME signs) for the sideslip solve (28)",
+            ));
+        }
+        Ok(())
+    }
+
+    /// Surge inertia used in the feedback gains (43).
+    pub fn surge_gain_mass(&self) -> f64 {
+        let rb = &self.model.rigid_body;
+        if self.gains_use_added_mass {
+            rb.m - rb.X_udot
+        } else {
+            rb.m
+        }
+    }
+
+    /// Yaw inertia used in the feedback gains (46).
+    pub fn yaw_gain_inertia(&self) -> f64 {
+        let rb = &self.model.rigid_body;
+        if self.gains_use_added_mass {
+            rb.I_z - rb.N_rdot
+        } else {
+            rb.I_z
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const SHIPPED: &str = include_str!("../../../config/controller/table1.toml");
+
+    #[test]
+    fn shipped_table1_file_is_the_default() {
+        let parsed = ControllerConfig::from_toml(SHIPPED).unwrap();
+        assert_eq!(parsed, ControllerConfig::default());
+    }
+
+    #[test]
+    fn missing_unknown_and_bad_fields_are_named() {
+        let without = |key: &str| {
+            SHIPPED
+                .lines()
+                .filter(|l| !l.starts_with(key))
+                .collect::<Vec<_>>()
+                .join("\n")
+        };
+        let missing = without("omega_b");
+        let e = ControllerConfig::from_toml(&missing)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("omega_b"), "{e}");
+
+        let unknown = SHIPPED.replace("omega_b = 1.0", "omega_c = 2.0\nomega_b = 1.0");
+        let e = ControllerConfig::from_toml(&unknown)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("omega_c"), "{e}");
+
+        let bad = SHIPPED.replace("omega_b = 1.0", "omega_b = -1.0");
+        let e = ControllerConfig::from_toml(&bad).unwrap_err().to_string();
+        assert!(e.contains("lateral_force.omega_b"), "{e}");
+
+        let e = ControllerConfig::from_toml("step = [")
+            .unwrap_err()
+            .to_string();
+        assert!(e.starts_with("controller config"), "{e}");
+    }
+}

@@ -1,0 +1,196 @@
+//! The integrated 3-DOF MNL-TLC controller: lateral-force generation and the four
+//! nested loops of section III, then allocation. One call of [`MnlTlc::step`] per
+//! controller period; the same call serves `vessel sim`, lockstep and realtime.
+
+use crate::allocation::{allocate, Allocation};
+use crate::config::ControllerConfig;
+use crate::lateral_force::{LateralForceGeneration, NominalHeading};
+use crate::rotational_dynamics::{RotationalDynamics, RotationalDynamicsOutput};
+use crate::rotational_kinematics::{RotationalKinematics, RotationalKinematicsOutput};
+use crate::translational_dynamics::{TranslationalDynamics, TranslationalDynamicsOutput};
+use crate::translational_kinematics::{TranslationalKinematics, TranslationalKinematicsOutput};
+use crate::{Measurement, Reference};
+use vessel_model::model::body_to_ned;
+
+/// Every internal signal of one step, for traces and tests.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct ControllerSignals {
+    pub heading: NominalHeading,
+    pub loop1: TranslationalKinematicsOutput,
+    pub loop2: TranslationalDynamicsOutput,
+    pub loop3: RotationalKinematicsOutput,
+    pub loop4: RotationalDynamicsOutput,
+    /// F_Cx,com (49), N.
+    pub surge_force: f64,
+    /// N_C,com (50), N m.
+    pub yaw_moment: f64,
+    pub allocation: Allocation,
+}
+
+/// The controller's memory that filters cannot rebuild from one measurement: the PI
+/// integrators and the sideslip lag. Kept across outages and restarts (checkpoint).
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]
+pub struct IntegratorState {
+    pub loop1: [f64; 2],
+    pub loop2: f64,
+    pub loop3: f64,
+    pub sideslip_lag: f64,
+    pub loop4: f64,
+}
+
+impl IntegratorState {
+    /// Every integrator finite (a checkpoint that is not is refused).
+    pub fn is_finite(&self) -> bool {
+        [
+            self.loop1[0],
+            self.loop1[1],
+            self.loop2,
+            self.loop3,
+            self.sideslip_lag,
+            self.loop4,
+        ]
+        .iter()
+        .all(|x| x.is_finite())
+    }
+}
+
+#[derive(Debug, Clone)]
+pub struct MnlTlc {
+    config: ControllerConfig,
+    lateral_force: LateralForceGeneration,
+    loop1: TranslationalKinematics,
+    loop2: TranslationalDynamics,
+    loop3: RotationalKinematics,
+    loop4: RotationalDynamics,
+    previous: ControllerSignals,
+    started: bool,
+}
+
+impl MnlTlc {
+    pub fn new(config: ControllerConfig) -> Result<Self, crate::config::ConfigError> {
+        config.validate()?;
+        Ok(Self {
+            lateral_force: LateralForceGeneration::new(&config),
+            loop1: TranslationalKinematics::new(&config),
+            loop2: TranslationalDynamics::new(&config),
+            loop3: RotationalKinematics::new(&config),
+            loop4: RotationalDynamics::new(&config),
+            config,
+            previous: ControllerSignals::default(),
+            started: false,
+        })
+    }
+
+    pub fn config(&self) -> &ControllerConfig {
+        &self.config
+    }
+
+    /// Initialises every filter and integrator from the measured state and the
+    /// reference, so the first command follows from where the vessel is and how it
+    /// moves: no jump in psi_nom, no fictitious acceleration in the differentiators.
+    pub fn initialise(&mut self, reference: &Reference, measured: &Measurement) {
+        self.lateral_force.reset(measured.psi);
+        self.loop1.reset(
+            reference.position,
+            body_to_ned(measured.psi, [measured.u, measured.v]),
+        );
+        self.loop2.reset([measured.u, measured.v]);
+        self.loop3.reset(measured.psi, measured.r);
+        self.loop4.reset(measured.r);
+        self.previous = ControllerSignals::default();
+        self.previous.loop1.v_nom = [measured.u, measured.v];
+        self.previous.allocation.rudder_angle = 0.0;
+        self.started = true;
+    }
+
+    pub fn integrators(&self) -> IntegratorState {
+        let (loop3, sideslip_lag) = self.loop3.integral();
+        IntegratorState {
+            loop1: self.loop1.integral(),
+            loop2: self.loop2.integral(),
+            loop3,
+            sideslip_lag,
+            loop4: self.loop4.integral(),
+        }
+    }
+
+    pub fn set_integrators(&mut self, state: IntegratorState) {
+        self.loop1.set_integral(state.loop1);
+        self.loop2.set_integral(state.loop2);
+        self.loop3.set_integral((state.loop3, state.sideslip_lag));
+        self.loop4.set_integral(state.loop4);
+    }
+
+    /// Warm start: every filter from the measured state and the reference, integrators
+    /// as given (kept from before an outage, or from a checkpoint after a restart).
+    pub fn warm_start(
+        &mut self,
+        reference: &Reference,
+        measured: &Measurement,
+        integrators: IntegratorState,
+    ) {
+        self.initialise(reference, measured);
+        self.set_integrators(integrators);
+    }
+
+    /// One controller period: reference and measurement at the same mission time in,
+    /// actuator commands and every internal signal out.
+    pub fn step(&mut self, reference: &Reference, measured: &Measurement) -> ControllerSignals {
+        if !self.started {
+            self.initialise(reference, measured);
+        }
+        let t = reference.time;
+        let model = self.config.model;
+        let u_nom_prev = self.previous.loop1.v_nom[0];
+
+        let heading = self.lateral_force.update(reference, u_nom_prev); // (25)-(32)
+        let loop1 = self.loop1.update(
+            t,
+            reference.position,
+            [measured.x, measured.y],
+            heading.psi_nom,
+            heading.r_nom,
+        ); // (17), (22), (37), (42)
+        let v_error = measured.v - loop1.v_com[1];
+        let loop3 = self
+            .loop3
+            .update(t, heading.psi_nom, v_error, loop1.v_nom[0], measured.psi); // (19)-(20), (44), (45)
+        let loop2 = self.loop2.update(
+            t,
+            &model,
+            loop1.v_com,
+            loop3.r_com,
+            heading.r_nom,
+            [measured.u, measured.v],
+        ); // (18), (23), (43)
+        let loop4 = self.loop4.update(
+            t,
+            &model,
+            loop1.v_com,
+            loop2.v_com_rate,
+            loop3.r_com,
+            measured.r,
+        ); // (21), (24), (46)
+        let surge_force = loop2.force_nom + loop2.force_ctrl; // (49)
+        let yaw_moment = loop4.moment_nom + loop4.moment_ctrl; // (50)
+        let allocation = allocate(
+            &model,
+            &self.config.guards,
+            surge_force,
+            yaw_moment,
+            self.previous.allocation.rudder_angle,
+        ); // (51)-(53)
+        let signals = ControllerSignals {
+            heading,
+            loop1,
+            loop2,
+            loop3,
+            loop4,
+            surge_force,
+            yaw_moment,
+            allocation,
+        };
+        self.previous = signals;
+        signals
+    }
+}

@@ -1,0 +1,165 @@
+//! Lateral-force generation, steps 1-5 (25)-(32): the sideslip beta_nom that makes the
+//! hull's own lift supply the force a turn needs, turned into the nominal heading psi_nom.
+#![allow(non_snake_case)]
+
+use crate::config::{ControllerConfig, LateralForce};
+use crate::pseudo_differentiator::FirstOrderLag;
+use crate::Reference;
+
+/// Nominal heading psi_nom and its rate r_nom, with the sideslip that produced them.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct NominalHeading {
+    /// Required lateral force F_y,req of (27), N.
+    pub lateral_force_required: f64,
+    /// Required sway speed v_req of (28), m/s.
+    pub sway_required: f64,
+    /// Required sideslip beta_req of (30), rad.
+    pub sideslip_required: f64,
+    /// Nominal heading psi_nom, rad.
+    pub psi_nom: f64,
+    /// Nominal yaw rate r_nom = psi_nom-dot (20), (32), rad/s.
+    pub r_nom: f64,
+    /// Nominal sideslip beta_nom = chi_nom - psi_nom (19), rad.
+    pub beta_nom: f64,
+}
+
+/// Steps 1-5 as one stateful block: the state is psi_nom of (32).
+#[derive(Debug, Clone)]
+pub struct LateralForceGeneration {
+    config: LateralForce,
+    m: f64,
+    Y_v: f64,
+    Y_absv_v: f64,
+    fade_speed: f64,
+    step: f64,
+    heading: FirstOrderLag,
+}
+
+/// Linear fade to zero below `fade_speed`: the sideslip terms divide by u_nom (docs/controller.md C3).
+pub fn low_speed_fade(u_nom: f64, fade_speed: f64) -> f64 {
+    (u_nom / fade_speed).clamp(0.0, 1.0)
+}
+
+/// Course chi and speed U of the reference velocity, with their rates: V_ref of (25) is
+/// [U, 0] and r_ref = chi-dot (26).
+pub fn reference_kinematics(reference: &Reference) -> (f64, f64, f64) {
+    let [xd, yd] = reference.velocity;
+    let [xdd, ydd] = reference.acceleration;
+    let speed = xd.hypot(yd);
+    if speed < 1e-9 {
+        return (0.0, 0.0, 0.0);
+    }
+    let speed_rate = (xd * xdd + yd * ydd) / speed;
+    let course_rate = (xd * ydd - yd * xdd) / (speed * speed);
+    (speed, speed_rate, course_rate)
+}
+
+/// Required lateral force (27): F_req = m Vdot_ref - m S(r_ref) V_ref with V_ref = [U, 0].
+pub fn required_force(m: f64, speed: f64, speed_rate: f64, course_rate: f64) -> [f64; 2] {
+    [m * speed_rate, m * course_rate * speed]
+}
+
+/// Required sway speed (28)-(29), with docs/controller.md C8: the printed root picks the wrong
+/// sign for Fossen-signed (negative) Y_v, Y_|v|v. The hull force
+/// Y_v v + Y_|v|v |v| v = F_y,req is solved for v, so v_req opposes F_y,req.
+pub fn required_sway(Y_v: f64, Y_absv_v: f64, lateral_force: f64) -> f64 {
+    let (a, b) = (Y_absv_v.abs(), Y_v.abs());
+    let magnitude = ((b * b + 4.0 * a * lateral_force.abs()).sqrt() - b) / (2.0 * a);
+    -lateral_force.signum() * magnitude
+}
+
+impl LateralForceGeneration {
+    pub fn new(config: &ControllerConfig) -> Self {
+        Self {
+            config: config.lateral_force,
+            m: config.model.rigid_body.m,
+            Y_v: config.model.damping.Y_v,
+            Y_absv_v: config.model.damping.Y_absv_v,
+            fade_speed: config.guards.fade_speed,
+            step: config.step,
+            heading: FirstOrderLag::new(config.lateral_force.omega_b, config.step),
+        }
+    }
+
+    /// Starts psi_nom at `psi` (the measured heading), so the first command has no jump.
+    pub fn reset(&mut self, psi: f64) {
+        self.heading.value = psi;
+    }
+
+    /// One step. `u_nom` is loop 1's nominal surge speed from the step before: (30)
+    /// divides by it, and this step's value is not known before psi_nom is.
+    pub fn update(&mut self, reference: &Reference, u_nom: f64) -> NominalHeading {
+        let (speed, speed_rate, course_rate) = reference_kinematics(reference);
+        let chi = reference.course;
+        if !self.config.enabled {
+            self.heading.value = chi;
+            return NominalHeading {
+                psi_nom: chi,
+                r_nom: course_rate,
+                ..Default::default()
+            };
+        }
+        let force = required_force(self.m, speed, speed_rate, course_rate); // (25)-(27)
+        let v_req = required_sway(self.Y_v, self.Y_absv_v, force[1]); // (28)-(29)
+        let beta_req = v_req.atan2(u_nom.max(1e-9)) * low_speed_fade(u_nom, self.fade_speed); // (30)
+        let psi_req = chi - beta_req; // (31)
+        let feedforward = if self.config.course_rate_feedforward {
+            course_rate
+        } else {
+            0.0
+        };
+        let r_nom = feedforward + self.heading.rate(psi_req); // (32)
+        self.heading.value += feedforward * self.step;
+        let psi_nom = self.heading.update(psi_req);
+        NominalHeading {
+            lateral_force_required: force[1],
+            sway_required: v_req,
+            sideslip_required: beta_req,
+            psi_nom,
+            r_nom,
+            beta_nom: chi - psi_nom, // (19)
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use vessel_model::params::Damping;
+
+    #[test]
+    fn required_sway_satisfies_the_sway_damping_equation_in_both_turns() {
+        let d = Damping::default();
+        for f in [0.0366, -0.0366, 0.2, -0.2, 1e-6] {
+            let v = required_sway(d.Y_v, d.Y_absv_v, f);
+            let hull = d.Y_v * v + d.Y_absv_v * v.abs() * v;
+            assert!(
+                (hull - f).abs() < 1e-12,
+                "F = {f}: v = {v}, hull force {hull}"
+            );
+            assert!(v * f < 0.0, "v_req opposes F_y,req");
+        }
+        assert_eq!(required_sway(d.Y_v, d.Y_absv_v, 0.0), 0.0);
+        // The paper's circle: a starboard turn needs force to starboard and slides to port.
+        let (speed, r) = (0.13, 0.13 / 11.0);
+        let f = required_force(23.8, speed, 0.0, r)[1];
+        let v = required_sway(d.Y_v, d.Y_absv_v, f);
+        let beta = v.atan2(speed).to_degrees();
+        println!("circle: F_y,req = {f:.4} N, v_req = {v:.4} m/s, beta_req = {beta:.2} deg");
+        assert!(f > 0.0 && (-12.0..-8.0).contains(&beta));
+    }
+
+    #[test]
+    fn reference_kinematics_of_a_circle() {
+        let reference = Reference {
+            time: 0.0,
+            position: [0.0, 0.0],
+            velocity: [0.0, 0.13],
+            acceleration: [-0.13 * 0.13 / 11.0, 0.0],
+            course: std::f64::consts::FRAC_PI_2,
+        };
+        let (u, ud, r) = reference_kinematics(&reference);
+        assert!((u - 0.13).abs() < 1e-15 && ud.abs() < 1e-15);
+        assert!((r - 0.13 / 11.0).abs() < 1e-15);
+    }
+}

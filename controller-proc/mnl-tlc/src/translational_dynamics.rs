@@ -1,0 +1,123 @@
+//! Loop 2, translational dynamics V -> F ("guidance inner loop"): nominal surge force by
+//! inversion (18), (23) at the velocity command, plus PI feedback (43) on the surge error.
+//! The vessel has no lateral actuator, so F_y,ctrl is not used (section III-B); the
+//! lateral velocity error is fed to the heading instead (44), in loop 3.
+
+use nalgebra::Vector3;
+
+use crate::config::{ControllerConfig, ControllerModel, PairFeedback};
+use crate::gains::pi_coefficients;
+use crate::pseudo_differentiator::PseudoDifferentiator;
+use vessel_model::model;
+
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct TranslationalDynamicsOutput {
+    /// Derivative of the velocity command from the pseudo-differentiator (22), m/s^2.
+    pub v_com_rate: [f64; 2],
+    /// Nominal actuator surge force F_Cx,nom (23), N.
+    pub force_nom: f64,
+    /// Feedback surge force F_x,ctrl (43), N.
+    pub force_ctrl: f64,
+    /// Velocity errors V_err = V_sen - V_com (34), m/s.
+    pub velocity_error: [f64; 2],
+}
+
+/// Nominal actuator surge force: F_x,nom = m udot - m r v (18) (with the rigid-body
+/// Coriolis term in full, so x_g != 0 is handled), minus the hydrodynamic inertia and
+/// damping forces the hull supplies, F_Cx,nom = F_x,nom - F_H,x - F_D,x (23). Every
+/// non-derivative term at the loop commands nu_com (docs/controller.md C11).
+pub fn nominal_surge_force(
+    m: &ControllerModel,
+    nu_com: &Vector3<f64>,
+    nu_com_rate: &Vector3<f64>,
+) -> f64 {
+    let rb = &m.rigid_body;
+    let rigid = rb.m * nu_com_rate[0] + model::rigid_body_coriolis(rb, nu_com)[0]; // (18)
+    let hydro = model::added_mass_force(rb, nu_com, nu_com_rate)[0]; // (6)
+    let damping = model::damping_force(&m.damping, nu_com)[0]; // (7)
+    rigid - hydro - damping // (23)
+}
+
+#[derive(Debug, Clone)]
+pub struct TranslationalDynamics {
+    differentiators: [PseudoDifferentiator; 2],
+    feedback: PairFeedback,
+    feedback_enabled: bool,
+    gain_mass: f64,
+    integral: f64,
+    step: f64,
+}
+
+impl TranslationalDynamics {
+    pub fn new(config: &ControllerConfig) -> Self {
+        let n = &config.guidance_inner.nominal;
+        Self {
+            differentiators: [0, 1]
+                .map(|i| PseudoDifferentiator::new(n.zeta[i], n.omega_n[i], config.step)),
+            feedback: config.guidance_inner.feedback,
+            feedback_enabled: config.feedback_enabled,
+            gain_mass: config.surge_gain_mass(),
+            integral: 0.0,
+            step: config.step,
+        }
+    }
+
+    pub fn reset(&mut self, velocity: [f64; 2]) {
+        for (d, v) in self.differentiators.iter_mut().zip(velocity) {
+            d.reset(v, 0.0);
+        }
+        self.integral = 0.0;
+    }
+
+    /// Surge PI coefficients (a211, a212) at time t.
+    pub fn surge_coefficients(&self, t: f64) -> (f64, f64) {
+        let (w, wd) = self.feedback.omega_n[0].at(t);
+        pi_coefficients(self.feedback.zeta[0], w, wd)
+    }
+
+    /// The integral of the error in the PI law, for checkpoints.
+    pub fn integral(&self) -> f64 {
+        self.integral
+    }
+
+    pub fn set_integral(&mut self, value: f64) {
+        self.integral = value;
+    }
+
+    pub fn update(
+        &mut self,
+        t: f64,
+        model: &ControllerModel,
+        v_com: [f64; 2],
+        r_com: f64,
+        r_nom: f64,
+        v_sen: [f64; 2],
+    ) -> TranslationalDynamicsOutput {
+        for (d, v) in self.differentiators.iter_mut().zip(v_com) {
+            d.update(v); // (22)
+        }
+        let v_com_rate = [
+            self.differentiators[0].rate(),
+            self.differentiators[1].rate(),
+        ];
+        let nu_com = Vector3::new(v_com[0], v_com[1], r_com);
+        let nu_com_rate = Vector3::new(v_com_rate[0], v_com_rate[1], 0.0);
+        let force_nom = nominal_surge_force(model, &nu_com, &nu_com_rate);
+        let velocity_error = [v_sen[0] - v_com[0], v_sen[1] - v_com[1]]; // (34)
+        let mut force_ctrl = 0.0;
+        if self.feedback_enabled {
+            let (a1, a2) = self.surge_coefficients(t);
+            // (43), first row of K_P2 = m [[a211, r_nom], ...]: the r_nom v_err term cancels
+            // the coupling of (39).
+            force_ctrl = -self.gain_mass
+                * (a1 * velocity_error[0] + r_nom * velocity_error[1] + a2 * self.integral);
+            self.integral += velocity_error[0] * self.step;
+        }
+        TranslationalDynamicsOutput {
+            v_com_rate,
+            force_nom,
+            force_ctrl,
+            velocity_error,
+        }
+    }
+}

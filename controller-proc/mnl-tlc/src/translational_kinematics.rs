@@ -1,0 +1,114 @@
+//! Loop 1, translational kinematics P -> V ("guidance outer loop"): nominal body
+//! velocity from the pseudo-differentiated position command, plus PI feedback on the
+//! position error expressed in the nominal body frame.
+
+use nalgebra::Vector2;
+
+use crate::config::{ControllerConfig, PairFeedback};
+use crate::gains::pi_coefficients;
+use crate::pseudo_differentiator::PseudoDifferentiator;
+use vessel_model::model::ned_to_body;
+
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct TranslationalKinematicsOutput {
+    /// Nominal body velocity V_nom (17), m/s.
+    pub v_nom: [f64; 2],
+    /// Feedback velocity V_ctrl (42), m/s.
+    pub v_ctrl: [f64; 2],
+    /// Velocity command V_com = V_nom + V_ctrl, m/s.
+    pub v_com: [f64; 2],
+    /// Position error in the nominal body frame R_b (37): [along-track, cross-track], m.
+    pub error_body: [f64; 2],
+}
+
+#[derive(Debug, Clone)]
+pub struct TranslationalKinematics {
+    differentiators: [PseudoDifferentiator; 2],
+    feedback: PairFeedback,
+    feedback_enabled: bool,
+    integral: Vector2<f64>,
+    step: f64,
+}
+
+/// Position error in the nominal body frame (37), docs/controller.md C9: R_b = R(psi_nom)^T P_err
+/// with P_err = P_sen - P_com (33). The printed leading minus makes (42) destabilising.
+pub fn body_frame_error(psi_nom: f64, p_sen: [f64; 2], p_com: [f64; 2]) -> [f64; 2] {
+    ned_to_body(psi_nom, [p_sen[0] - p_com[0], p_sen[1] - p_com[1]])
+}
+
+impl TranslationalKinematics {
+    pub fn new(config: &ControllerConfig) -> Self {
+        let n = &config.guidance_outer.nominal;
+        Self {
+            differentiators: [0, 1]
+                .map(|i| PseudoDifferentiator::new(n.zeta[i], n.omega_n[i], config.step)),
+            feedback: config.guidance_outer.feedback,
+            feedback_enabled: config.feedback_enabled,
+            integral: Vector2::zeros(),
+            step: config.step,
+        }
+    }
+
+    /// Starts the filters at the commanded position moving at the measured NED velocity.
+    pub fn reset(&mut self, p_com: [f64; 2], velocity_ned: [f64; 2]) {
+        for ((d, p), v) in self.differentiators.iter_mut().zip(p_com).zip(velocity_ned) {
+            d.reset(p, v);
+        }
+        self.integral = Vector2::zeros();
+    }
+
+    /// K_P1 and K_I1 of (42) at time t: K_P1 = [[a111, r_nom], [-r_nom, a121]] cancels the
+    /// rotation of (38); K_I1 = diag(a112, a122).
+    pub fn gains(&self, t: f64, r_nom: f64) -> (nalgebra::Matrix2<f64>, nalgebra::Matrix2<f64>) {
+        let c = [0, 1].map(|i| {
+            let (w, wd) = self.feedback.omega_n[i].at(t);
+            pi_coefficients(self.feedback.zeta[i], w, wd)
+        });
+        (
+            nalgebra::Matrix2::new(c[0].0, r_nom, -r_nom, c[1].0),
+            nalgebra::Matrix2::new(c[0].1, 0.0, 0.0, c[1].1),
+        )
+    }
+
+    /// The integral of R_b in (42), for checkpoints.
+    pub fn integral(&self) -> [f64; 2] {
+        [self.integral[0], self.integral[1]]
+    }
+
+    pub fn set_integral(&mut self, value: [f64; 2]) {
+        self.integral = Vector2::from(value);
+    }
+
+    pub fn update(
+        &mut self,
+        t: f64,
+        p_com: [f64; 2],
+        p_sen: [f64; 2],
+        psi_nom: f64,
+        r_nom: f64,
+    ) -> TranslationalKinematicsOutput {
+        for (d, p) in self.differentiators.iter_mut().zip(p_com) {
+            d.update(p); // (22)
+        }
+        let p_dot = [
+            self.differentiators[0].rate(),
+            self.differentiators[1].rate(),
+        ];
+        let v_nom = ned_to_body(psi_nom, p_dot); // (17)
+        let error_body = body_frame_error(psi_nom, p_sen, p_com); // (37)
+        let mut v_ctrl = [0.0, 0.0];
+        if self.feedback_enabled {
+            let (kp, ki) = self.gains(t, r_nom);
+            let e = Vector2::from(error_body);
+            let u = -kp * e - ki * self.integral; // (42)
+            v_ctrl = [u[0], u[1]];
+            self.integral += e * self.step;
+        }
+        TranslationalKinematicsOutput {
+            v_nom,
+            v_ctrl,
+            v_com: [v_nom[0] + v_ctrl[0], v_nom[1] + v_ctrl[1]],
+            error_body,
+        }
+    }
+}

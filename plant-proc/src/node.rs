@@ -1,0 +1,160 @@
+//! The plant as a node: the simulated vessel behind its safety watchdog. Each step
+//! applies the newest command the watchdog accepted (or its failsafe) since the previous
+//! step, integrates the vessel up to the tick and emits the state there. No IPC: the
+//! plant's ports, the lockstep and realtime drivers and `vessel sim` all step this.
+
+use runtime::driver::{Node, Tick};
+use serde::{Deserialize, Serialize};
+use services::{state_flags, ActuatorCommand, Header, PlantStatus, VesselState};
+use vessel_model::{ModelError, PlantState, Vessel, VesselParams};
+
+use crate::watchdog::{Rejection, Watchdog, WatchdogConfig};
+
+/// What survives a restart of the plant: the boat, where it was.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct PlantCheckpoint {
+    /// The step (lockstep: the sequence) of the state checkpointed.
+    pub step: u64,
+    pub state: PlantState,
+}
+
+/// A resumed plant flags its states `RESUMED` for this long, mission s.
+const RESUMED_FLAG_S: f64 = 1.0;
+
+#[derive(Debug, Clone)]
+pub struct PlantNode {
+    vessel: Vessel,
+    pub watchdog: Watchdog,
+    /// Largest RK4 step, s; each step is integrated in sub-steps no longer.
+    integration_step: f64,
+    /// Sequence and mission time of the newest state emitted.
+    last_emitted: Option<(u64, f64)>,
+    /// Lockstep: the first step (0, or the checkpoint's).
+    first_step: u64,
+    resumed_until: f64,
+}
+
+impl PlantNode {
+    pub fn new(
+        params: VesselParams,
+        start: PlantState,
+        watchdog: WatchdogConfig,
+        integration_step: f64,
+    ) -> Result<Self, ModelError> {
+        Ok(Self {
+            vessel: Vessel::new(params, start)?,
+            watchdog: Watchdog::new(watchdog),
+            integration_step,
+            last_emitted: None,
+            first_step: 0,
+            resumed_until: f64::NEG_INFINITY,
+        })
+    }
+
+    /// Resumes the boat from a checkpoint taken at `mission_time`.
+    pub fn resume(&mut self, mission_time: f64, c: &PlantCheckpoint) -> Result<(), ModelError> {
+        self.vessel.set_state(c.state)?;
+        self.first_step = c.step;
+        self.resumed_until = mission_time + RESUMED_FLAG_S;
+        Ok(())
+    }
+
+    /// Realtime, after a restart: the boat coasted, actuators at rest, from the
+    /// checkpoint's time to `now`; so does the simulation.
+    pub fn coast(&mut self, duration: f64) -> Result<(), ModelError> {
+        if duration > 0.0 {
+            let rest = vessel_model::ActuatorInput::default();
+            self.vessel.advance(rest, duration, self.integration_step)?;
+        }
+        Ok(())
+    }
+
+    pub fn vessel(&self) -> &Vessel {
+        &self.vessel
+    }
+
+    /// Sequence of the newest state emitted (0 before the first).
+    pub fn newest_state(&self) -> u64 {
+        self.last_emitted.map_or(0, |(k, _)| k)
+    }
+
+    /// A received command, to the watchdog: applied at the next step if accepted.
+    pub fn offer_command(&mut self, command: &ActuatorCommand) -> Result<(), Rejection> {
+        self.watchdog.offer(command, self.newest_state())
+    }
+
+    /// The command answering the newest state has been accepted.
+    pub fn answered(&self) -> bool {
+        matches!(
+            (self.last_emitted, self.watchdog.last_command_time()),
+            (Some((_, t)), Some(answer)) if answer >= t
+        )
+    }
+
+    pub fn flags(&self, t: f64) -> u32 {
+        let mut flags = 0;
+        if self.watchdog.in_failsafe() {
+            flags |= state_flags::FAILSAFE;
+        }
+        if t <= self.resumed_until {
+            flags |= state_flags::RESUMED;
+        }
+        flags
+    }
+
+    pub fn checkpoint(&self) -> PlantCheckpoint {
+        PlantCheckpoint {
+            step: self.newest_state(),
+            state: *self.vessel.state(),
+        }
+    }
+
+    pub fn status(&self, header: Header, t: f64) -> PlantStatus {
+        self.watchdog.status(header, self.flags(t))
+    }
+}
+
+/// The vessel's state as the contract's sample.
+pub fn state_sample(state: &PlantState, header: Header, flags: u32) -> VesselState {
+    VesselState {
+        header,
+        x: state.x,
+        y: state.y,
+        psi: state.psi,
+        u: state.u,
+        v: state.v,
+        r: state.r,
+        shaft_speed: state.shaft.position,
+        rudder_angle: state.rudder.position,
+        flags,
+        _reserved: 0,
+    }
+}
+
+impl Node for PlantNode {
+    type Output = Result<VesselState, ModelError>;
+    const CLOCK: bool = true;
+
+    /// The plant is the clock: its first state at once, each next one when the newest
+    /// has been answered (in lockstep the answer carries the state's time stamp).
+    fn lockstep_due(&self) -> Option<u64> {
+        match self.last_emitted {
+            None => Some(self.first_step),
+            Some((k, _)) => self.answered().then_some(k + 1),
+        }
+    }
+
+    fn step(&mut self, tick: &Tick) -> Self::Output {
+        let input = self.watchdog.actuate(tick.t, tick.period);
+        if let Some(dt) = tick.since_last {
+            self.vessel.advance(input, dt, self.integration_step)?;
+        }
+        self.last_emitted = Some((tick.sequence, tick.t));
+        let header = Header::new(tick.sequence, tick.t);
+        Ok(state_sample(
+            self.vessel.state(),
+            header,
+            self.flags(tick.t),
+        ))
+    }
+}

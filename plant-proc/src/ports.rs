@@ -1,0 +1,301 @@
+//! The plant's IPC: states and status out, commands in (to the watchdog), the wake-ups,
+//! how it hits its realtime ticks, and holding each answer as soon as it comes.
+
+use std::time::Duration;
+
+use runtime::checkpoint::CheckpointFile;
+use runtime::clock::{monotonic_ns, sleep_until_ns};
+use runtime::driver::{Ports, Release, StepTimes, Tick};
+use runtime::ipc::{create_node, Inbox, Inlet, IpcError, Outlet, Wakeup};
+use runtime::plant_timing::PlantTiming;
+use runtime::process::Setup;
+use runtime::schedule::{AdaptiveLead, TimeTriggered, WaitHooks};
+use runtime::Mode;
+use services::{ActuatorCommand, Header, PlantStatus, ProcessId, VesselState};
+use tracing::warn;
+use vessel_model::ModelError;
+
+use crate::node::PlantNode;
+
+#[derive(Debug, thiserror::Error)]
+pub enum PlantError {
+    #[error(transparent)]
+    Ipc(#[from] IpcError),
+    #[error("vessel: {0}")]
+    Model(#[from] ModelError),
+}
+
+pub struct PlantPorts {
+    states: Outlet<VesselState>,
+    status: Outlet<PlantStatus>,
+    commands: Inlet<ActuatorCommand>,
+    wake_reference: Wakeup,
+    wake_controller: Wakeup,
+    inbox: Inbox,
+    lockstep: bool,
+    checkpoint: CheckpointFile,
+    checkpoint_every: u64,
+    /// Realtime: spin to each tick from an adaptive lead, then hold the answer.
+    tick_lead: AdaptiveLead,
+    answer_wait: TimeTriggered,
+    period_ns: u64,
+    timing_warmup: f64,
+    pub timing: PlantTiming,
+    /// Status publications so far.
+    reports: u64,
+}
+
+/// Status every this many states.
+const STATUS_EVERY: u64 = 10;
+
+impl PlantPorts {
+    pub fn open(setup: &Setup, timing_warmup: f64) -> Result<Self, IpcError> {
+        let (names, mission) = (&setup.names, &setup.mission);
+        let node = create_node(names, ProcessId::Plant.binary())?;
+        // Lockstep runs ~10 kHz: a checkpoint every 10 s of mission is plenty there; in
+        // realtime, every 0.1 s of mission.
+        let checkpoint_every = match mission.mode {
+            Mode::Lockstep => 1000,
+            Mode::Realtime => ((0.1 * mission.plant.rate_hz).round() as u64).max(1),
+        };
+        let period = 1.0 / mission.plant.rate_hz;
+        Ok(Self {
+            states: Outlet::new(&node, &names.vessel_state())?,
+            status: Outlet::new(&node, &names.plant_status())?,
+            commands: Inlet::new(&node, &names.actuator_command())?,
+            wake_reference: Wakeup::new(&node, &names.wakeup(ProcessId::Reference))?,
+            wake_controller: Wakeup::new(&node, &names.wakeup(ProcessId::Controller))?,
+            inbox: Inbox::new(&node, &names.wakeup(ProcessId::Plant))?,
+            lockstep: mission.mode == Mode::Lockstep,
+            checkpoint: CheckpointFile::new(
+                &setup.state_dir,
+                ProcessId::Plant.name(),
+                setup.clock.epoch_ns,
+            ),
+            checkpoint_every,
+            tick_lead: AdaptiveLead::standard(
+                mission.wall_budget_ns(mission.plant.max_tick_lead_us),
+            ),
+            answer_wait: TimeTriggered {
+                lead_ns: 0,
+                spin_window_ns: mission.wall_budget_ns(mission.plant.answer_spin_us),
+            },
+            period_ns: (period / setup.clock.time_scale * 1e9) as u64,
+            timing_warmup,
+            timing: PlantTiming::default(),
+            reports: 0,
+        })
+    }
+
+    pub fn checkpoint_file(&self) -> &CheckpointFile {
+        &self.checkpoint
+    }
+
+    fn housekeeping(&mut self, node: &PlantNode, tick: &Tick) -> Result<(), IpcError> {
+        if tick.sequence.is_multiple_of(STATUS_EVERY) {
+            let mut report = node.status(Header::new(self.reports, tick.t), tick.t);
+            report.unanswered_states = self.timing.unanswered;
+            report.sensor_to_actuator = self.timing.sensor_to_actuator_figures();
+            self.status.publish(report)?;
+            self.reports += 1;
+        }
+        if tick.sequence.is_multiple_of(self.checkpoint_every) {
+            if let Err(e) = self.checkpoint.save(tick.t, &node.checkpoint()) {
+                warn!("{e}");
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Drains the command stream into the watchdog; true if the answer to the newest state
+/// is among what came.
+fn take_commands(
+    commands: &Inlet<ActuatorCommand>,
+    node: &mut PlantNode,
+) -> Result<bool, IpcError> {
+    let newest = node.newest_state();
+    let mut answered = false;
+    commands.drain(|c| match node.offer_command(c) {
+        Ok(()) => answered |= c.state_sequence == newest,
+        Err(why) => warn!("rejected command {}: {why:?}", c.header.sequence),
+    })?;
+    Ok(answered)
+}
+
+/// The plant's wait for the command that answers the state it just published.
+struct AnswerWait<'a> {
+    commands: &'a Inlet<ActuatorCommand>,
+    inbox: &'a Inbox,
+    node: &'a mut PlantNode,
+    answered_ns: Option<u64>,
+    error: Option<IpcError>,
+}
+
+impl WaitHooks for AnswerWait<'_> {
+    fn poll(&mut self) -> bool {
+        match take_commands(self.commands, self.node) {
+            Ok(true) => {
+                self.answered_ns.get_or_insert_with(monotonic_ns);
+                true
+            }
+            Ok(false) => false,
+            Err(e) => {
+                self.error.get_or_insert(e);
+                true
+            }
+        }
+    }
+    fn block_until_ns(&mut self, deadline_ns: u64) {
+        let left = deadline_ns.saturating_sub(monotonic_ns());
+        self.inbox.wait(Duration::from_nanos(left));
+    }
+}
+
+/// Waiting for the tick itself: "arrived" once the clock reads it.
+struct TickWait {
+    tick_ns: u64,
+}
+
+impl WaitHooks for TickWait {
+    fn poll(&mut self) -> bool {
+        monotonic_ns() >= self.tick_ns
+    }
+    fn block_until_ns(&mut self, deadline_ns: u64) {
+        sleep_until_ns(deadline_ns);
+    }
+}
+
+impl Ports<PlantNode> for PlantPorts {
+    type Error = PlantError;
+
+    fn take(&mut self, node: &mut PlantNode) -> Result<(), PlantError> {
+        take_commands(&self.commands, node)?;
+        Ok(())
+    }
+
+    /// On the sensor-to-actuator path: the state and the controller's wake-up only.
+    fn publish(
+        &mut self,
+        _node: &mut PlantNode,
+        _tick: &Tick,
+        state: &Result<VesselState, ModelError>,
+    ) -> Result<(), PlantError> {
+        let state = state.as_ref().map_err(|e| e.clone())?;
+        self.states.publish(*state)?;
+        self.wake_controller.notify();
+        // In realtime the reference runs on its own clock; only lockstep wakes it.
+        if self.lockstep {
+            self.wake_reference.notify();
+        }
+        Ok(())
+    }
+
+    fn after_step(
+        &mut self,
+        node: &mut PlantNode,
+        tick: &Tick,
+        times: &StepTimes,
+        _state: &Result<VesselState, ModelError>,
+    ) -> Result<(), PlantError> {
+        if self.lockstep {
+            return Ok(self.housekeeping(node, tick)?);
+        }
+        // Hold the answer as soon as it comes: spin briefly, then block on the
+        // controller's wake-up, giving up a tenth of a period before the next tick.
+        let tick_ns = times.release.tick_ns;
+        let mut hooks = AnswerWait {
+            commands: &self.commands,
+            inbox: &self.inbox,
+            node,
+            answered_ns: None,
+            error: None,
+        };
+        let give_up = (tick_ns + self.period_ns).saturating_sub(self.period_ns / 10);
+        let out = self
+            .answer_wait
+            .wait(times.computed_ns, give_up, &mut hooks);
+        let answered_ns = hooks.answered_ns;
+        if let Some(e) = hooks.error {
+            return Err(e.into());
+        }
+        self.housekeeping(node, tick)?;
+        if tick.t >= self.timing_warmup {
+            self.timing.record_tick(
+                tick_ns,
+                times.release.woke_ns,
+                times.computed_ns,
+                answered_ns,
+                times.release.spin_ns + out.spin_ns,
+                out.done_ns,
+            );
+        }
+        Ok(())
+    }
+
+    fn wait_event(&mut self, timeout: Duration) -> bool {
+        self.inbox.wait(timeout)
+    }
+
+    /// Nobody answered yet: late subscribers get the state as history, and everyone is
+    /// woken again.
+    fn refresh(&mut self) {
+        self.states.refresh();
+        self.wake_reference.notify();
+        self.wake_controller.notify();
+    }
+
+    /// Wakes `tick_lead` early and spins to the tick, so the state goes out on time
+    /// even though a wake-up here is tens of microseconds late; then takes the commands.
+    fn release(
+        &mut self,
+        node: &mut PlantNode,
+        _tick: &Tick,
+        tick_ns: u64,
+    ) -> Result<Release, PlantError> {
+        let lead_ns = self.tick_lead.lead_ns();
+        let wait = TimeTriggered {
+            lead_ns,
+            spin_window_ns: lead_ns,
+        };
+        let out = wait.wait(tick_ns, tick_ns, &mut TickWait { tick_ns });
+        self.tick_lead.observe_wait(&out);
+        take_commands(&self.commands, node)?;
+        Ok(Release {
+            tick_ns,
+            woke_ns: out.woke_ns,
+            slept_until_ns: out.slept.then_some(out.wake_scheduled_ns),
+            spin_ns: out.spin_ns,
+            blocked: false,
+        })
+    }
+}
+
+impl PlantPorts {
+    /// What the plant logs when it stops, and the timing file if asked for.
+    pub fn finish(
+        &self,
+        node: &PlantNode,
+        timing_out: Option<&std::path::Path>,
+    ) -> std::io::Result<()> {
+        let w = &node.watchdog;
+        tracing::info!(
+            "plant-proc stopping: {} commands applied, rejected {} invalid, {} stale, {} from the future; {} failsafe entries",
+            w.commands_applied,
+            w.rejected_invalid,
+            w.rejected_stale,
+            w.rejected_future,
+            w.failsafe_entries
+        );
+        if !self.lockstep {
+            tracing::info!("plant timing: {}", self.timing.summary());
+        }
+        if let Some(path) = timing_out {
+            let mut dump = self.timing.dump();
+            dump.command_gaps = w.status(Header::new(0, 0.0), 0).sequence_gaps;
+            let text = serde_json::to_string(&dump).expect("timing figures serialise");
+            std::fs::write(path, text)?;
+        }
+        Ok(())
+    }
+}

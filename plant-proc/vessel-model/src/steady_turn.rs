@@ -1,0 +1,65 @@
+//! Steady turns of the vessel found by a solve (no controller involved): the sideslip,
+//! shaft speed and rudder angle that hold nudot = 0 at a given speed and turn radius.
+
+use nalgebra::{Matrix3, Vector3};
+
+use crate::{actuator, model, ModelError, VesselParams};
+
+/// A steady turn: constant speed over ground U on a circle of radius R.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SteadyTurn {
+    /// Sideslip beta = atan2(v, u), rad.
+    pub sideslip: f64,
+    pub u: f64,
+    pub v: f64,
+    pub r: f64,
+    pub shaft_speed: f64,
+    pub rudder_angle: f64,
+}
+
+/// Solves surge, sway and yaw equilibrium for (beta, w, delta) at speed `speed` (m/s)
+/// and yaw rate `yaw_rate` = +-U/R (rad/s, positive to starboard), in calm water.
+pub fn solve_steady_turn(
+    params: &VesselParams,
+    speed: f64,
+    yaw_rate: f64,
+) -> Result<SteadyTurn, ModelError> {
+    let residual = |x: &Vector3<f64>| -> Vector3<f64> {
+        let (beta, w, delta) = (x[0], x[1], x[2]);
+        let nu = Vector3::new(speed * beta.cos(), speed * beta.sin(), yaw_rate);
+        let tau = actuator::control_force(&params.propeller_rudder, w, delta);
+        let nu_dot =
+            model::body_acceleration(&params.rigid_body, &params.damping, &nu, [0.0, 0.0], &tau);
+        // Scale yaw so the three residuals are of like size.
+        Vector3::new(nu_dot[0], nu_dot[1], nu_dot[2] * 0.5)
+    };
+    let mut x = Vector3::new(-0.1 * yaw_rate.signum(), 6.0, -0.04 * yaw_rate.signum());
+    for _ in 0..100 {
+        let f = residual(&x);
+        if f.norm() < 1e-13 {
+            let (beta, w, delta) = (x[0], x[1], x[2]);
+            return Ok(SteadyTurn {
+                sideslip: beta,
+                u: speed * beta.cos(),
+                v: speed * beta.sin(),
+                r: yaw_rate,
+                shaft_speed: w,
+                rudder_angle: delta,
+            });
+        }
+        let mut jacobian = Matrix3::zeros();
+        for j in 0..3 {
+            let mut dx = Vector3::zeros();
+            dx[j] = 1e-7;
+            jacobian.set_column(j, &((residual(&(x + dx)) - residual(&(x - dx))) / 2e-7));
+        }
+        let step = jacobian
+            .lu()
+            .solve(&(-f))
+            .ok_or_else(|| ModelError::NoSteadyTurn("singular Jacobian".into()))?;
+        x += step;
+    }
+    Err(ModelError::NoSteadyTurn(format!(
+        "no convergence for U = {speed} m/s, r = {yaw_rate} rad/s"
+    )))
+}

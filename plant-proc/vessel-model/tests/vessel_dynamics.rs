@@ -1,0 +1,284 @@
+//! Tests of the vessel model that could fail: each checks the simulation against an
+//! independent solve or a property the physics demands.
+
+use vessel_model::actuator::thrust;
+use vessel_model::steady_turn::solve_steady_turn;
+use vessel_model::{ActuatorInput, DampingSet, ModelError, PlantState, Vessel, VesselParams};
+
+fn vessel(params: VesselParams, initial: PlantState) -> Vessel {
+    Vessel::new(params, initial).unwrap()
+}
+
+/// Root of T(w) + X_u u + X_|u|u |u| u + X_uuu u^3 = 0 by bisection.
+fn surge_root(params: &VesselParams, shaft_speed: f64) -> f64 {
+    let d = &params.damping;
+    let t = thrust(&params.propeller_rudder, shaft_speed);
+    let f = |u: f64| t + d.X_u * u + d.X_absu_u * u.abs() * u + d.X_uuu * u * u * u;
+    let (mut lo, mut hi) = (0.0, 5.0);
+    for _ in 0..200 {
+        let mid = 0.5 * (lo + hi);
+        if f(mid) > 0.0 {
+            lo = mid
+        } else {
+            hi = mid
+        }
+    }
+    0.5 * (lo + hi)
+}
+
+#[test]
+fn steady_surge_speed_is_the_root_of_the_surge_equation() {
+    let params = VesselParams::default();
+    for w in [4.0, 8.0, 16.0] {
+        let mut boat = vessel(params, PlantState::default());
+        let input = ActuatorInput {
+            shaft_speed: w,
+            rudder_angle: 0.0,
+        };
+        for _ in 0..40_000 {
+            boat.step(input, 0.01).unwrap();
+        }
+        let expected = surge_root(&params, w);
+        let u = boat.state().u;
+        assert!(
+            (u - expected).abs() < 1e-6,
+            "w = {w}: u = {u}, root = {expected}"
+        );
+        assert!(boat.state().v.abs() < 1e-12 && boat.state().r.abs() < 1e-12);
+    }
+}
+
+#[test]
+fn paper_circle_steady_turn_has_eleven_degrees_of_sideslip_with_set_b() {
+    let params = VesselParams::cybership2(DampingSet::B);
+    let (speed, radius) = (0.13, 11.0);
+    let turn = solve_steady_turn(&params, speed, speed / radius).unwrap();
+    let beta_deg = turn.sideslip.to_degrees();
+    println!(
+        "set B steady turn: beta = {beta_deg:.2} deg, rudder = {:.2} deg, shaft = {:.3} rad/s, u = {:.4}, v = {:.4}",
+        turn.rudder_angle.to_degrees(),
+        turn.shaft_speed,
+        turn.u,
+        turn.v
+    );
+    assert!((beta_deg + 11.0).abs() <= 1.5, "beta = {beta_deg} deg");
+    // Sideslip outward of the turn: a starboard turn slides to port (v < 0).
+    assert!(turn.v < 0.0);
+
+    // The solved turn is an equilibrium of the simulation too: started there, the
+    // vessel stays on it (speed, yaw rate and sideslip hold for 200 s).
+    let initial = PlantState {
+        u: turn.u,
+        v: turn.v,
+        r: turn.r,
+        shaft: vessel_model::actuator::ActuatorState {
+            position: turn.shaft_speed,
+            rate: 0.0,
+        },
+        rudder: vessel_model::actuator::ActuatorState {
+            position: turn.rudder_angle,
+            rate: 0.0,
+        },
+        ..Default::default()
+    };
+    let mut boat = vessel(params, initial);
+    let input = ActuatorInput {
+        shaft_speed: turn.shaft_speed,
+        rudder_angle: turn.rudder_angle,
+    };
+    for _ in 0..20_000 {
+        boat.step(input, 0.01).unwrap();
+    }
+    let s = boat.state();
+    assert!((s.r - turn.r).abs() < 1e-9 && (s.v - turn.v).abs() < 1e-9);
+    // After 200 s on a circle of 11 m it is still 11 m from the centre.
+    // The course starts at beta (heading 0), so the centre lies to starboard of it.
+    let centre = [-radius * turn.sideslip.sin(), radius * turn.sideslip.cos()];
+    let d = ((s.x - centre[0]).powi(2) + (s.y - centre[1]).powi(2)).sqrt();
+    assert!((d - radius).abs() < 1e-3, "distance from centre {d}");
+
+    let set_a = solve_steady_turn(
+        &VesselParams::cybership2(DampingSet::A),
+        speed,
+        speed / radius,
+    )
+    .unwrap();
+    println!(
+        "set A steady turn: beta = {:.2} deg",
+        set_a.sideslip.to_degrees()
+    );
+    assert!(set_a.sideslip.to_degrees() < -15.0);
+
+    // Mirror turn: mirrored sideslip and rudder.
+    let port = solve_steady_turn(&params, speed, -speed / radius).unwrap();
+    assert!((port.sideslip + turn.sideslip).abs() < 1e-9);
+    assert!((port.rudder_angle + turn.rudder_angle).abs() < 1e-9);
+}
+
+#[test]
+fn unforced_motion_decays() {
+    for set in [DampingSet::A, DampingSet::B] {
+        let params = VesselParams::cybership2(set);
+        let m = vessel_model::model::mass_matrix(&params.rigid_body);
+        let initial = PlantState {
+            u: 0.4,
+            v: -0.1,
+            r: 0.3,
+            ..Default::default()
+        };
+        let mut boat = vessel(params, initial);
+        let energy = |s: &PlantState| 0.5 * s.nu().dot(&(m * s.nu()));
+        let mut last = energy(boat.state());
+        let first = last;
+        for _ in 0..60_000 {
+            let s = boat.step(ActuatorInput::default(), 0.01).unwrap();
+            let e = energy(&s);
+            assert!(e <= last + 1e-15, "{set:?}: energy rose from {last} to {e}");
+            last = e;
+        }
+        assert!(
+            last < 1e-3 * first,
+            "{set:?}: energy {last} of {first} left"
+        );
+    }
+}
+
+/// Final state after `t_end` from a smooth, non-saturating manoeuvre.
+fn run_for(step: f64, t_end: f64) -> PlantState {
+    let initial = PlantState {
+        // Signs as the manoeuvre drives them, so |v| v and |r| r stay smooth.
+        u: 0.15,
+        v: 0.02,
+        r: -0.05,
+        shaft: vessel_model::actuator::ActuatorState {
+            position: 7.0,
+            rate: 0.0,
+        },
+        rudder: vessel_model::actuator::ActuatorState {
+            position: 0.1,
+            rate: 0.0,
+        },
+        ..Default::default()
+    };
+    let mut boat = vessel(VesselParams::default(), initial);
+    let input = ActuatorInput {
+        shaft_speed: 9.0,
+        rudder_angle: 0.2,
+    };
+    let n = (t_end / step).round() as usize;
+    for _ in 0..n {
+        boat.step(input, step).unwrap();
+    }
+    *boat.state()
+}
+
+#[test]
+fn rk4_error_falls_about_sixteen_fold_when_the_step_halves() {
+    let t_end = 10.0;
+    let truth = run_for(0.003125, t_end);
+    let err = |h: f64| {
+        let s = run_for(h, t_end);
+        [
+            s.x - truth.x,
+            s.y - truth.y,
+            s.psi - truth.psi,
+            s.u - truth.u,
+            s.v - truth.v,
+            s.r - truth.r,
+        ]
+        .iter()
+        .map(|e| e * e)
+        .sum::<f64>()
+        .sqrt()
+    };
+    let (e1, e2) = (err(0.04), err(0.02));
+    let ratio = e1 / e2;
+    println!("RK4 global error: h=0.04 -> {e1:.3e}, h=0.02 -> {e2:.3e}, ratio {ratio:.2}");
+    assert!((12.0..=20.0).contains(&ratio), "ratio {ratio}");
+}
+
+#[test]
+fn saturation_holds_for_every_input() {
+    let params = VesselParams::default();
+    let mut boat = vessel(params, PlantState::default());
+    let inputs = [
+        (1e6, 1e6),
+        (-1e6, -1e6),
+        (f64::MAX, -f64::MAX),
+        (17.0, 0.6),
+        (-30.0, -0.6),
+        (16.0, 0.52),
+        (0.0, 0.0),
+    ];
+    for _ in 0..3 {
+        for &(w, d) in &inputs {
+            for _ in 0..300 {
+                let s = boat
+                    .step(
+                        ActuatorInput {
+                            shaft_speed: w,
+                            rudder_angle: d,
+                        },
+                        0.01,
+                    )
+                    .unwrap();
+                assert!(s.shaft.position.abs() <= params.shaft.limit, "{s:?}");
+                assert!(s.rudder.position.abs() <= params.rudder.limit, "{s:?}");
+            }
+        }
+    }
+}
+
+#[test]
+fn non_finite_commands_are_rejected_and_leave_the_state_untouched() {
+    let mut boat = vessel(VesselParams::default(), PlantState::default());
+    boat.step(
+        ActuatorInput {
+            shaft_speed: 8.0,
+            rudder_angle: 0.1,
+        },
+        0.01,
+    )
+    .unwrap();
+    let before = *boat.state();
+    for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+        let r = boat.step(
+            ActuatorInput {
+                shaft_speed: bad,
+                rudder_angle: 0.0,
+            },
+            0.01,
+        );
+        assert_eq!(r, Err(ModelError::NonFiniteCommand("shaft_speed")));
+        let r = boat.step(
+            ActuatorInput {
+                shaft_speed: 1.0,
+                rudder_angle: bad,
+            },
+            0.01,
+        );
+        assert_eq!(r, Err(ModelError::NonFiniteCommand("rudder_angle")));
+        assert!(boat.step(ActuatorInput::default(), bad).is_err());
+    }
+    assert!(boat.step(ActuatorInput::default(), 0.0).is_err());
+    assert!(boat.step(ActuatorInput::default(), -0.01).is_err());
+    assert_eq!(*boat.state(), before);
+}
+
+#[test]
+fn a_current_carries_the_drifting_vessel_along() {
+    let mut params = VesselParams::default();
+    params.current.speed = 0.05;
+    params.current.direction = std::f64::consts::FRAC_PI_2; // towards east
+    let mut boat = vessel(params, PlantState::default());
+    for _ in 0..60_000 {
+        boat.step(ActuatorInput::default(), 0.01).unwrap();
+    }
+    // Unpowered, the hull comes to rest relative to the water: it drifts east at 0.05 m/s.
+    let s = boat.state();
+    let v_ned = vessel_model::model::body_to_ned(s.psi, [s.u, s.v]);
+    assert!(
+        (v_ned[1] - 0.05).abs() < 1e-4 && v_ned[0].abs() < 1e-4,
+        "{v_ned:?}"
+    );
+}

@@ -1,0 +1,510 @@
+//! The iceoryx2 plumbing every process needs, written once: the node, opening services
+//! with the set's limits (and retrying while a crashed predecessor is cleaned up),
+//! typed zero-copy publishers and subscribers, and wake-up events.
+//!
+//! Service limits, the same for every service of the set ([`SERVICE_LIMITS`]):
+//! - history 1: a subscriber that (re)connects gets the newest sample at once;
+//! - max_publishers 2: a restarted publisher may meet its dead predecessor before the
+//!   predecessor is cleaned up;
+//! - control-path subscribers buffer a few periods ([`CONTROL_BUFFER`]); the recorder
+//!   buffers [`RECORDER_BUFFER`] samples, so it can fall behind by about a second in
+//!   lockstep without losing one. Overflow is "safe" (the oldest sample is dropped, a
+//!   publisher never blocks on a slow reader), and sequence numbers make any drop visible.
+
+use std::fmt::Debug;
+use std::time::{Duration, Instant};
+
+use iceoryx2::port::listener::Listener;
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::port::update_connections::UpdateConnections;
+use iceoryx2::prelude::*;
+use iceoryx2::service::builder::publish_subscribe::{
+    PublishSubscribeOpenError, PublishSubscribeOpenOrCreateError,
+};
+use iceoryx2::service::port_factory::{event, publish_subscribe};
+use thiserror::Error;
+
+use services::ServiceNames;
+
+#[derive(Debug, Error)]
+pub enum IpcError {
+    #[error("cannot create iceoryx2 node `{name}`: {reason}")]
+    Node { name: String, reason: String },
+    #[error(
+        "service `{service}` carries a different sample layout than this build's `{type_name}` ({size} bytes, alignment {align}): the processes were built from different versions of the `services` contract; rebuild and redeploy them together"
+    )]
+    IncompatibleLayout {
+        service: String,
+        type_name: &'static str,
+        size: usize,
+        align: usize,
+    },
+    #[error("cannot open service `{service}`: {reason}")]
+    Service { service: String, reason: String },
+    #[error("cannot create a port on `{service}`: {reason}")]
+    Port { service: String, reason: String },
+    #[error("cannot send on `{service}`: {reason}")]
+    Send { service: String, reason: String },
+    #[error("cannot receive on `{service}`: {reason}")]
+    Receive { service: String, reason: String },
+}
+
+/// The iceoryx2 configuration of one namespace: its own file prefix, so that the set's
+/// shared memory and files are its alone (and a leak check can find them by prefix).
+pub fn iceoryx_config(names: &ServiceNames) -> Config {
+    let mut config = Config::default();
+    config.global.prefix = FileName::new(iceoryx_prefix(names).as_bytes())
+        .expect("namespace characters are valid in a file name");
+    config
+}
+
+/// File prefix of a namespace's iceoryx2 resources (under /dev/shm and iceoryx2's folder).
+pub fn iceoryx_prefix(names: &ServiceNames) -> String {
+    format!("vtlc_{}_", names.namespace())
+}
+
+/// Files of a namespace's iceoryx2 resources still on disk: shared memory under
+/// /dev/shm and iceoryx2's folder. Empty once a set has stopped cleanly.
+pub fn leftover_files(names: &ServiceNames) -> Vec<std::path::PathBuf> {
+    let prefix = iceoryx_prefix(names);
+    let config = iceoryx_config(names);
+    let root = std::path::PathBuf::from(config.global.root_path().to_string());
+    let mut found = Vec::new();
+    let mut stack = vec![std::path::PathBuf::from("/dev/shm"), root];
+    while let Some(dir) = stack.pop() {
+        let Ok(entries) = std::fs::read_dir(&dir) else {
+            continue;
+        };
+        for entry in entries.flatten() {
+            let path = entry.path();
+            if path.is_dir() {
+                stack.push(path);
+            } else if entry.file_name().to_string_lossy().starts_with(&prefix) {
+                found.push(path);
+            }
+        }
+    }
+    found.sort();
+    found
+}
+
+/// Removes the namespace's global management segment (a 16-byte node counter iceoryx2
+/// keeps in /dev/shm for ever, world-writable by design). Call only when no process of
+/// the namespace runs: the launcher does, holding the namespace lock, after its set
+/// has stopped.
+pub fn remove_namespace_segment(names: &ServiceNames) {
+    let config = iceoryx_config(names);
+    // SAFETY: the caller guarantees that no process uses this namespace's iceoryx2
+    // domain (our prefix) any more; that is the function's only requirement.
+    let _ = unsafe { iceoryx2::testing::remove_global_mgmt_segment::<ipc::Service>(&config) };
+}
+
+/// A node of the set. Signal handling stays with the process (see [`crate::shutdown`]),
+/// so iceoryx2 installs no handlers of its own. Creating the node also removes the
+/// resources of dead nodes of this namespace (iceoryx2's default, kept on purpose).
+pub fn create_node(names: &ServiceNames, node_name: &str) -> Result<Node<ipc::Service>, IpcError> {
+    set_log_level_from_env_or(LogLevel::Warn);
+    let fail = |reason: String| IpcError::Node {
+        name: node_name.to_owned(),
+        reason,
+    };
+    let name = NodeName::new(node_name).map_err(|e| fail(format!("{e:?}")))?;
+    NodeBuilder::new()
+        .name(&name)
+        .config(&iceoryx_config(names))
+        .signal_handling_mode(SignalHandlingMode::Disabled)
+        .create::<ipc::Service>()
+        .map_err(|e| fail(format!("{e:?}")))
+}
+
+/// Capacity settings of one publish-subscribe service.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ServiceLimits {
+    pub history: usize,
+    pub buffer: usize,
+    pub publishers: usize,
+    pub subscribers: usize,
+    pub nodes: usize,
+}
+
+/// Limits of the set's services. Every opener uses the same values: iceoryx2 takes them
+/// as minimum requirements when it opens an existing service.
+pub const SERVICE_LIMITS: ServiceLimits = ServiceLimits {
+    history: 1,
+    buffer: RECORDER_BUFFER,
+    publishers: 2,
+    subscribers: 6,
+    nodes: 12,
+};
+
+/// Buffer of a control-path subscriber: a few periods; it only wants the newest sample.
+pub const CONTROL_BUFFER: usize = 16;
+/// Buffer of a recording subscriber: seconds of data at lockstep speed (about 10 kHz),
+/// so a recorder that falls behind loses nothing. It is also the services' maximum.
+pub const RECORDER_BUFFER: usize = 8192;
+
+/// How long to keep retrying a service that is being created or cleaned up.
+const OPEN_RETRY: Duration = Duration::from_secs(3);
+
+/// Opens (or creates) a publish-subscribe service for `T`, retrying while another
+/// process is creating it or cleaning up a crashed owner.
+pub fn open_pubsub<T: ZeroCopySend + Debug>(
+    node: &Node<ipc::Service>,
+    service: &str,
+) -> Result<publish_subscribe::PortFactory<ipc::Service, T, ()>, IpcError> {
+    let fail = |reason: String| IpcError::Service {
+        service: service.to_owned(),
+        reason,
+    };
+    let name = ServiceName::new(service).map_err(|e| fail(format!("{e:?}")))?;
+    let limits = SERVICE_LIMITS;
+    let started = Instant::now();
+    loop {
+        let result = node
+            .service_builder(&name)
+            .publish_subscribe::<T>()
+            .history_size(limits.history)
+            .subscriber_max_buffer_size(limits.buffer)
+            .max_publishers(limits.publishers)
+            .max_subscribers(limits.subscribers)
+            .max_nodes(limits.nodes)
+            .enable_safe_overflow(true)
+            .open_or_create();
+        match result {
+            Ok(factory) => return Ok(factory),
+            Err(PublishSubscribeOpenOrCreateError::PublishSubscribeOpenError(
+                PublishSubscribeOpenError::IncompatibleTypes,
+            )) => {
+                return Err(IpcError::IncompatibleLayout {
+                    service: service.to_owned(),
+                    // SAFETY: type_name only returns the literal of the derive.
+                    type_name: unsafe { <T as ZeroCopySend>::type_name() },
+                    size: std::mem::size_of::<T>(),
+                    align: std::mem::align_of::<T>(),
+                });
+            }
+            Err(e) if is_transient(&e) && started.elapsed() < OPEN_RETRY => {
+                std::thread::sleep(Duration::from_millis(20));
+            }
+            Err(e) => return Err(fail(format!("{e}"))),
+        }
+    }
+}
+
+fn is_transient(e: &PublishSubscribeOpenOrCreateError) -> bool {
+    use PublishSubscribeOpenError as O;
+    match e {
+        PublishSubscribeOpenOrCreateError::SystemInFlux => true,
+        PublishSubscribeOpenOrCreateError::PublishSubscribeOpenError(o) => matches!(
+            o,
+            O::IsMarkedForDestruction
+                | O::HangsInCreation
+                | O::ServiceInCorruptedState
+                | O::InternalFailure
+        ),
+        PublishSubscribeOpenOrCreateError::PublishSubscribeCreateError(_) => true,
+    }
+}
+
+/// Opens (or creates) an event service.
+pub fn open_event(
+    node: &Node<ipc::Service>,
+    service: &str,
+) -> Result<event::PortFactory<ipc::Service>, IpcError> {
+    let fail = |reason: String| IpcError::Service {
+        service: service.to_owned(),
+        reason,
+    };
+    let name = ServiceName::new(service).map_err(|e| fail(format!("{e:?}")))?;
+    let started = Instant::now();
+    loop {
+        match node.service_builder(&name).event().open_or_create() {
+            Ok(factory) => return Ok(factory),
+            Err(e) if started.elapsed() < OPEN_RETRY => {
+                tracing::debug!("retrying event service {service}: {e:?}");
+                std::thread::sleep(Duration::from_millis(20));
+            }
+            Err(e) => return Err(fail(format!("{e:?}"))),
+        }
+    }
+}
+
+fn port_error(service: &str) -> impl Fn(String) -> IpcError + '_ {
+    move |reason| IpcError::Port {
+        service: service.to_owned(),
+        reason,
+    }
+}
+
+/// A typed zero-copy publisher: each sample is loaned from shared memory, written in
+/// place and sent; nothing is serialised or copied by the IPC layer.
+pub struct Outlet<T: ZeroCopySend + Debug + Copy + 'static> {
+    publisher: Publisher<ipc::Service, T, ()>,
+    service: String,
+}
+
+impl<T: ZeroCopySend + Debug + Copy + 'static> Outlet<T> {
+    pub fn new(node: &Node<ipc::Service>, service: &str) -> Result<Self, IpcError> {
+        let factory = open_pubsub::<T>(node, service)?;
+        let publisher = factory
+            .publisher_builder()
+            .create()
+            .map_err(|e| port_error(service)(format!("{e:?}")))?;
+        Ok(Self {
+            publisher,
+            service: service.to_owned(),
+        })
+    }
+
+    /// Loans a sample, writes `value` into shared memory, sends it.
+    pub fn publish(&self, value: T) -> Result<(), IpcError> {
+        self.publish_with(|| value)
+    }
+
+    /// Loans a sample first and only then asks `make` for the value, so what `make`
+    /// stamps (a send time, a fresh reading) is as late as it can be.
+    pub fn publish_with(&self, make: impl FnOnce() -> T) -> Result<(), IpcError> {
+        let fail = |reason: String| IpcError::Send {
+            service: self.service.clone(),
+            reason,
+        };
+        let sample = self
+            .publisher
+            .loan_uninit()
+            .map_err(|e| fail(format!("{e:?}")))?;
+        let sample = sample.write_payload(make());
+        sample.send().map_err(|e| fail(format!("{e:?}")))?;
+        Ok(())
+    }
+
+    /// Connects subscribers that joined since the last send and hands them the history.
+    pub fn refresh(&self) {
+        let _ = self.publisher.update_connections();
+    }
+}
+
+/// A typed subscriber; samples are read in place and copied out of the loan only as the
+/// fixed-size value the caller keeps.
+pub struct Inlet<T: ZeroCopySend + Debug + Copy + 'static> {
+    subscriber: Subscriber<ipc::Service, T, ()>,
+    service: String,
+}
+
+impl<T: ZeroCopySend + Debug + Copy + 'static> Inlet<T> {
+    /// A control-path subscriber ([`CONTROL_BUFFER`]).
+    pub fn new(node: &Node<ipc::Service>, service: &str) -> Result<Self, IpcError> {
+        Self::with_buffer(node, service, CONTROL_BUFFER)
+    }
+
+    pub fn with_buffer(
+        node: &Node<ipc::Service>,
+        service: &str,
+        buffer: usize,
+    ) -> Result<Self, IpcError> {
+        let factory = open_pubsub::<T>(node, service)?;
+        let subscriber = factory
+            .subscriber_builder()
+            .buffer_size(buffer)
+            .create()
+            .map_err(|e| port_error(service)(format!("{e:?}")))?;
+        Ok(Self {
+            subscriber,
+            service: service.to_owned(),
+        })
+    }
+
+    /// Hands every waiting sample, oldest first, to `f`.
+    pub fn drain(&self, mut f: impl FnMut(&T)) -> Result<usize, IpcError> {
+        let mut count = 0;
+        loop {
+            match self.subscriber.receive() {
+                Ok(Some(sample)) => {
+                    f(sample.payload());
+                    count += 1;
+                }
+                Ok(None) => return Ok(count),
+                Err(e) => {
+                    return Err(IpcError::Receive {
+                        service: self.service.clone(),
+                        reason: format!("{e:?}"),
+                    })
+                }
+            }
+        }
+    }
+
+    pub fn service(&self) -> &str {
+        &self.service
+    }
+}
+
+/// Wakes a process whose input has new data (the notifier side of its inbox).
+pub struct Wakeup {
+    notifier: Notifier<ipc::Service>,
+}
+
+impl Wakeup {
+    pub fn new(node: &Node<ipc::Service>, service: &str) -> Result<Self, IpcError> {
+        let factory = open_event(node, service)?;
+        let notifier = factory
+            .notifier_builder()
+            .create()
+            .map_err(|e| port_error(service)(format!("{e:?}")))?;
+        Ok(Self { notifier })
+    }
+
+    pub fn notify(&self) {
+        // A missing listener is normal (the process may be restarting).
+        let _ = self.notifier.notify();
+    }
+}
+
+/// A process's inbox: sleeps until a [`Wakeup`] fires or a timeout passes.
+pub struct Inbox {
+    listener: Listener<ipc::Service>,
+}
+
+impl Inbox {
+    pub fn new(node: &Node<ipc::Service>, service: &str) -> Result<Self, IpcError> {
+        let factory = open_event(node, service)?;
+        let listener = factory
+            .listener_builder()
+            .create()
+            .map_err(|e| port_error(service)(format!("{e:?}")))?;
+        Ok(Self { listener })
+    }
+
+    /// Sleeps until woken or `timeout`; true if woken.
+    pub fn wait(&self, timeout: Duration) -> bool {
+        let mut woken = false;
+        let _ = self.listener.timed_wait(|_| woken = true, timeout);
+        // Collect further wake-ups that arrived meanwhile so they do not spin the loop.
+        let _ = self.listener.try_wait(|_| woken = true);
+        woken
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use services::VesselState;
+
+    #[repr(C)]
+    #[derive(Debug, Clone, Copy, Default, ZeroCopySend)]
+    #[type_name("vessel.VesselState.v0")]
+    struct OldVesselState {
+        sequence: u64,
+        x: f64,
+    }
+
+    /// A test's namespace; declared before the test's node, it is dropped after it and
+    /// removes the node counter iceoryx2 would otherwise leave in /dev/shm.
+    struct TestNamespace(ServiceNames);
+
+    impl std::ops::Deref for TestNamespace {
+        type Target = ServiceNames;
+        fn deref(&self) -> &ServiceNames {
+            &self.0
+        }
+    }
+
+    impl Drop for TestNamespace {
+        fn drop(&mut self) {
+            remove_namespace_segment(&self.0);
+        }
+    }
+
+    fn test_names(tag: &str) -> TestNamespace {
+        TestNamespace(ServiceNames::new(&format!("test-{tag}-{}", std::process::id())).unwrap())
+    }
+
+    #[test]
+    fn samples_cross_a_service_unchanged() {
+        let names = test_names("roundtrip");
+        let node = create_node(&names, "test").unwrap();
+        let outlet = Outlet::<VesselState>::new(&node, &names.vessel_state()).unwrap();
+        let inlet = Inlet::<VesselState>::new(&node, &names.vessel_state()).unwrap();
+        let state = VesselState {
+            x: 1.5,
+            r: -0.25,
+            ..Default::default()
+        };
+        outlet.publish(state).unwrap();
+        let mut got = Vec::new();
+        inlet.drain(|s| got.push(*s)).unwrap();
+        assert_eq!(got, vec![state]);
+    }
+
+    #[test]
+    fn another_layout_is_refused_with_a_clear_error() {
+        let names = test_names("layout");
+        let node = create_node(&names, "test").unwrap();
+        let _current = Outlet::<VesselState>::new(&node, &names.vessel_state()).unwrap();
+        let err = Inlet::<OldVesselState>::new(&node, &names.vessel_state())
+            .err()
+            .expect("an old layout must not connect");
+        let text = err.to_string();
+        assert!(matches!(err, IpcError::IncompatibleLayout { .. }), "{text}");
+        assert!(
+            text.contains("vessel_state") && text.contains("vessel.VesselState.v0"),
+            "{text}"
+        );
+    }
+
+    #[test]
+    fn inbox_wakes_on_notify_and_times_out_otherwise() {
+        let names = test_names("inbox");
+        let node = create_node(&names, "test").unwrap();
+        let inbox = Inbox::new(&node, &names.event("p")).unwrap();
+        let wakeup = Wakeup::new(&node, &names.event("p")).unwrap();
+        assert!(!inbox.wait(Duration::from_millis(5)));
+        wakeup.notify();
+        assert!(inbox.wait(Duration::from_secs(1)));
+    }
+}
+
+#[cfg(test)]
+mod access {
+    use super::*;
+    use std::os::unix::fs::PermissionsExt;
+
+    /// iceoryx2's shared memory of a namespace is this user's alone; its files carry no
+    /// permission for others. The one exception is iceoryx2's global node counter
+    /// (`*.global_mgmt`, 16 bytes), created world-writable by design and removed by the
+    /// launcher when a set stops.
+    #[test]
+    fn the_namespace_files_are_private_to_this_user() {
+        let names = ServiceNames::new(&format!("test-access-{}", std::process::id())).unwrap();
+        let node = create_node(&names, "test").unwrap();
+        let _outlet = Outlet::<services::VesselState>::new(&node, &names.vessel_state()).unwrap();
+        let _inbox = Inbox::new(&node, &names.event("p")).unwrap();
+        let files = leftover_files(&names);
+        assert!(files.len() > 3, "{files:?}");
+        let mut checked = 0;
+        for file in &files {
+            let mode = std::fs::metadata(file).unwrap().permissions().mode() & 0o777;
+            let name = file.display().to_string();
+            if name.ends_with(".global_mgmt") {
+                continue;
+            }
+            if name.starts_with("/dev/shm/") {
+                assert_eq!(mode & 0o077, 0, "{name}: mode {mode:o}");
+            } else {
+                assert_eq!(mode & 0o007, 0, "{name}: mode {mode:o}");
+            }
+            checked += 1;
+        }
+        assert!(checked > 2);
+        drop(_outlet);
+        drop(_inbox);
+        drop(node);
+        remove_namespace_segment(&names);
+        assert!(
+            leftover_files(&names).is_empty(),
+            "{:?}",
+            leftover_files(&names)
+        );
+    }
+}

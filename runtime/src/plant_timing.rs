@@ -1,0 +1,135 @@
+//! The plant's side of the loop's timing: its own wake-up lateness on the tick schedule,
+//! and sensor to actuator, from publishing a state to holding the command that answers it.
+
+use crate::histogram::{figures, new_ns, record, table_us, HistogramDump};
+use hdrhistogram::Histogram;
+use serde::{Deserialize, Serialize};
+use services::TimingFigures;
+
+/// Per-tick timing of the realtime plant, ns.
+pub struct PlantTiming {
+    /// Tick wake-up minus the tick's scheduled instant.
+    pub lateness: Histogram<u64>,
+    /// State published to answering command received.
+    pub sensor_to_actuator: Histogram<u64>,
+    /// Time spent spinning for the answer, per tick.
+    pub answer_spin: Histogram<u64>,
+    pub ticks: u64,
+    /// States that got no answer before the next tick.
+    pub unanswered: u64,
+    pub spin_ns_total: u64,
+    first_tick_ns: Option<u64>,
+    last_ns: u64,
+}
+
+impl Default for PlantTiming {
+    fn default() -> Self {
+        Self {
+            lateness: new_ns(),
+            sensor_to_actuator: new_ns(),
+            answer_spin: new_ns(),
+            ticks: 0,
+            unanswered: 0,
+            spin_ns_total: 0,
+            first_tick_ns: None,
+            last_ns: 0,
+        }
+    }
+}
+
+impl PlantTiming {
+    /// One tick: scheduled at `tick_ns`, woke at `woke_ns`, published its state at
+    /// `published_ns`, and held the answer at `answered_ns` (None: no answer in time).
+    pub fn record_tick(
+        &mut self,
+        tick_ns: u64,
+        woke_ns: u64,
+        published_ns: u64,
+        answered_ns: Option<u64>,
+        spin_ns: u64,
+        done_ns: u64,
+    ) {
+        self.ticks += 1;
+        self.first_tick_ns.get_or_insert(tick_ns);
+        self.last_ns = self.last_ns.max(done_ns);
+        record(&mut self.lateness, woke_ns.saturating_sub(tick_ns));
+        record(&mut self.answer_spin, spin_ns);
+        self.spin_ns_total += spin_ns;
+        match answered_ns {
+            Some(a) => record(&mut self.sensor_to_actuator, a.saturating_sub(published_ns)),
+            None => self.unanswered += 1,
+        }
+    }
+
+    pub fn sensor_to_actuator_figures(&self) -> TimingFigures {
+        figures(&self.sensor_to_actuator)
+    }
+
+    /// Share of one core spent spinning for answers.
+    pub fn spin_share(&self) -> f64 {
+        let running = self
+            .first_tick_ns
+            .map_or(0, |f| self.last_ns.saturating_sub(f));
+        if running == 0 {
+            0.0
+        } else {
+            self.spin_ns_total as f64 / running as f64
+        }
+    }
+
+    pub fn summary(&self) -> String {
+        let head = format!(
+            "{} ticks, {} unanswered states, {:.2} % of a core spinning\n",
+            self.ticks,
+            self.unanswered,
+            100.0 * self.spin_share(),
+        );
+        head + &table_us(&[
+            ("tick lateness", &self.lateness),
+            ("sensor to actuator", &self.sensor_to_actuator),
+            ("spin (tick and answer)", &self.answer_spin),
+        ])
+    }
+
+    pub fn dump(&self) -> PlantTimingDump {
+        PlantTimingDump {
+            ticks: self.ticks,
+            unanswered: self.unanswered,
+            spin_ns_total: self.spin_ns_total,
+            lateness: HistogramDump::of(&self.lateness),
+            sensor_to_actuator: HistogramDump::of(&self.sensor_to_actuator),
+            answer_spin: HistogramDump::of(&self.answer_spin),
+            command_gaps: 0,
+        }
+    }
+}
+
+/// [`PlantTiming`] as written at exit (`--timing-out`).
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+pub struct PlantTimingDump {
+    pub ticks: u64,
+    pub unanswered: u64,
+    pub spin_ns_total: u64,
+    pub lateness: HistogramDump,
+    pub sensor_to_actuator: HistogramDump,
+    pub answer_spin: HistogramDump,
+    /// Commands missing from their sequence numbers (lost).
+    pub command_gaps: u64,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn answers_and_misses_are_counted() {
+        let mut t = PlantTiming::default();
+        t.record_tick(1_000, 1_040, 1_050, Some(1_080), 30, 1_080);
+        t.record_tick(2_000, 2_010, 2_020, None, 200, 2_900);
+        assert_eq!((t.ticks, t.unanswered), (2, 1));
+        assert_eq!(t.sensor_to_actuator.len(), 1);
+        assert_eq!(t.sensor_to_actuator_figures().max_ns, 30);
+        assert!((t.spin_share() - 230.0 / 1_900.0).abs() < 1e-12);
+        assert_eq!(t.dump().lateness.to_histogram().max(), 40);
+    }
+}

@@ -1,0 +1,181 @@
+//! What every process of the set takes on its command line, and how it resolves the
+//! mission, the namespace and the mission clock from it.
+
+use std::path::PathBuf;
+
+use clap::Args;
+
+use crate::mission::Overrides;
+use crate::shutdown::Shutdown;
+use crate::{MissionClock, MissionConfig, Mode};
+use services::{ProcessId, ServiceNames};
+
+/// Options common to `reference-proc`, `controller-proc` and `plant-proc`.
+#[derive(Debug, Clone, Args)]
+pub struct CommonArgs {
+    /// Mission file (TOML); without it, the built-in default mission.
+    #[arg(long, value_name = "FILE")]
+    pub mission: Option<PathBuf>,
+    /// Service namespace (overrides the mission's); sets on one machine need distinct ones.
+    #[arg(long, value_name = "NAME")]
+    pub namespace: Option<String>,
+    /// lockstep (the plant is the clock) or realtime (overrides the mission's).
+    #[arg(long, value_parser = parse_mode, value_name = "MODE")]
+    pub mode: Option<Mode>,
+    /// Mission seconds per wall second in realtime (overrides the mission's).
+    #[arg(long, value_name = "X")]
+    pub time_scale: Option<f64>,
+    /// Mission length, s (overrides the mission's).
+    #[arg(long, value_name = "SECONDS")]
+    pub duration: Option<f64>,
+    /// Mission clock epoch, CLOCK_MONOTONIC ns. The launcher passes the same epoch to
+    /// every process, so a restarted process rejoins the mission's timeline.
+    #[arg(long, value_name = "NS")]
+    pub epoch_ns: Option<u64>,
+    /// File holding the epoch (for processes started separately, e.g. by systemd): read
+    /// if it exists, else created with now + 1 s.
+    #[arg(long, value_name = "FILE", conflicts_with = "epoch_ns")]
+    pub epoch_file: Option<PathBuf>,
+    /// Folder for the process's checkpoints (default: <tmp>/vessel-tlc/<namespace>).
+    #[arg(long, value_name = "DIR")]
+    pub state_dir: Option<PathBuf>,
+    #[command(flatten)]
+    pub rt: crate::rt::RtArgs,
+}
+
+fn parse_mode(text: &str) -> Result<Mode, String> {
+    match text {
+        "lockstep" => Ok(Mode::Lockstep),
+        "realtime" => Ok(Mode::Realtime),
+        _ => Err(format!("unknown mode `{text}`: lockstep or realtime")),
+    }
+}
+
+/// The mission, names and clock a process runs with.
+#[derive(Debug, Clone)]
+pub struct Setup {
+    pub mission: MissionConfig,
+    pub names: ServiceNames,
+    pub clock: MissionClock,
+    /// Checkpoint folder, created with mode 0700.
+    pub state_dir: PathBuf,
+    /// Scheduling the process runs with (after `--fifo`, `--cpus`, `--mlockall`).
+    pub rt: crate::rt::RtReport,
+}
+
+/// A process's set-up failed (bad mission, namespace, epoch file or state folder).
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+pub struct SetupError(String);
+
+impl CommonArgs {
+    /// Signal handlers first (so a process waiting for its peers still stops on
+    /// SIGINT/SIGTERM), then the mission, names, clock and scheduling of `process`.
+    pub fn start(&self, process: ProcessId) -> Result<(Setup, Shutdown), SetupError> {
+        let shutdown = Shutdown::install()
+            .map_err(|e| SetupError(format!("installing signal handlers: {e}")))?;
+        Ok((self.resolve(process).map_err(SetupError)?, shutdown))
+    }
+
+    /// The mission, names, clock and scheduling of `process` (whose `[scheduling]`
+    /// table applies).
+    pub fn resolve(&self, process: ProcessId) -> Result<Setup, String> {
+        let overrides = Overrides {
+            namespace: self.namespace.clone(),
+            mode: self.mode,
+            time_scale: self.time_scale,
+            duration: self.duration,
+        };
+        let mission = MissionConfig::open(self.mission.as_deref())
+            .and_then(|m| m.edited(|m| overrides.apply(m)))
+            .map_err(|e| e.to_string())?;
+        let names = ServiceNames::new(&mission.namespace).map_err(|e| e.to_string())?;
+        let epoch_ns = match (&self.epoch_ns, &self.epoch_file) {
+            (Some(ns), _) => *ns,
+            (None, Some(file)) => epoch_from_file(file)?,
+            (None, None) => crate::clock::monotonic_ns(),
+        };
+        let state_dir = self.state_dir.clone().unwrap_or_else(|| {
+            std::env::temp_dir()
+                .join("vessel-tlc")
+                .join(names.namespace())
+        });
+        create_private_dir(&state_dir)?;
+        let from_mission = mission.scheduling.of(process).to_rt_args();
+        let rt = self.rt.or(&from_mission).apply();
+        tracing::info!(
+            "scheduling: {}, CPUs {:?}, memory {}",
+            rt.policy,
+            rt.cpus,
+            if rt.memory_locked {
+                "locked"
+            } else {
+                "not locked"
+            }
+        );
+        Ok(Setup {
+            rt,
+            state_dir,
+            clock: MissionClock {
+                epoch_ns,
+                time_scale: mission.time_scale,
+            },
+            mission,
+            names,
+        })
+    }
+}
+
+fn epoch_from_file(path: &std::path::Path) -> Result<u64, String> {
+    use std::io::Write;
+    match std::fs::read_to_string(path) {
+        Ok(text) => text
+            .trim()
+            .parse()
+            .map_err(|_| format!("epoch file {} does not hold a number", path.display())),
+        Err(_) => {
+            let epoch = crate::clock::monotonic_ns() + 1_000_000_000;
+            match std::fs::OpenOptions::new()
+                .write(true)
+                .create_new(true)
+                .open(path)
+            {
+                Ok(mut f) => {
+                    writeln!(f, "{epoch}").map_err(|e| format!("{}: {e}", path.display()))?;
+                    Ok(epoch)
+                }
+                // Another process created it first: use theirs.
+                Err(_) => epoch_from_file(path),
+            }
+        }
+    }
+}
+
+/// Creates `dir` (and parents) readable by this user only.
+pub fn create_private_dir(dir: &std::path::Path) -> Result<(), String> {
+    use std::os::unix::fs::DirBuilderExt;
+    std::fs::DirBuilder::new()
+        .recursive(true)
+        .mode(0o700)
+        .create(dir)
+        .map_err(|e| format!("cannot create {}: {e}", dir.display()))
+}
+
+/// The `main` of every process: logs through `tracing` to stderr (level from
+/// `RUST_LOG`, default info), runs `run`, and on failure prints one `error:` line with
+/// its causes (`{:#}`, as anyhow chains them) and exits 1.
+pub fn run_process<E: std::fmt::Display>(
+    process: impl std::fmt::Display,
+    run: impl FnOnce() -> Result<(), E>,
+) {
+    tracing_subscriber::fmt()
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "info".into()),
+        )
+        .with_writer(std::io::stderr)
+        .init();
+    if let Err(e) = run() {
+        eprintln!("{process}: error: {e:#}");
+        std::process::exit(1);
+    }
+}

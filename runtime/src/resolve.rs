@@ -1,0 +1,219 @@
+//! The mission resolved into the pure libraries' configurations: the one path from a
+//! mission file (with its command-line overrides applied) to what the reference, the
+//! controller and the simulated vessel run with. `vessel sim` and every process call
+//! these same functions.
+
+use std::path::{Path, PathBuf};
+
+use mnl_tlc::ControllerConfig;
+use trajectory::{Trajectory, TrajectoryConfig};
+use vessel_model::VesselParams;
+
+use crate::mission::{MissionConfig, Scenario};
+
+#[derive(Debug, thiserror::Error)]
+pub enum ConfigError {
+    #[error("cannot read {what} {path}: {message}")]
+    Read {
+        what: &'static str,
+        path: PathBuf,
+        message: String,
+    },
+    #[error("{path}: {message}")]
+    Parse { path: PathBuf, message: String },
+    #[error(transparent)]
+    Trajectory(#[from] trajectory::ReferenceError),
+    #[error("controller: {0}")]
+    Controller(#[from] mnl_tlc::ConfigError),
+    #[error("vessel: {0}")]
+    Vessel(#[from] vessel_model::ModelError),
+    #[error("reference speed {speed} m/s is beyond the {limit} m/s the contract accepts")]
+    SpeedBeyondContract { speed: f64, limit: f64 },
+}
+
+fn read(what: &'static str, path: &Path) -> Result<String, ConfigError> {
+    std::fs::read_to_string(path).map_err(|e| ConfigError::Read {
+        what,
+        path: path.to_owned(),
+        message: e.to_string(),
+    })
+}
+
+/// Merges `overlay` into `base`: tables field by field, anything else replaced.
+fn merge(base: &mut toml::Value, overlay: toml::Value) {
+    match (base, overlay) {
+        (toml::Value::Table(base), toml::Value::Table(overlay)) => {
+            for (key, value) in overlay {
+                match base.get_mut(&key) {
+                    Some(existing) => merge(existing, value),
+                    None => {
+                        base.insert(key, value);
+                    }
+                }
+            }
+        }
+        (base, overlay) => *base = overlay,
+    }
+}
+
+/// A controller file: an overlay naming only the fields it changes on top of Table I
+/// (`config/controller/table1.toml` lists them all). Unknown fields are refused.
+pub fn controller_overlay(text: &str, path: &Path) -> Result<ControllerConfig, ConfigError> {
+    let parse = |message: String| ConfigError::Parse {
+        path: path.to_owned(),
+        message,
+    };
+    let overlay: toml::Value = toml::from_str(text).map_err(|e| parse(e.message().into()))?;
+    let mut merged =
+        toml::Value::try_from(ControllerConfig::default()).expect("Table I serialises to TOML");
+    merge(&mut merged, overlay);
+    let config: ControllerConfig = merged
+        .try_into()
+        .map_err(|e: toml::de::Error| parse(e.message().trim().to_owned()))?;
+    Ok(config)
+}
+
+impl MissionConfig {
+    /// The nominal trajectory of `[reference]`.
+    pub fn trajectory_config(&self) -> Result<TrajectoryConfig, ConfigError> {
+        let r = &self.reference;
+        let mut config = match r.scenario {
+            Scenario::Circle => TrajectoryConfig::paper_circle(),
+            Scenario::Sine => TrajectoryConfig::paper_sine(),
+            Scenario::Line => TrajectoryConfig::line(),
+            Scenario::Path => {
+                // The mission's validation guarantees the file is named.
+                let file = r.path_file.as_deref().unwrap_or(Path::new(""));
+                let path = self.resolve(file);
+                TrajectoryConfig::from_path_toml(&read("path file", &path)?).map_err(|e| {
+                    ConfigError::Parse {
+                        path,
+                        message: e.to_string(),
+                    }
+                })?
+            }
+        };
+        if let Some(ramp) = r.ramp_duration {
+            config.ramp_duration = ramp;
+        }
+        if config.speed > services::MAX_SPEED_M_S {
+            return Err(ConfigError::SpeedBeyondContract {
+                speed: config.speed,
+                limit: services::MAX_SPEED_M_S,
+            });
+        }
+        Trajectory::new(&config)?;
+        Ok(config)
+    }
+
+    /// The controller of `[controller]`: Table I, or the mission's overlay on it, with
+    /// the mission's rate and switches.
+    pub fn controller_config(&self) -> Result<ControllerConfig, ConfigError> {
+        let section = &self.controller;
+        let mut config = match &section.config_file {
+            Some(file) => {
+                let path = self.resolve(file);
+                controller_overlay(&read("controller file", &path)?, &path)?
+            }
+            None => ControllerConfig::default(),
+        };
+        config.step = self.controller_step();
+        if section.open_loop {
+            config.feedback_enabled = false;
+        }
+        if !section.lateral_force {
+            config.lateral_force.enabled = false;
+        }
+        config.validate()?;
+        Ok(config)
+    }
+
+    /// The simulated vessel of `[plant]`: CyberShip II (or the mission's parameter file)
+    /// with the mission's mismatch options. The controller keeps its own model.
+    pub fn vessel_params(&self) -> Result<VesselParams, ConfigError> {
+        let p = &self.plant;
+        let mut params = match &p.params_file {
+            Some(file) => {
+                let path = self.resolve(file);
+                toml::from_str(&read("vessel parameters", &path)?).map_err(
+                    |e: toml::de::Error| ConfigError::Parse {
+                        path,
+                        message: e.message().trim().to_owned(),
+                    },
+                )?
+            }
+            None => VesselParams::cybership2(p.damping),
+        };
+        params.rigid_body.I_z *= p.iz_scale;
+        if let Some(x_g) = p.x_g {
+            params.rigid_body.x_g = x_g;
+        }
+        if p.quadratic_rudder {
+            params.propeller_rudder.quadratic_rudder_terms = true;
+        }
+        if p.current_speed > 0.0 {
+            params.current.speed = p.current_speed;
+            params.current.direction = p.current_direction_deg.to_radians();
+        }
+        params.validate()?;
+        Ok(params)
+    }
+
+    /// Where the vessel starts: at rest at the trajectory's start, bow along its course.
+    pub fn start_pose(&self) -> Result<([f64; 2], f64), ConfigError> {
+        let start = Trajectory::new(&self.trajectory_config()?)?.at(0.0);
+        Ok((start.position, start.course))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn table1() -> (String, PathBuf) {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../config/controller/table1.toml");
+        (std::fs::read_to_string(&path).unwrap(), path)
+    }
+
+    #[test]
+    fn table1_file_as_an_overlay_is_table_i() {
+        let (text, path) = table1();
+        let c = controller_overlay(&text, &path).unwrap();
+        assert_eq!(c, ControllerConfig::default());
+    }
+
+    #[test]
+    fn an_overlay_changes_only_what_it_names() {
+        let p = Path::new("o.toml");
+        let c = controller_overlay("[lateral_force]\nomega_b = 2.5\n", p).unwrap();
+        let mut expected = ControllerConfig::default();
+        expected.lateral_force.omega_b = 2.5;
+        assert_eq!(c, expected);
+        let e = controller_overlay("[lateral_force]\nomega_bee = 2.5\n", p)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("omega_bee") && e.contains("o.toml"), "{e}");
+    }
+
+    #[test]
+    fn shipped_tuning_overlays_scale_every_pseudo_differentiator() {
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../config/controller");
+        let table1 = ControllerConfig::default();
+        for (file, k) in [("under-tuned.toml", 0.2), ("over-tuned.toml", 5.0)] {
+            let path = dir.join(file);
+            let c = controller_overlay(&std::fs::read_to_string(&path).unwrap(), &path).unwrap();
+            let close = |a: f64, b: f64| (a - b).abs() <= 1e-12 * b.abs();
+            let (n, n1) = (&c.guidance_outer.nominal, &table1.guidance_outer.nominal);
+            assert!(close(n.omega_n[0], k * n1.omega_n[0]), "{file}");
+            let (n, n1) = (&c.steering_inner.nominal, &table1.steering_inner.nominal);
+            assert!(close(n.omega_n, k * n1.omega_n), "{file}");
+            // Nothing else moved.
+            let mut back = c;
+            back.guidance_outer.nominal = table1.guidance_outer.nominal;
+            back.guidance_inner.nominal = table1.guidance_inner.nominal;
+            back.steering_outer.nominal = table1.steering_outer.nominal;
+            back.steering_inner.nominal = table1.steering_inner.nominal;
+            assert_eq!(back, table1, "{file}");
+        }
+    }
+}

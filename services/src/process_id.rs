@@ -1,0 +1,47 @@
+//! Which process of the set: one enum for wake-up service names, scheduling tables,
+//! binaries, checkpoints and log lines, instead of strings and indices.
+
+use serde::{Deserialize, Serialize};
+
+/// A process of the set.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ProcessId {
+    Reference,
+    Controller,
+    Plant,
+}
+
+impl ProcessId {
+    /// Every process, in start-up order.
+    pub const ALL: [ProcessId; 3] = [Self::Reference, Self::Controller, Self::Plant];
+
+    /// Short name: mission tables, wake-up services, checkpoint files.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Reference => "reference",
+            Self::Controller => "controller",
+            Self::Plant => "plant",
+        }
+    }
+
+    /// Position in [`Self::ALL`], for tables kept per process.
+    pub fn index(self) -> usize {
+        self as usize
+    }
+
+    /// The binary that runs it.
+    pub fn binary(self) -> &'static str {
+        match self {
+            Self::Reference => "reference-proc",
+            Self::Controller => "controller-proc",
+            Self::Plant => "plant-proc",
+        }
+    }
+}
+
+impl std::fmt::Display for ProcessId {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.pad(self.binary())
+    }
+}

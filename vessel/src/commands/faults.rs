@@ -1,0 +1,157 @@
+//! `vessel faults`: the kill campaign and its report.
+
+use std::path::PathBuf;
+
+use anyhow::{bail, Context, Result};
+use clap::Args;
+use tracing::info;
+
+#[derive(Args)]
+pub struct FaultsArgs {
+    /// Mission file; without it, the built-in default mission (run in realtime).
+    mission: Option<PathBuf>,
+    /// Number of faults.
+    #[arg(long, default_value_t = 10)]
+    kills: usize,
+    /// Seed of the fault schedule: the same seed gives the same campaign.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Mission seconds per wall second. Outages last wall time (restart back-off,
+    /// process start-up, the hang timeout), so a larger scale makes each one longer in
+    /// mission time.
+    #[arg(long, default_value_t = 5.0)]
+    time_scale: f64,
+    /// Mission time per fault, s: the boat's time to recover before the next one.
+    #[arg(long, default_value_t = 40.0)]
+    spacing: f64,
+    /// No fault before this mission time, s.
+    #[arg(long, default_value_t = 100.0)]
+    warmup: f64,
+    /// Share of faults that are hangs (SIGSTOP for up to 3 s wall) instead of kills.
+    #[arg(long, default_value_t = 0.2)]
+    hang_fraction: f64,
+    /// Service namespace (overrides the mission's).
+    #[arg(long, value_name = "NAME")]
+    namespace: Option<String>,
+    /// Write the whole campaign (plan, every fault, summary, verdict) as JSON.
+    #[arg(long, value_name = "FILE")]
+    json: Option<PathBuf>,
+    /// Recording path (default: out/faults/run.mcap).
+    #[arg(long, value_name = "FILE")]
+    record: Option<PathBuf>,
+}
+
+pub fn run(args: FaultsArgs) -> Result<()> {
+    if !(0.0..=1.0).contains(&args.hang_fraction) {
+        bail!(
+            "--hang-fraction must be in [0, 1], got {}",
+            args.hang_fraction
+        );
+    }
+    if !(args.spacing.is_finite() && args.spacing >= 10.0) {
+        bail!(
+            "--spacing must be at least 10 s of mission time, got {}",
+            args.spacing
+        );
+    }
+    let shutdown = runtime::shutdown::Shutdown::install().context("installing signal handlers")?;
+    let plan = vessel::faults::CampaignPlan {
+        faults: args.kills,
+        seed: args.seed,
+        warmup: args.warmup,
+        spacing: args.spacing,
+        hang_fraction: args.hang_fraction,
+        max_hang_wall_s: 3.0,
+    };
+    let options = vessel::launch::LaunchOptions {
+        mission_file: args.mission.clone(),
+        namespace: args.namespace.clone(),
+        mode: Some(runtime::Mode::Realtime),
+        time_scale: Some(args.time_scale),
+        duration: None,
+        max_restarts: None,
+        bin_dir: None,
+        record: Some(
+            args.record
+                .clone()
+                .unwrap_or_else(|| PathBuf::from("out/faults/run.mcap")),
+        ),
+        verbose_children: false,
+        faults: Vec::new(),
+    };
+    info!(
+        "kill campaign: {} faults, seed {}, {:.0} s of mission at x{} (about {:.0} s wall)",
+        plan.faults,
+        plan.seed,
+        plan.duration(),
+        args.time_scale,
+        plan.duration() / args.time_scale
+    );
+    let report = vessel::faults::run_campaign(&options, plan, None, &shutdown)?;
+    println!("fault  process          kind           at [s]  down [s]  failsafe [s]  recovery [s]  bound [m]  max |y_b| [m]  x_b then [m]  lost");
+    for (i, r) in report.results.iter().enumerate() {
+        let kind = match r.kind {
+            vessel::launch::FaultKind::Kill => "kill".to_owned(),
+            vessel::launch::FaultKind::Stop { wall_s } => {
+                format!(
+                    "hang {wall_s:.1}s{}",
+                    if r.hang_detected { "*" } else { "" }
+                )
+            }
+        };
+        let opt = |v: Option<f64>| v.map_or("-".to_owned(), |v| format!("{v:.3}"));
+        println!(
+            "{:>5}  {:<16} {:<12} {:>8.1} {:>9.2} {:>13} {:>13} {:>10.3} {:>14.3} {:>13} {:>5}",
+            i + 1,
+            r.process,
+            kind,
+            r.injected_at,
+            r.downtime_s,
+            opt(r.time_to_failsafe_s),
+            opt(r.recovery_s),
+            r.recovery_bound_m,
+            r.max_cross_track_m,
+            opt(r.along_track_at_recovery_m),
+            r.samples_lost
+        );
+    }
+    println!("(* hang detected by the launcher and ended with a restart)");
+    println!(
+        "\nno-fault band (vessel sim of the same mission after the warm-up, + 0.1 m): |y_b| <= {:.3} m judges recovery (|x_b| <= {:.3} m for reference), or the boat's own |y_b| in the 5 s before the fault + 0.1 m where that is larger (the bound column); failsafe bound {:.3} s (watchdog timeout + one plant period)",
+        report.band.y_b, report.band.x_b, report.failsafe_bound_s
+    );
+    println!("process          kills  hangs (detected)  recovered  worst down [s]  worst failsafe [s]  worst recovery [s]  worst |y_b| [m]  lost");
+    for s in &report.summary {
+        println!(
+            "{:<16} {:>5}  {:>5} ({:>3})       {:>9}  {:>14.2}  {:>18}  {:>18.2}  {:>15.3}  {:>4}",
+            s.process,
+            s.kills,
+            s.hangs,
+            s.hangs_detected,
+            s.recovered,
+            s.worst_downtime_s,
+            s.worst_time_to_failsafe_s
+                .map_or("-".to_owned(), |v| format!("{v:.3}")),
+            s.worst_recovery_s,
+            s.worst_cross_track_m,
+            s.samples_lost
+        );
+    }
+    println!(
+        "iceoryx2 files left behind after the set stopped: {}",
+        report.outcome.leftover_files.len()
+    );
+    if let Some(path) = &args.json {
+        std::fs::write(path, serde_json::to_string_pretty(&report)? + "\n")
+            .with_context(|| format!("cannot write {}", path.display()))?;
+    }
+    if report.passed {
+        println!("verdict: PASS, every fault recovered, nothing leaked");
+        Ok(())
+    } else {
+        for p in &report.problems {
+            println!("problem: {p}");
+        }
+        bail!("kill campaign failed: {} problems", report.problems.len())
+    }
+}

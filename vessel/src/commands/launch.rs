@@ -1,0 +1,96 @@
+//! `vessel launch`: the process set on a mission, supervised, recorded and judged.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{bail, Context, Result};
+use clap::Args;
+use runtime::mission::parse_enum;
+use runtime::Mode;
+use tracing::{info, warn};
+
+use super::print_metrics;
+use super::report::judge_recording;
+
+#[derive(Args)]
+pub struct LaunchArgs {
+    /// Mission file (see config/missions/); without it, the built-in default mission:
+    /// the paper's circle, 300 s, lockstep.
+    mission: Option<PathBuf>,
+    /// Service namespace (overrides the mission's).
+    #[arg(long, value_name = "NAME")]
+    namespace: Option<String>,
+    /// lockstep or realtime (overrides the mission's).
+    #[arg(long, value_name = "MODE", value_parser = parse_enum::<Mode>)]
+    mode: Option<Mode>,
+    /// Mission seconds per wall second in realtime (overrides the mission's).
+    #[arg(long, value_name = "X", allow_negative_numbers = true)]
+    time_scale: Option<f64>,
+    /// Recording path (default: out/<mission>/run.mcap).
+    #[arg(long, value_name = "FILE")]
+    record: Option<PathBuf>,
+    /// Folder for metrics.json and plots (default: the recording's folder).
+    #[arg(long, value_name = "DIR")]
+    out: Option<PathBuf>,
+    /// Folder of the process binaries (default: beside `vessel`).
+    #[arg(long, value_name = "DIR")]
+    bin_dir: Option<PathBuf>,
+    /// Show the processes' info logs, not only their warnings.
+    #[arg(long)]
+    verbose: bool,
+    /// Skip the PNG plots.
+    #[arg(long)]
+    no_plots: bool,
+}
+
+pub fn run(args: LaunchArgs) -> Result<()> {
+    let shutdown = runtime::shutdown::Shutdown::install().context("installing signal handlers")?;
+    let options = vessel::launch::LaunchOptions {
+        mission_file: args.mission.clone(),
+        namespace: args.namespace.clone(),
+        mode: args.mode,
+        time_scale: args.time_scale,
+        duration: None,
+        max_restarts: None,
+        bin_dir: args.bin_dir.clone(),
+        record: args.record.clone(),
+        verbose_children: args.verbose,
+        faults: Vec::new(),
+    };
+    let outcome = vessel::launch::launch(&options, &shutdown)?;
+    let record = outcome.record.path.clone();
+    let dir = args
+        .out
+        .clone()
+        .or_else(|| record.parent().map(Path::to_path_buf))
+        .unwrap_or_else(|| PathBuf::from("."));
+    println!(
+        "mission `{}` in namespace `{}`: {} after {:.1} s wall",
+        outcome.mission, outcome.namespace, outcome.reason, outcome.wall_s
+    );
+    for p in &outcome.processes {
+        println!(
+            "  {:<16} restarts {}  finished cleanly: {}  CPU {:.2} s ({:.1} % of a core)",
+            p.name, p.restarts, p.exit_ok, p.cpu_s, p.cpu_percent
+        );
+    }
+    for (topic, n) in &outcome.record.messages {
+        let gaps = outcome.record.gaps.get(topic).copied().unwrap_or(0);
+        println!("  recorded {n:>8} samples on {topic} ({gaps} missing by sequence)");
+    }
+    if !outcome.leftover_files.is_empty() {
+        warn!("iceoryx2 files left behind: {:?}", outcome.leftover_files);
+    }
+    match judge_recording(&record, &dir, !args.no_plots) {
+        Ok(metrics) => print_metrics(&metrics),
+        Err(e) => warn!("no metrics: {e:#}"),
+    }
+    info!(
+        "recording {}, metrics and plots in {}",
+        record.display(),
+        dir.display()
+    );
+    if !outcome.success {
+        bail!("mission failed: {}", outcome.reason);
+    }
+    Ok(())
+}

@@ -1,0 +1,51 @@
+//! The subcommands of `vessel`, one module each, and what they share.
+
+pub mod faults;
+pub mod launch;
+pub mod record;
+pub mod report;
+pub mod sim;
+
+use indicatif::{ProgressBar, ProgressStyle};
+use vessel::metrics::Metrics;
+
+pub fn progress_bar(len: u64, message: &str) -> ProgressBar {
+    let bar = ProgressBar::new(len);
+    bar.set_style(
+        ProgressStyle::with_template("{msg:28} [{bar:40}] {pos:>3}/{len} {elapsed}")
+            .expect("valid template")
+            .progress_chars("=> "),
+    );
+    bar.set_message(message.to_owned());
+    bar
+}
+
+/// The metrics table of a run, as `vessel sim`, `launch` and `report` print it.
+pub fn print_metrics(m: &Metrics) {
+    let e = &m.errors;
+    println!("{} ({:.0} s):", m.scenario, m.duration_s);
+    println!("  error          inf        rms");
+    for (name, n) in [
+        ("x_b [m]", e.x_b),
+        ("y_b [m]", e.y_b),
+        ("psi [rad]", e.psi),
+        ("psi_nom [rad]", e.psi_nom),
+        ("u [m/s]", e.u),
+        ("v [m/s]", e.v),
+        ("r [rad/s]", e.r),
+    ] {
+        println!("  {name:<14} {:<11.4}{:.4}", n.inf, n.rms);
+    }
+    let a = &m.actuators;
+    println!(
+        "  steady sideslip {:.2} deg; peak rudder {:.2} deg ({:.2} after {:.0} s); peak shaft {:.2} rad/s; rudder saturated {:.2} s ({:.2} after {:.0} s)",
+        m.steady_sideslip_deg,
+        a.peak_rudder_deg,
+        a.peak_rudder_after_transient_deg,
+        a.transient_s,
+        a.peak_shaft_speed_rad_s,
+        a.rudder_saturated_s,
+        a.rudder_saturated_after_transient_s,
+        a.transient_s
+    );
+}

@@ -1,0 +1,252 @@
+//! `vessel sim`: the in-process closed loop on a mission (the built-in default when none
+//! is given), every option an override on it; `--table2` runs the paper's cases.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result};
+use clap::Args;
+use runtime::mission::{parse_enum, Scenario};
+use runtime::MissionConfig;
+use tracing::{info, warn};
+use vessel::metrics::{self, Metrics};
+use vessel::sim::{simulate, SimConfig};
+use vessel::trace::TraceRow;
+use vessel::{output, scenario, table2};
+use vessel_model::DampingSet;
+
+use super::{print_metrics, progress_bar};
+
+/// Without a mission and without `--duration`: the paper's runs, 2000 s (the slowest
+/// loop needs about that long to settle).
+const PAPER_DURATION_S: f64 = 2000.0;
+
+#[derive(Args)]
+pub struct SimArgs {
+    /// Mission file whose reference, controller and plant to simulate; without it, the
+    /// built-in default mission. Every option below overrides the mission.
+    pub mission: Option<PathBuf>,
+    /// Trajectory to track: circle (R = 11 m at 0.13 m/s), sine (amplitude 12 m,
+    /// wavelength 74 m), line, or path (with --path).
+    #[arg(long, value_parser = parse_enum::<Scenario>, value_name = "NAME")]
+    scenario: Option<Scenario>,
+    /// User path file (TOML with a [path] table); implies --scenario path.
+    #[arg(long, value_name = "FILE")]
+    path: Option<PathBuf>,
+    /// Simulated time, s (default: the mission's; without a mission, the paper's 2000 s).
+    #[arg(long, value_name = "SECONDS", allow_negative_numbers = true)]
+    duration: Option<f64>,
+    /// Factor on the simulated vessel's I_z; the controller keeps its own model.
+    #[arg(long, value_name = "K", allow_negative_numbers = true)]
+    iz_scale: Option<f64>,
+    /// Damping set of the simulated vessel, A or B; the controller keeps its own model.
+    #[arg(long, value_parser = parse_enum::<DampingSet>, value_name = "SET")]
+    damping: Option<DampingSet>,
+    /// CG position x_g of the simulated vessel, m (the paper: 0; measured: 0.046).
+    #[arg(long, value_name = "METRES", allow_negative_numbers = true)]
+    x_g: Option<f64>,
+    /// Add the |delta| delta lift and delta^2 drag terms to the simulated rudder.
+    #[arg(long)]
+    quadratic_rudder: bool,
+    /// Constant ocean current on the simulated vessel: speed m/s and the direction it
+    /// flows towards, deg from north.
+    #[arg(long, value_name = "SPEED,DIR_DEG", value_parser = parse_current)]
+    current: Option<(f64, f64)>,
+    /// Switch off steps 1-5 of the lateral-force generation (beta_nom = 0).
+    #[arg(long)]
+    no_lateral_force: bool,
+    /// Nominal controller alone, feedback off (the tuning study of Figs. 6-7).
+    #[arg(long)]
+    open_loop: bool,
+    /// Controller file: an overlay on Table I (config/controller/table1.toml).
+    #[arg(long, value_name = "FILE")]
+    config: Option<PathBuf>,
+    /// Duration of the C2 speed ramp from rest, s (0: full speed from t = 0, as the paper).
+    #[arg(long, value_name = "SECONDS", allow_negative_numbers = true)]
+    ramp: Option<f64>,
+    /// Largest RK4 step of the plant, s; it sub-steps each controller period.
+    #[arg(long, value_name = "SECONDS", allow_negative_numbers = true)]
+    plant_step: Option<f64>,
+    /// Write every N-th controller step to trace.csv (metrics always use every step).
+    #[arg(long, default_value_t = 10, value_name = "N", value_parser = clap::value_parser!(u64).range(1..))]
+    trace_every: u64,
+    /// Skip the PNG plots.
+    #[arg(long)]
+    no_plots: bool,
+    /// Run the paper's Table II cases and print ours beside the paper's.
+    #[arg(long)]
+    table2: bool,
+    /// Output folder (default: out/<scenario>, or out/table2).
+    #[arg(long, value_name = "DIR")]
+    out: Option<PathBuf>,
+}
+
+fn parse_current(text: &str) -> Result<(f64, f64), String> {
+    let (speed, dir) = text
+        .split_once(',')
+        .ok_or("expected SPEED,DIR_DEG, e.g. 0.05,90")?;
+    let speed: f64 = speed
+        .trim()
+        .parse()
+        .map_err(|_| format!("bad speed `{speed}`"))?;
+    let dir: f64 = dir
+        .trim()
+        .parse()
+        .map_err(|_| format!("bad direction `{dir}`"))?;
+    if !(speed.is_finite() && speed >= 0.0 && dir.is_finite()) {
+        return Err("current speed must be >= 0 m/s and the direction finite".into());
+    }
+    Ok((speed, dir))
+}
+
+/// A path typed on the command line is relative to the working directory, not to the
+/// mission file's folder.
+fn from_cwd(path: &Path) -> PathBuf {
+    std::env::current_dir().map_or_else(|_| path.to_owned(), |cwd| cwd.join(path))
+}
+
+impl SimArgs {
+    /// The mission with every option of the command line applied.
+    pub fn mission(&self) -> Result<MissionConfig> {
+        let base = MissionConfig::open(self.mission.as_deref())?;
+        let duration = self
+            .duration
+            .or(self.mission.is_none().then_some(PAPER_DURATION_S));
+        let mission = base.edited(|m| {
+            let (r, c, p) = (&mut m.reference, &mut m.controller, &mut m.plant);
+            if let Some(path) = &self.path {
+                r.scenario = Scenario::Path;
+                r.path_file = Some(from_cwd(path));
+            } else if let Some(s) = self.scenario {
+                r.scenario = s;
+            }
+            r.ramp_duration = self.ramp.or(r.ramp_duration);
+            m.duration = duration.unwrap_or(m.duration);
+            c.lateral_force &= !self.no_lateral_force;
+            c.open_loop |= self.open_loop;
+            if let Some(file) = &self.config {
+                c.config_file = Some(from_cwd(file));
+            }
+            p.iz_scale = self.iz_scale.unwrap_or(p.iz_scale);
+            p.damping = self.damping.unwrap_or(p.damping);
+            p.x_g = self.x_g.or(p.x_g);
+            p.quadratic_rudder |= self.quadratic_rudder;
+            if let Some((speed, dir)) = self.current {
+                (p.current_speed, p.current_direction_deg) = (speed, dir);
+            }
+            p.integration_step = self.plant_step.unwrap_or(p.integration_step);
+        })?;
+        Ok(mission)
+    }
+
+    fn name(&self, mission: &MissionConfig) -> String {
+        match (&self.mission, self.path.is_some()) {
+            (Some(_), _) => mission.name.clone(),
+            (None, true) => "path".into(),
+            (None, false) => format!("{:?}", mission.reference.scenario).to_lowercase(),
+        }
+    }
+}
+
+pub fn run(args: SimArgs) -> Result<()> {
+    let mission = args.mission()?;
+    if args.table2 {
+        return run_table2(&args, &mission);
+    }
+    let name = args.name(&mission);
+    let mut config = SimConfig::from_mission(&mission)?;
+    config.scenario = name.clone();
+    let dir = args
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("out").join(&name));
+    let bar = progress_bar(100, &format!("simulating {name}"));
+    let started = std::time::Instant::now();
+    let (rows, metrics) = run_case(&config, &bar, 0)?;
+    bar.finish_and_clear();
+    let wall = started.elapsed().as_secs_f64();
+    write_run(&dir, &args, &config, &rows, &metrics)?;
+    print_metrics(&metrics);
+    info!(
+        "{:.0} simulated seconds in {wall:.2} s wall; results in {}",
+        config.duration,
+        dir.display()
+    );
+    Ok(())
+}
+
+fn run_case(
+    config: &SimConfig,
+    bar: &indicatif::ProgressBar,
+    offset: u64,
+) -> Result<(Vec<TraceRow>, Metrics)> {
+    let rows = simulate(config, |fraction| {
+        bar.set_position(offset + (fraction * 100.0) as u64)
+    })
+    .with_context(|| format!("simulating {}", config.scenario))?;
+    let window = scenario::steady_window(&config.trajectory, config.duration);
+    let metrics = metrics::compute(&config.scenario, &rows, window);
+    Ok((rows, metrics))
+}
+
+fn write_run(
+    dir: &Path,
+    args: &SimArgs,
+    config: &SimConfig,
+    rows: &[TraceRow],
+    metrics: &Metrics,
+) -> Result<()> {
+    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    output::write_trace(dir, rows, args.trace_every as usize)?;
+    output::write_metrics(dir, metrics)?;
+    if !args.no_plots {
+        let limits = (config.vessel.shaft.limit, config.vessel.rudder.limit);
+        for failure in output::write_plots(dir, &config.scenario, rows, limits.0, limits.1) {
+            warn!("plot not written: {failure}");
+        }
+    }
+    Ok(())
+}
+
+/// The paper's cases on the mission: scenario, plant I_z and lateral-force switch per
+/// case, everything else as the command line says.
+fn run_table2(args: &SimArgs, mission: &MissionConfig) -> Result<()> {
+    let dir = args
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("out/table2"));
+    let bar = progress_bar(100 * table2::CASES.len() as u64, "Table II");
+    let mut results = Vec::new();
+    for (i, case) in table2::CASES.iter().enumerate() {
+        bar.set_message(case.name.to_owned());
+        let case_mission = mission.clone().edited(|m| {
+            m.reference.scenario = if case.sine {
+                Scenario::Sine
+            } else {
+                Scenario::Circle
+            };
+            m.plant.iz_scale *= case.iz_scale;
+            m.controller.lateral_force &= case.lateral_force;
+        })?;
+        let mut config = SimConfig::from_mission(&case_mission)?;
+        config.scenario = case.name.to_owned();
+        let (rows, metrics) = run_case(&config, &bar, 100 * i as u64)?;
+        let case_dir = dir.join(case.name.replace([',', ' '], "_").replace("__", "_"));
+        write_run(&case_dir, args, &config, &rows, &metrics)?;
+        results.push((*case, metrics));
+    }
+    bar.finish_and_clear();
+    let table = table2::build(mission.duration, &results);
+    let markdown = table2::markdown(&table);
+    std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    std::fs::write(dir.join("table2.md"), &markdown)?;
+    std::fs::write(
+        dir.join("table2.json"),
+        serde_json::to_string_pretty(&table)? + "\n",
+    )?;
+    println!("{markdown}");
+    info!(
+        "Table II and every case's trace and plots in {}",
+        dir.display()
+    );
+    Ok(())
+}

@@ -9,9 +9,9 @@ use clap::Parser;
 use controller_proc::ports::ControllerPorts;
 use controller_proc::ControllerNode;
 use mnl_tlc::{IntegratorState, MnlTlc};
-use runtime::driver::{run_lockstep, run_realtime, Timeline};
+use runtime::driver;
 use runtime::process::CommonArgs;
-use runtime::{Mode, Schedule};
+use runtime::Mode;
 use services::ProcessId;
 use tracing::{info, warn};
 
@@ -53,35 +53,24 @@ fn run(cli: Cli) -> Result<()> {
         mission.mode,
         mission.controller.rate_hz
     );
-    let period = mission.controller_step();
-    match mission.mode {
-        Mode::Lockstep => run_lockstep(&mut node, &mut ports, period, mission.steps(), &shutdown)?,
-        Mode::Realtime => {
-            if let Some((_, integrators)) = ports.checkpoint.load_or_warn::<IntegratorState>() {
-                warn!(
-                    "warm start: integrators from the checkpoint, filters from the measured state"
-                );
-                node.warm_start_from(integrators);
-            }
-            let c = &mission.controller;
-            info!(
-                "schedule: {:?}, lead up to {} us, spin up to {} us past the tick",
-                c.schedule, c.max_wake_lead_us, c.spin_past_due_us
-            );
-            // Time-triggered cycles are released on plant ticks; periodic ones `phase` after.
-            let phase = match c.schedule {
-                Schedule::TimeTriggered => 0.0,
-                Schedule::Periodic => c.phase * period,
-            };
-            let timeline = Timeline {
-                clock: setup.clock,
-                period,
-                phase,
-                duration: mission.duration,
-            };
-            run_realtime(&mut node, &mut ports, &timeline, &shutdown)?;
+    if mission.mode == Mode::Realtime {
+        if let Some((_, integrators)) = ports.checkpoint.load_or_warn::<IntegratorState>() {
+            warn!("warm start: integrators from the checkpoint, filters from the measured state");
+            node.warm_start_from(integrators);
         }
+        let c = &mission.controller;
+        info!(
+            "schedule: {:?}, lead up to {} us, spin up to {} us past the tick",
+            c.schedule, c.max_wake_lead_us, c.spin_past_due_us
+        );
     }
+    driver::run(
+        &mut node,
+        &mut ports,
+        &setup,
+        ProcessId::Controller,
+        &shutdown,
+    )?;
     ports.finish(&node, cli.timing_out.as_deref())?;
     Ok(())
 }

@@ -13,8 +13,9 @@ use runtime::histogram::{new_ns, record, HistogramDump};
 use runtime::loop_timing::TimingDump;
 use runtime::plant_timing::PlantTimingDump;
 use runtime::rt::RtArgs;
+use services::ProcessId;
 
-pub const PROCESSES: [&str; 3] = ["reference-proc", "controller-proc", "plant-proc"];
+const PROCESSES: [&str; 3] = ProcessId::ALL_BINARIES;
 
 /// Where the process binaries are: beside this one, built on demand when run by cargo.
 pub fn process_binaries(bin_dir: Option<&Path>) -> Result<PathBuf> {
@@ -110,67 +111,68 @@ fn log_tail(path: &Path) -> String {
     lines[lines.len().saturating_sub(8)..].join("\n")
 }
 
-pub fn run(bin_dir: &Path, spec: &LoopSpec) -> Result<LoopResult> {
-    std::fs::create_dir_all(&spec.work_dir)?;
-    let mission = spec.work_dir.join("mission.toml");
-    std::fs::write(&mission, mission_text(spec))?;
-    let epoch = monotonic_ns() + 500_000_000;
-    let controller_out = spec.work_dir.join("controller-timing.json");
-    let plant_out = spec.work_dir.join("plant-timing.json");
-    let _ = std::fs::remove_file(&controller_out);
-    let _ = std::fs::remove_file(&plant_out);
-    let rt_for = |cpu: Option<usize>| RtArgs {
+/// The timing files the controller and the plant write at exit.
+struct TimingFiles {
+    controller: PathBuf,
+    plant: PathBuf,
+}
+
+/// Starts one process of the set on the run's mission, epoch, CPU and timing files.
+fn start(
+    process: ProcessId,
+    bin_dir: &Path,
+    spec: &LoopSpec,
+    epoch: u64,
+    files: &TimingFiles,
+) -> Result<Running> {
+    let name = process.binary();
+    let cpu = spec.cpus.map(|(plant, controller)| match process {
+        ProcessId::Controller => controller,
+        _ => plant,
+    });
+    let rt = RtArgs {
         fifo: spec.fifo,
         cpus: cpu.map(|c| runtime::rt::CpuList(vec![c])),
         mlockall: false,
     };
-    let mut running = Vec::new();
-    for name in PROCESSES {
-        let cpu = spec.cpus.map(|(plant, controller)| match name {
-            "controller-proc" => controller,
-            _ => plant,
-        });
-        let log = spec.work_dir.join(format!("{name}.log"));
-        let mut cmd = Command::new(bin_dir.join(name));
-        cmd.arg("--mission")
-            .arg(&mission)
-            .arg("--epoch-ns")
-            .arg(epoch.to_string())
-            .arg("--state-dir")
-            .arg(spec.work_dir.join("state"))
-            .args(rt_for(cpu).to_args())
-            .stdin(Stdio::null())
-            .stdout(Stdio::null())
-            .stderr(std::fs::File::create(&log)?);
-        let warmup = spec.warmup_s.to_string();
-        match name {
-            "controller-proc" => {
-                cmd.arg("--timing-out").arg(&controller_out);
-                cmd.args(["--timing-warmup", &warmup]);
-            }
-            "plant-proc" => {
-                cmd.arg("--timing-out").arg(&plant_out);
-                cmd.args(["--timing-warmup", &warmup]);
-            }
-            _ => {}
-        }
-        let child = cmd
-            .spawn()
-            .with_context(|| format!("starting {}", bin_dir.join(name).display()))?;
-        running.push(Running { name, child, log });
+    let log = spec.work_dir.join(format!("{name}.log"));
+    let mut cmd = Command::new(bin_dir.join(name));
+    cmd.arg("--mission")
+        .arg(spec.work_dir.join("mission.toml"))
+        .arg("--epoch-ns")
+        .arg(epoch.to_string())
+        .arg("--state-dir")
+        .arg(spec.work_dir.join("state"))
+        .args(rt.to_args())
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(std::fs::File::create(&log)?);
+    let timing_out = match process {
+        ProcessId::Controller => Some(&files.controller),
+        ProcessId::Plant => Some(&files.plant),
+        ProcessId::Reference => None,
+    };
+    if let Some(file) = timing_out {
+        cmd.arg("--timing-out").arg(file);
+        cmd.args(["--timing-warmup", &spec.warmup_s.to_string()]);
     }
-    let deadline = Instant::now() + Duration::from_secs_f64(spec.warmup_s + spec.seconds + 15.0);
+    let child = cmd
+        .spawn()
+        .with_context(|| format!("starting {}", bin_dir.join(name).display()))?;
+    Ok(Running { name, child, log })
+}
+
+/// Waits for every process to finish (killing one that overruns `deadline`); the
+/// failures, if any.
+fn wait_all(running: &mut [Running], deadline: Instant) -> Result<Vec<String>> {
     let mut failures = Vec::new();
-    for r in &mut running {
+    for r in running {
         loop {
             match r.child.try_wait()? {
                 Some(status) => {
                     if !status.success() {
-                        failures.push(format!(
-                            "{} exited with {status}:\n{}",
-                            r.name,
-                            log_tail(&r.log)
-                        ));
+                        let tail = log_tail(&r.log);
+                        failures.push(format!("{} exited with {status}:\n{tail}", r.name));
                     }
                     break;
                 }
@@ -184,6 +186,25 @@ pub fn run(bin_dir: &Path, spec: &LoopSpec) -> Result<LoopResult> {
             }
         }
     }
+    Ok(failures)
+}
+
+pub fn run(bin_dir: &Path, spec: &LoopSpec) -> Result<LoopResult> {
+    std::fs::create_dir_all(&spec.work_dir)?;
+    std::fs::write(spec.work_dir.join("mission.toml"), mission_text(spec))?;
+    let epoch = monotonic_ns() + 500_000_000;
+    let files = TimingFiles {
+        controller: spec.work_dir.join("controller-timing.json"),
+        plant: spec.work_dir.join("plant-timing.json"),
+    };
+    let _ = std::fs::remove_file(&files.controller);
+    let _ = std::fs::remove_file(&files.plant);
+    let mut running = Vec::new();
+    for process in ProcessId::ALL {
+        running.push(start(process, bin_dir, spec, epoch, &files)?);
+    }
+    let deadline = Instant::now() + Duration::from_secs_f64(spec.warmup_s + spec.seconds + 15.0);
+    let failures = wait_all(&mut running, deadline)?;
     if !failures.is_empty() {
         bail!(
             "closed loop at {} Hz failed:\n{}",
@@ -195,8 +216,8 @@ pub fn run(bin_dir: &Path, spec: &LoopSpec) -> Result<LoopResult> {
         std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))
     };
     Ok(LoopResult {
-        controller: serde_json::from_str(&read(&controller_out)?)?,
-        plant: serde_json::from_str(&read(&plant_out)?)?,
+        controller: serde_json::from_str(&read(&files.controller)?)?,
+        plant: serde_json::from_str(&read(&files.plant)?)?,
     })
 }
 

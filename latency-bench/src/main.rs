@@ -252,61 +252,306 @@ fn baseline(rate: f64, count: u64, plan: &Plan) -> Result<HistogramDump> {
     Ok(serde_json::from_str(&result)?)
 }
 
-fn bench(args: BenchArgs) -> Result<()> {
+/// One line error for options that cannot be run.
+fn check(args: &BenchArgs) -> Result<()> {
     if !(args.rate.is_finite() && args.rate > 0.0 && args.rate <= 100_000.0) {
         bail!("--rate must be in (0, 100000] Hz, got {}", args.rate);
     }
     if args.samples == 0 {
         bail!("--samples must be at least 1");
     }
-    if !(args.closed_loop_seconds.is_finite() && args.closed_loop_seconds > 0.0) {
-        bail!(
-            "--closed-loop-seconds must be positive, got {}",
-            args.closed_loop_seconds
-        );
+    let seconds = args.closed_loop_seconds;
+    if !(seconds.is_finite() && seconds > 0.0) {
+        bail!("--closed-loop-seconds must be positive, got {seconds}");
     }
-    if !(args.closed_loop_warmup.is_finite() && args.closed_loop_warmup >= 0.0) {
-        bail!(
-            "--closed-loop-warmup must be >= 0, got {}",
-            args.closed_loop_warmup
-        );
+    let warmup = args.closed_loop_warmup;
+    if !(warmup.is_finite() && warmup >= 0.0) {
+        bail!("--closed-loop-warmup must be >= 0, got {warmup}");
     }
-    if let Some(r) = args
-        .closed_loop
-        .iter()
-        .find(|r| !r.is_finite() || **r < 0.0 || **r > 10_000.0)
-    {
+    let bad_rate = |r: &&f64| !r.is_finite() || **r < 0.0 || **r > 10_000.0;
+    if let Some(r) = args.closed_loop.iter().find(bad_rate) {
         bail!("--closed-loop rates must be in (0, 10000] Hz (0 for none), got {r}");
     }
-    let allowed = runtime::rt::current_affinity();
-    let pair = if args.no_pin {
-        None
-    } else if let Some(c) = &args.cpus {
-        match c.0.as_slice() {
-            [a, b, ..] => Some((*a, *b)),
+    Ok(())
+}
+
+/// The sender's and the receiver's CPU: `--cpus`, or the first two this process may use.
+fn cpu_pair(args: &BenchArgs) -> Result<Option<(usize, usize)>> {
+    if args.no_pin {
+        return Ok(None);
+    }
+    if let Some(c) = &args.cpus {
+        return match c.0.as_slice() {
+            [a, b, ..] => Ok(Some((*a, *b))),
             _ => bail!("--cpus needs two CPUs (sender, receiver), got {c}"),
+        };
+    }
+    match runtime::rt::current_affinity().as_slice() {
+        [a, b, ..] => Ok(Some((*a, *b))),
+        _ => {
+            eprintln!("warning: fewer than two CPUs; nothing pinned");
+            Ok(None)
         }
-    } else {
-        match allowed.as_slice() {
-            [a, b, ..] => Some((*a, *b)),
-            _ => {
-                eprintln!("warning: fewer than two CPUs; nothing pinned");
-                None
+    }
+}
+
+/// A whole bench run: where its files go, its progress, what it leaked.
+struct Run<'a> {
+    args: &'a BenchArgs,
+    plan: Plan,
+    tmp: PathBuf,
+    shm_dir: PathBuf,
+    done: usize,
+    total: usize,
+    leaked: Vec<String>,
+}
+
+impl Run<'_> {
+    fn progress(&mut self, what: std::fmt::Arguments) {
+        self.done += 1;
+        eprintln!("[{}/{}] {what}", self.done, self.total);
+    }
+
+    /// Every mechanism with every payload, one way.
+    fn one_way_rows(&mut self, mechanisms: &[Mechanism]) -> Result<Vec<Row>> {
+        let args = self.args;
+        let count = args.samples + args.warmup;
+        let mut rows = Vec::new();
+        for &payload in &args.payload {
+            for &mechanism in mechanisms {
+                let (label, name) = (mechanism.label(), payload.name());
+                let secs = count as f64 / args.rate;
+                self.progress(format_args!(
+                    "{label}, {name}: {count} samples at {} Hz ({secs:.1} s)",
+                    args.rate
+                ));
+                rows.push(self.one_way_row(mechanism, payload, count)?);
             }
         }
+        fill_floor_ratios(&mut rows, Mechanism::Floor.label());
+        Ok(rows)
+    }
+
+    fn one_way_row(
+        &mut self,
+        mechanism: Mechanism,
+        payload: PayloadKind,
+        count: u64,
+    ) -> Result<Row> {
+        let args = self.args;
+        let pid = std::process::id();
+        let spec = RunSpec {
+            mechanism,
+            payload,
+            count,
+            warmup: args.warmup,
+            rate: args.rate,
+            namespace: format!("lb{pid}{}", self.done),
+            shm: self.shm_dir.join(format!("vtlc-latency-bench-{pid}")),
+            uds: self.tmp.join("uds.sock"),
+            max_wake_lead_us: args.max_wake_lead_us,
+            spin_past_due_us: args.spin_past_due_us,
+        };
+        let received = match payload {
+            PayloadKind::VesselState => one_way::<services::VesselState>(&spec, &self.plan),
+            PayloadKind::ActuatorCommand => one_way::<services::ActuatorCommand>(&spec, &self.plan),
+        }
+        .with_context(|| format!("{} with {}", mechanism.label(), payload.name()))?;
+        let _ = std::fs::remove_file(&spec.shm);
+        self.leaked.extend(release_namespace(&spec.namespace));
+        let h = received.latency.to_histogram();
+        let mut row = Row::new(mechanism.label(), payload.name(), "one-way", args.rate, &h);
+        row.sent = received.sent;
+        row.lost = received.lost;
+        row.reordered = received.reordered;
+        row.duplicates = received.duplicates;
+        if mechanism == Mechanism::IoxController && received.wall_ns > 0 {
+            row.spin_share = Some(received.spin_ns as f64 / received.wall_ns as f64);
+        }
+        Ok(row)
+    }
+
+    /// The baseline and the closed loop through the process set at `rate`.
+    fn closed_loop(
+        &mut self,
+        rate: f64,
+        bin_dir: &std::path::Path,
+    ) -> Result<(Vec<Row>, LoopFigures)> {
+        let args = self.args;
+        let seconds = args.closed_loop_seconds;
+        self.progress(format_args!(
+            "clock_nanosleep baseline at {rate} Hz ({seconds:.1} s)"
+        ));
+        let cycles = (rate * seconds).round().max(1.0) as u64;
+        let base = baseline(rate, cycles, &self.plan)?.to_histogram();
+        let total_s = args.closed_loop_warmup + seconds + 0.5;
+        self.progress(format_args!(
+            "closed loop through the process set at {rate} Hz ({total_s:.1} s)"
+        ));
+        let namespace = format!("lb{}c{}", std::process::id(), rate as u64);
+        let spec = closed_loop::LoopSpec {
+            rate_hz: rate,
+            warmup_s: args.closed_loop_warmup,
+            seconds,
+            max_wake_lead_us: args.max_wake_lead_us,
+            spin_past_due_us: args.spin_past_due_us,
+            cpus: self.plan.pair,
+            fifo: args.fifo,
+            namespace: namespace.clone(),
+            work_dir: self.tmp.join(format!("closed-loop-{rate}")),
+        };
+        let result = closed_loop::run(bin_dir, &spec);
+        self.leaked.extend(release_namespace(&namespace));
+        Ok(closed_loop_rows(rate, &result?, &base, cycles))
+    }
+}
+
+/// The table rows and the controller's figures of one closed loop and its baseline.
+fn closed_loop_rows(
+    rate: f64,
+    result: &closed_loop::LoopResult,
+    base: &hdrhistogram::Histogram<u64>,
+    cycles: u64,
+) -> (Vec<Row>, LoopFigures) {
+    let (c, p) = (&result.controller, &result.plant);
+    let mut s2a = Row::new(
+        &format!("closed loop {rate} Hz"),
+        "State -> Command",
+        "sensor to actuator",
+        rate,
+        &p.sensor_to_actuator.to_histogram(),
+    );
+    s2a.sent = p.ticks;
+    s2a.lost = p.command_gaps + c.input_gaps;
+    s2a.late = p.unanswered;
+    let controller_spin = if c.running_ns > 0 {
+        c.spin_ns_total as f64 / c.running_ns as f64
+    } else {
+        0.0
     };
+    s2a.spin_share = Some(controller_spin);
+    let lateness = c.lateness.to_histogram();
+    let row = |name: String, what: &str, h: &hdrhistogram::Histogram<u64>, sent: u64| {
+        let mut row = Row::new(&name, "-", what, rate, h);
+        row.sent = sent;
+        row
+    };
+    let rows = vec![
+        s2a,
+        row(
+            format!("controller {rate} Hz"),
+            "wake-up lateness",
+            &lateness,
+            c.cycles,
+        ),
+        row(
+            format!("controller {rate} Hz, its sleep alone"),
+            "sleep lateness",
+            &c.sleep_lateness.to_histogram(),
+            c.cycles,
+        ),
+        row(
+            format!("clock_nanosleep baseline {rate} Hz"),
+            "wake-up lateness",
+            base,
+            cycles,
+        ),
+    ];
+    let plant_running = (p.ticks as f64 / rate * 1e9).max(1.0);
+    let figures = LoopFigures {
+        rate_hz: rate,
+        cycles: c.cycles,
+        deadline_misses: c.deadline_misses,
+        blocked_waits: c.blocked_waits,
+        wakeup_lateness: Percentiles::of(&lateness),
+        baseline_lateness: Some(Percentiles::of(base)),
+        spin_time: Percentiles::of(&c.spin.to_histogram()),
+        compute_time: Percentiles::of(&c.compute.to_histogram()),
+        controller_spin_share: controller_spin,
+        plant_spin_share: p.spin_ns_total as f64 / plant_running,
+        unanswered_states: p.unanswered,
+    };
+    (rows, figures)
+}
+
+/// The table, the controller's loops against their baselines, and the targets.
+fn print_results(
+    args: &BenchArgs,
+    rows: &[Row],
+    loops: &[LoopFigures],
+    targets: &[Target],
+    policy: &str,
+    pinned: &[usize],
+) {
+    println!("{}", table(rows));
+    println!(
+        "one-way runs at {} Hz; policy {policy}; CPUs {pinned:?}",
+        args.rate
+    );
+    let us = |ns: u64| ns as f64 / 1e3;
+    for l in loops {
+        let (w, b) = (&l.wakeup_lateness, l.baseline_lateness.unwrap_or_default());
+        println!(
+            "controller at {} Hz: {} cycles, {} deadline misses, {} blocked waits, spin {:.2} % of a core (plant {:.2} %), wake-up lateness p50/p99/p99.9 {:.1}/{:.1}/{:.1} us vs baseline {:.1}/{:.1}/{:.1} us (ratios {:.2}/{:.2}/{:.2})",
+            l.rate_hz,
+            l.cycles,
+            l.deadline_misses,
+            l.blocked_waits,
+            100.0 * l.controller_spin_share,
+            100.0 * l.plant_spin_share,
+            us(w.p50_ns),
+            us(w.p99_ns),
+            us(w.p999_ns),
+            us(b.p50_ns),
+            us(b.p99_ns),
+            us(b.p999_ns),
+            ratio(w.p50_ns, b.p50_ns),
+            ratio(w.p99_ns, b.p99_ns),
+            ratio(w.p999_ns, b.p999_ns),
+        );
+    }
+    println!("\ntargets (ratios within this run):");
+    for t in targets {
+        let verdict = if t.met { "met" } else { "NOT met" };
+        println!("  [{verdict}] {}: {}", t.what, t.measured);
+    }
+}
+
+/// The options of the run, for its JSON.
+fn options_json(args: &BenchArgs, closed_rates: &[f64]) -> serde_json::Value {
+    serde_json::json!({
+        "samples": args.samples,
+        "warmup": args.warmup,
+        "rate_hz": args.rate,
+        "payloads": args.payload.iter().map(|p| p.name()).collect::<Vec<_>>(),
+        "closed_loop_hz": closed_rates,
+        "closed_loop_seconds": args.closed_loop_seconds,
+        "closed_loop_warmup_s": args.closed_loop_warmup,
+        "fifo": args.fifo,
+        "max_wake_lead_us": args.max_wake_lead_us,
+        "spin_past_due_us": args.spin_past_due_us,
+    })
+}
+
+/// The CPUs and policy of the run; the bench process (the sender of every one-way run)
+/// takes its own. Returns the plan, the policy it got and the CPUs pinned.
+fn sender_setup(args: &BenchArgs) -> Result<(Plan, String, Vec<usize>)> {
+    let pair = cpu_pair(args)?;
     let plan = Plan {
         pair,
         fifo: args.fifo,
     };
-    // The bench process is the sender of every one-way run.
     let own = plan.rt(pair.map(|p| p.0), true).apply();
     for w in &own.warnings {
         eprintln!("warning: {w}");
     }
-    let policy = own.policy.clone();
     let pinned: Vec<usize> = pair.map_or_else(Vec::new, |(a, b)| vec![a, b]);
+    Ok((plan, own.policy.clone(), pinned))
+}
 
+fn bench(args: BenchArgs) -> Result<()> {
+    check(&args)?;
+    let (plan, policy, pinned) = sender_setup(&args)?;
     let mut mechanisms = vec![Mechanism::Floor];
     mechanisms.extend(
         args.mechanisms
@@ -320,205 +565,45 @@ fn bench(args: BenchArgs) -> Result<()> {
         .copied()
         .filter(|r| *r > 0.0)
         .collect();
-    let bin_dir = if closed_rates.is_empty() {
-        None
-    } else {
-        Some(closed_loop::process_binaries(args.bin_dir.as_deref())?)
+    let bin_dir = match closed_rates.is_empty() {
+        true => None,
+        false => Some(closed_loop::process_binaries(args.bin_dir.as_deref())?),
     };
     // Timed from here: building the process binaries is not part of the run.
     let began = Instant::now();
     let tmp = std::env::temp_dir().join(format!("latency-bench-{}", std::process::id()));
     std::fs::create_dir_all(&tmp)?;
-    let shm_dir = if std::path::Path::new("/dev/shm").is_dir() {
-        PathBuf::from("/dev/shm")
-    } else {
-        tmp.clone()
+    let shm = std::path::Path::new("/dev/shm");
+    let mut run = Run {
+        args: &args,
+        plan,
+        shm_dir: if shm.is_dir() {
+            shm.to_owned()
+        } else {
+            tmp.clone()
+        },
+        tmp: tmp.clone(),
+        done: 0,
+        total: mechanisms.len() * args.payload.len() + 2 * closed_rates.len(),
+        leaked: Vec::new(),
     };
-    let total_runs = mechanisms.len() * args.payload.len() + 2 * closed_rates.len();
-    let mut done = 0;
-    let count = args.samples + args.warmup;
-    let mut rows = Vec::new();
-    let mut leaked = Vec::new();
-    for &payload in &args.payload {
-        for &mechanism in &mechanisms {
-            done += 1;
-            eprintln!(
-                "[{done}/{total_runs}] {}, {}: {count} samples at {} Hz ({:.1} s)",
-                mechanism.label(),
-                payload.name(),
-                args.rate,
-                count as f64 / args.rate
-            );
-            let spec = RunSpec {
-                mechanism,
-                payload,
-                count,
-                warmup: args.warmup,
-                rate: args.rate,
-                namespace: format!("lb{}{}", std::process::id(), done),
-                shm: shm_dir.join(format!("vtlc-latency-bench-{}", std::process::id())),
-                uds: tmp.join("uds.sock"),
-                max_wake_lead_us: args.max_wake_lead_us,
-                spin_past_due_us: args.spin_past_due_us,
-            };
-            let received = match payload {
-                PayloadKind::VesselState => one_way::<services::VesselState>(&spec, &plan),
-                PayloadKind::ActuatorCommand => one_way::<services::ActuatorCommand>(&spec, &plan),
-            }
-            .with_context(|| format!("{} with {}", mechanism.label(), payload.name()))?;
-            let _ = std::fs::remove_file(&spec.shm);
-            leaked.extend(release_namespace(&spec.namespace));
-            let h = received.latency.to_histogram();
-            let mut row = Row::new(mechanism.label(), payload.name(), "one-way", args.rate, &h);
-            row.sent = received.sent;
-            row.lost = received.lost;
-            row.reordered = received.reordered;
-            row.duplicates = received.duplicates;
-            if mechanism == Mechanism::IoxController && received.wall_ns > 0 {
-                row.spin_share = Some(received.spin_ns as f64 / received.wall_ns as f64);
-            }
-            rows.push(row);
-        }
-    }
-    fill_floor_ratios(&mut rows, Mechanism::Floor.label());
-
+    let mut rows = run.one_way_rows(&mechanisms)?;
     let mut loops = Vec::new();
     for &rate in &closed_rates {
         let bin_dir = bin_dir.as_deref().context("process binaries")?;
-        done += 1;
-        eprintln!(
-            "[{done}/{total_runs}] clock_nanosleep baseline at {rate} Hz ({:.1} s)",
-            args.closed_loop_seconds
-        );
-        let cycles = (rate * args.closed_loop_seconds).round().max(1.0) as u64;
-        let base = baseline(rate, cycles, &plan)?.to_histogram();
-        done += 1;
-        eprintln!(
-            "[{done}/{total_runs}] closed loop through the process set at {rate} Hz ({:.1} s)",
-            args.closed_loop_warmup + args.closed_loop_seconds + 0.5
-        );
-        let namespace = format!("lb{}c{}", std::process::id(), rate as u64);
-        let result = closed_loop::run(
-            bin_dir,
-            &closed_loop::LoopSpec {
-                rate_hz: rate,
-                warmup_s: args.closed_loop_warmup,
-                seconds: args.closed_loop_seconds,
-                max_wake_lead_us: args.max_wake_lead_us,
-                spin_past_due_us: args.spin_past_due_us,
-                cpus: pair,
-                fifo: args.fifo,
-                namespace: namespace.clone(),
-                work_dir: tmp.join(format!("closed-loop-{rate}")),
-            },
-        );
-        leaked.extend(release_namespace(&namespace));
-        let result = result?;
-        let (c, p) = (&result.controller, &result.plant);
-        let s2a = p.sensor_to_actuator.to_histogram();
-        let mut row = Row::new(
-            &format!("closed loop {rate} Hz"),
-            "State -> Command",
-            "sensor to actuator",
-            rate,
-            &s2a,
-        );
-        row.sent = p.ticks;
-        row.lost = p.command_gaps + c.input_gaps;
-        row.late = p.unanswered;
-        let controller_spin = if c.running_ns > 0 {
-            c.spin_ns_total as f64 / c.running_ns as f64
-        } else {
-            0.0
-        };
-        row.spin_share = Some(controller_spin);
-        rows.push(row);
-        let lateness = c.lateness.to_histogram();
-        let mut row = Row::new(
-            &format!("controller {rate} Hz"),
-            "-",
-            "wake-up lateness",
-            rate,
-            &lateness,
-        );
-        row.sent = c.cycles;
-        rows.push(row);
-        let mut row = Row::new(
-            &format!("controller {rate} Hz, its sleep alone"),
-            "-",
-            "sleep lateness",
-            rate,
-            &c.sleep_lateness.to_histogram(),
-        );
-        row.sent = c.cycles;
-        rows.push(row);
-        let mut row = Row::new(
-            &format!("clock_nanosleep baseline {rate} Hz"),
-            "-",
-            "wake-up lateness",
-            rate,
-            &base,
-        );
-        row.sent = cycles;
-        rows.push(row);
-        let plant_running = (p.ticks as f64 / rate * 1e9).max(1.0);
-        loops.push(LoopFigures {
-            rate_hz: rate,
-            cycles: c.cycles,
-            deadline_misses: c.deadline_misses,
-            blocked_waits: c.blocked_waits,
-            wakeup_lateness: Percentiles::of(&lateness),
-            baseline_lateness: Some(Percentiles::of(&base)),
-            spin_time: Percentiles::of(&c.spin.to_histogram()),
-            compute_time: Percentiles::of(&c.compute.to_histogram()),
-            controller_spin_share: controller_spin,
-            plant_spin_share: p.spin_ns_total as f64 / plant_running,
-            unanswered_states: p.unanswered,
-        });
+        let (loop_rows, figures) = run.closed_loop(rate, bin_dir)?;
+        rows.extend(loop_rows);
+        loops.push(figures);
     }
     let _ = std::fs::remove_dir_all(&tmp);
-
+    let leaked = std::mem::take(&mut run.leaked);
     let targets = judge(&rows, &loops);
     if leaked.is_empty() {
         eprintln!("iceoryx2 files left behind: none");
     } else {
         eprintln!("warning: iceoryx2 files left behind: {leaked:?}");
     }
-    println!("{}", table(&rows));
-    println!(
-        "one-way runs at {} Hz; policy {policy}; CPUs {:?}",
-        args.rate, pinned
-    );
-    for l in &loops {
-        let b = l.baseline_lateness.unwrap_or_default();
-        println!(
-            "controller at {} Hz: {} cycles, {} deadline misses, {} blocked waits, spin {:.2} % of a core (plant {:.2} %), wake-up lateness p50/p99/p99.9 {:.1}/{:.1}/{:.1} us vs baseline {:.1}/{:.1}/{:.1} us (ratios {:.2}/{:.2}/{:.2})",
-            l.rate_hz,
-            l.cycles,
-            l.deadline_misses,
-            l.blocked_waits,
-            100.0 * l.controller_spin_share,
-            100.0 * l.plant_spin_share,
-            l.wakeup_lateness.p50_ns as f64 / 1e3,
-            l.wakeup_lateness.p99_ns as f64 / 1e3,
-            l.wakeup_lateness.p999_ns as f64 / 1e3,
-            b.p50_ns as f64 / 1e3,
-            b.p99_ns as f64 / 1e3,
-            b.p999_ns as f64 / 1e3,
-            ratio(l.wakeup_lateness.p50_ns, b.p50_ns),
-            ratio(l.wakeup_lateness.p99_ns, b.p99_ns),
-            ratio(l.wakeup_lateness.p999_ns, b.p999_ns),
-        );
-    }
-    println!("\ntargets (ratios within this run):");
-    for t in &targets {
-        println!(
-            "  [{}] {}: {}",
-            if t.met { "met" } else { "NOT met" },
-            t.what,
-            t.measured
-        );
-    }
+    print_results(&args, &rows, &loops, &targets, &policy, &pinned);
     if let Some(path) = &args.png {
         match latency_bench::plot::distributions(path, &rows) {
             Ok(()) => eprintln!("wrote {}", path.display()),
@@ -529,18 +614,7 @@ fn bench(args: BenchArgs) -> Result<()> {
     if let Some(path) = &args.json {
         let result = BenchResult {
             machine: machine(&policy, &pinned),
-            options: serde_json::json!({
-                "samples": args.samples,
-                "warmup": args.warmup,
-                "rate_hz": args.rate,
-                "payloads": args.payload.iter().map(|p| p.name()).collect::<Vec<_>>(),
-                "closed_loop_hz": closed_rates,
-                "closed_loop_seconds": args.closed_loop_seconds,
-                "closed_loop_warmup_s": args.closed_loop_warmup,
-                "fifo": args.fifo,
-                "max_wake_lead_us": args.max_wake_lead_us,
-                "spin_past_due_us": args.spin_past_due_us,
-            }),
+            options: options_json(&args, &closed_rates),
             rows,
             controller: loops,
             targets,
@@ -578,73 +652,76 @@ fn ratio(a: u64, b: u64) -> f64 {
 
 /// The latency targets (README, Latency), each judged from figures of this run.
 fn judge(rows: &[Row], loops: &[LoopFigures]) -> Vec<Target> {
-    let mut targets = Vec::new();
-    let find = |mechanism: &str, payload: &str| {
-        rows.iter()
-            .find(|r| r.mechanism == mechanism && r.payload == payload && r.latency.count > 0)
-    };
-    let payloads: Vec<String> = rows
-        .iter()
-        .filter(|r| r.measures == "one-way")
-        .map(|r| r.payload.clone())
-        .fold(Vec::new(), |mut v, p| {
-            if !v.contains(&p) {
-                v.push(p);
-            }
-            v
-        });
-    for p in &payloads {
-        if let Some(poll) = find(Mechanism::IoxPoll.label(), p) {
-            if let Some(x) = poll.ratio_to_floor_p50 {
-                targets.push(Target {
-                    what: format!("iceoryx2 busy-poll p50 within 4x of the floor ({p})"),
-                    measured: format!("{x:.2}x"),
-                    met: x <= 4.0,
-                });
-            }
+    let mut payloads: Vec<&str> = Vec::new();
+    for r in rows.iter().filter(|r| r.measures == "one-way") {
+        if !payloads.contains(&r.payload.as_str()) {
+            payloads.push(&r.payload);
         }
     }
-    for l in loops {
-        let s2a = rows
-            .iter()
-            .find(|r| r.mechanism == format!("closed loop {} Hz", l.rate_hz));
-        for p in &payloads {
-            if let (Some(s2a), Some(uds)) = (s2a, find(Mechanism::Uds.label(), p)) {
-                targets.push(Target {
-                    what: format!(
-                        "sensor to actuator p50 at {} Hz below the UDS one-way p50 ({p})",
-                        l.rate_hz
-                    ),
-                    measured: format!(
-                        "{:.1} us vs {:.1} us ({:.2}x)",
-                        s2a.latency.p50_ns as f64 / 1e3,
-                        uds.latency.p50_ns as f64 / 1e3,
-                        ratio(s2a.latency.p50_ns, uds.latency.p50_ns)
-                    ),
-                    met: s2a.latency.p50_ns < uds.latency.p50_ns,
-                });
-            }
-        }
-        if (l.rate_hz - 1000.0).abs() < 1e-9 {
-            if let Some(b) = l.baseline_lateness {
-                targets.push(Target {
-                    what: "controller wake-up lateness p99 at 1 kHz no worse than the clock_nanosleep baseline p99".into(),
-                    measured: format!(
-                        "{:.1} us vs {:.1} us ({:.2}x)",
-                        l.wakeup_lateness.p99_ns as f64 / 1e3,
-                        b.p99_ns as f64 / 1e3,
-                        ratio(l.wakeup_lateness.p99_ns, b.p99_ns)
-                    ),
-                    met: l.wakeup_lateness.p99_ns <= b.p99_ns,
-                });
-            }
+    let mut targets = Vec::new();
+    for p in &payloads {
+        let poll = find_row(rows, Mechanism::IoxPoll.label(), p);
+        if let Some(x) = poll.and_then(|r| r.ratio_to_floor_p50) {
             targets.push(Target {
-                what: "controller spins at most 5 % of a core at 1 kHz".into(),
-                measured: format!("{:.2} %", 100.0 * l.controller_spin_share),
-                met: l.controller_spin_share <= 0.05,
+                what: format!("iceoryx2 busy-poll p50 within 4x of the floor ({p})"),
+                measured: format!("{x:.2}x"),
+                met: x <= 4.0,
             });
         }
     }
+    for l in loops {
+        targets.extend(loop_targets(rows, l, &payloads));
+    }
+    targets.extend(lost_at_1khz(rows));
+    targets
+}
+
+/// The one-way row of a mechanism and payload that has figures.
+fn find_row<'a>(rows: &'a [Row], mechanism: &str, payload: &str) -> Option<&'a Row> {
+    rows.iter()
+        .find(|r| r.mechanism == mechanism && r.payload == payload && r.latency.count > 0)
+}
+
+/// Sensor to actuator against UDS; at 1 kHz the lateness against the baseline and the
+/// spin share.
+fn loop_targets(rows: &[Row], l: &LoopFigures, payloads: &[&str]) -> Vec<Target> {
+    let us = |ns: u64| ns as f64 / 1e3;
+    let mut targets = Vec::new();
+    let name = format!("closed loop {} Hz", l.rate_hz);
+    let s2a = rows.iter().find(|r| r.mechanism == name);
+    for p in payloads {
+        if let (Some(s2a), Some(uds)) = (s2a, find_row(rows, Mechanism::Uds.label(), p)) {
+            let (a, b) = (s2a.latency.p50_ns, uds.latency.p50_ns);
+            targets.push(Target {
+                what: format!(
+                    "sensor to actuator p50 at {} Hz below the UDS one-way p50 ({p})",
+                    l.rate_hz
+                ),
+                measured: format!("{:.1} us vs {:.1} us ({:.2}x)", us(a), us(b), ratio(a, b)),
+                met: a < b,
+            });
+        }
+    }
+    if (l.rate_hz - 1000.0).abs() >= 1e-9 {
+        return targets;
+    }
+    if let Some(b) = l.baseline_lateness {
+        let a = l.wakeup_lateness.p99_ns;
+        targets.push(Target {
+            what: "controller wake-up lateness p99 at 1 kHz no worse than the clock_nanosleep baseline p99".into(),
+            measured: format!("{:.1} us vs {:.1} us ({:.2}x)", us(a), us(b.p99_ns), ratio(a, b.p99_ns)),
+            met: a <= b.p99_ns,
+        });
+    }
+    targets.push(Target {
+        what: "controller spins at most 5 % of a core at 1 kHz".into(),
+        measured: format!("{:.2} %", 100.0 * l.controller_spin_share),
+        met: l.controller_spin_share <= 0.05,
+    });
+    targets
+}
+
+fn lost_at_1khz(rows: &[Row]) -> Option<Target> {
     let at_1k: Vec<&Row> = rows
         .iter()
         .filter(|r| {
@@ -652,14 +729,14 @@ fn judge(rows: &[Row], loops: &[LoopFigures]) -> Vec<Target> {
                 && matches!(r.measures.as_str(), "one-way" | "sensor to actuator")
         })
         .collect();
-    if !at_1k.is_empty() {
-        let lost: u64 = at_1k.iter().map(|r| r.lost).sum();
-        let sent: u64 = at_1k.iter().map(|r| r.sent).sum();
-        targets.push(Target {
-            what: "zero samples lost in the latency runs at 1 kHz".into(),
-            measured: format!("{lost} lost of {sent}"),
-            met: lost == 0,
-        });
+    if at_1k.is_empty() {
+        return None;
     }
-    targets
+    let lost: u64 = at_1k.iter().map(|r| r.lost).sum();
+    let sent: u64 = at_1k.iter().map(|r| r.sent).sum();
+    Some(Target {
+        what: "zero samples lost in the latency runs at 1 kHz".into(),
+        measured: format!("{lost} lost of {sent}"),
+        met: lost == 0,
+    })
 }

@@ -11,7 +11,7 @@ use clap::Parser;
 use plant_proc::node::{PlantCheckpoint, PlantNode};
 use plant_proc::ports::PlantPorts;
 use plant_proc::watchdog::WatchdogConfig;
-use runtime::driver::{run_lockstep, run_realtime, Timeline};
+use runtime::driver;
 use runtime::process::CommonArgs;
 use runtime::Mode;
 use services::ProcessId;
@@ -56,29 +56,13 @@ fn run(cli: Cli) -> Result<()> {
             checkpoint.step
         );
     }
-    info!(
-        "plant-proc up: namespace {}, {:?}",
-        setup.names.namespace(),
-        mission.mode
-    );
-    match mission.mode {
-        Mode::Lockstep => {
-            let (period, last) = (mission.controller_step(), mission.steps());
-            run_lockstep(&mut node, &mut ports, period, last, &shutdown)?;
-        }
-        Mode::Realtime => {
-            if let Some((t, _)) = resumed {
-                node.coast(setup.clock.now() - t)?;
-            }
-            let timeline = Timeline {
-                clock: setup.clock,
-                period: 1.0 / mission.plant.rate_hz,
-                phase: 0.0,
-                duration: mission.duration,
-            };
-            run_realtime(&mut node, &mut ports, &timeline, &shutdown)?;
-        }
+    if let (Mode::Realtime, Some((t, _))) = (mission.mode, resumed) {
+        // The boat coasted while the plant was down; so does the simulation.
+        node.coast(setup.clock.now() - t)?;
     }
+    let namespace = setup.names.namespace();
+    info!("plant-proc up: namespace {namespace}, {:?}", mission.mode);
+    driver::run(&mut node, &mut ports, &setup, ProcessId::Plant, &shutdown)?;
     let timing_out = cli.timing_out.as_deref();
     ports
         .finish(&node, timing_out)

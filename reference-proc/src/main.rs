@@ -7,9 +7,8 @@
 use anyhow::{Context, Result};
 use clap::Parser;
 use reference_proc::{ReferenceNode, ReferencePorts};
-use runtime::driver::{run_lockstep, run_realtime, Timeline};
+use runtime::driver;
 use runtime::process::CommonArgs;
-use runtime::Mode;
 use services::ProcessId;
 use tracing::info;
 use trajectory::Trajectory;
@@ -39,21 +38,13 @@ fn run(cli: Cli) -> Result<()> {
         setup.names.namespace(),
         mission.mode
     );
-    match mission.mode {
-        Mode::Lockstep => {
-            let (period, last) = (mission.controller_step(), mission.steps());
-            run_lockstep(&mut node, &mut ports, period, last, &shutdown)?;
-        }
-        Mode::Realtime => {
-            let timeline = Timeline {
-                clock: setup.clock,
-                period: 1.0 / mission.reference.rate_hz,
-                phase: 0.0,
-                duration: mission.duration,
-            };
-            run_realtime(&mut node, &mut ports, &timeline, &shutdown)?;
-        }
-    }
+    driver::run(
+        &mut node,
+        &mut ports,
+        &setup,
+        ProcessId::Reference,
+        &shutdown,
+    )?;
     info!("reference-proc stopping");
     Ok(())
 }

@@ -14,9 +14,13 @@
 
 use std::time::Duration;
 
+use services::ProcessId;
+
 use crate::clock::{monotonic_ns, MissionClock};
 use crate::ipc::IpcError;
+use crate::process::Setup;
 use crate::shutdown::Shutdown;
+use crate::{MissionConfig, Mode, Schedule};
 
 /// One step's place on the mission timeline.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -183,6 +187,29 @@ pub struct Timeline {
 }
 
 impl Timeline {
+    /// The realtime timeline of `process` in `mission`: the plant ticks at its rate; the
+    /// controller is released on plant ticks (time-triggered) or `phase` of a period
+    /// after them (periodic); the reference publishes at its own rate.
+    pub fn of(mission: &MissionConfig, clock: MissionClock, process: ProcessId) -> Self {
+        let (period, phase) = match process {
+            ProcessId::Plant => (1.0 / mission.plant.rate_hz, 0.0),
+            ProcessId::Reference => (1.0 / mission.reference.rate_hz, 0.0),
+            ProcessId::Controller => {
+                let period = mission.controller_step();
+                match mission.controller.schedule {
+                    Schedule::TimeTriggered => (period, 0.0),
+                    Schedule::Periodic => (period, mission.controller.phase * period),
+                }
+            }
+        };
+        Self {
+            clock,
+            period,
+            phase,
+            duration: mission.duration,
+        }
+    }
+
     /// The first tick not yet passed at mission time `now`.
     pub fn first_tick(&self, now: f64) -> u64 {
         ((now - self.phase) / self.period).ceil().max(0.0) as u64
@@ -190,6 +217,28 @@ impl Timeline {
 
     pub fn time_of(&self, k: u64) -> f64 {
         k as f64 * self.period + self.phase
+    }
+}
+
+/// Runs `process`'s node in the mission's mode: lockstep, a step per controller period up
+/// to the mission's last, or realtime on the process's own [`Timeline`].
+pub fn run<N: Node, P: Ports<N>>(
+    node: &mut N,
+    ports: &mut P,
+    setup: &Setup,
+    process: ProcessId,
+    shutdown: &Shutdown,
+) -> Result<(), P::Error> {
+    let mission = &setup.mission;
+    match mission.mode {
+        Mode::Lockstep => {
+            let (period, last) = (mission.controller_step(), mission.steps());
+            run_lockstep(node, ports, period, last, shutdown)
+        }
+        Mode::Realtime => {
+            let timeline = Timeline::of(mission, setup.clock, process);
+            run_realtime(node, ports, &timeline, shutdown)
+        }
     }
 }
 

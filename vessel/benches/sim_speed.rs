@@ -7,10 +7,12 @@
 use std::hint::black_box;
 use std::time::Instant;
 
-use controller_proc::node::reference_of;
+use controller_proc::node::{measurement_of, reference_of};
 use hdrhistogram::Histogram;
-use mnl_tlc::{ControllerConfig, Measurement, MnlTlc};
+use mnl_tlc::{ControllerConfig, MnlTlc};
+use plant_proc::node::state_sample;
 use reference_proc::reference_sample;
+use services::Header;
 use trajectory::{Trajectory, TrajectoryConfig};
 use vessel::sim::{simulate, SimConfig};
 use vessel_model::{ActuatorInput, Vessel, VesselParams};
@@ -46,15 +48,8 @@ fn main() {
     for k in 0..200_000u64 {
         let t = k as f64 * 0.01;
         let reference = reference_of(&reference_sample(&trajectory.at(t), k));
-        let s = *plant.state();
-        let measured = Measurement {
-            x: s.x,
-            y: s.y,
-            psi: s.psi,
-            u: s.u,
-            v: s.v,
-            r: s.r,
-        };
+        let state = state_sample(plant.state(), Header::new(k, t), 0);
+        let measured = measurement_of(&state);
         let started = Instant::now();
         let out = black_box(controller.step(black_box(&reference), black_box(&measured)));
         let controller_elapsed = started.elapsed();

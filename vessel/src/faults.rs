@@ -372,33 +372,11 @@ pub fn run_campaign(
             options.faults.len()
         ));
     }
-    for r in &results {
-        if r.recovery_s.is_none() {
-            problems.push(format!(
-                "{:?} of {} at {:.1} s: no recovery",
-                r.kind, r.process, r.injected_at
-            ));
-        }
-        if let Some(t) = r.time_to_failsafe_s {
-            if t > failsafe_bound_s + 1e-6 {
-                problems.push(format!(
-                    "{} at {:.1} s: failsafe after {t:.3} s",
-                    r.process, r.injected_at
-                ));
-            }
-        } else if r.process == ProcessId::Controller && r.kind == FaultKind::Kill {
-            problems.push(format!(
-                "controller kill at {:.1} s: no failsafe",
-                r.injected_at
-            ));
-        }
-        if r.samples_lost > 0 {
-            problems.push(format!(
-                "{} at {:.1} s: {} samples lost",
-                r.process, r.injected_at, r.samples_lost
-            ));
-        }
-    }
+    problems.extend(
+        results
+            .iter()
+            .flat_map(|r| problems_of(r, failsafe_bound_s)),
+    );
     if !outcome.leftover_files.is_empty() {
         problems.push(format!(
             "iceoryx2 files left behind: {:?}",
@@ -416,6 +394,34 @@ pub fn run_campaign(
         summary,
         failsafe_bound_s,
     })
+}
+
+/// What is wrong with how one fault went: no recovery, failsafe late or missing, loss.
+fn problems_of(r: &FaultResult, failsafe_bound_s: f64) -> Vec<String> {
+    let mut problems = Vec::new();
+    let (process, at) = (r.process, r.injected_at);
+    if r.recovery_s.is_none() {
+        problems.push(format!(
+            "{:?} of {process} at {at:.1} s: no recovery",
+            r.kind
+        ));
+    }
+    match r.time_to_failsafe_s {
+        Some(t) if t > failsafe_bound_s + 1e-6 => {
+            problems.push(format!("{process} at {at:.1} s: failsafe after {t:.3} s"));
+        }
+        None if process == ProcessId::Controller && r.kind == FaultKind::Kill => {
+            problems.push(format!("controller kill at {at:.1} s: no failsafe"));
+        }
+        _ => {}
+    }
+    if r.samples_lost > 0 {
+        problems.push(format!(
+            "{process} at {at:.1} s: {} samples lost",
+            r.samples_lost
+        ));
+    }
+    problems
 }
 
 /// Margin over the no-fault errors that still counts as tracking, m.

@@ -228,18 +228,21 @@ impl ControllerConfig {
 
     /// Checks every number; the error names the first bad field.
     pub fn validate(&self) -> Result<(), ConfigError> {
-        let bad = |field: &str, problem: &str| ConfigError::Invalid {
-            field: field.to_owned(),
-            problem: problem.to_owned(),
-        };
-        let positive = |field: &str, v: f64| {
-            if v.is_finite() && v > 0.0 {
-                Ok(())
-            } else {
-                Err(bad(field, &format!("must be a positive number, got {v}")))
-            }
-        };
         positive("step", self.step)?;
+        self.validate_loops()?;
+        positive("lateral_force.omega_b", self.lateral_force.omega_b)?;
+        let lag = self.sideslip_feedback.lag_omega;
+        positive("sideslip_feedback.lag_omega", lag)?;
+        positive("guards.fade_speed", self.guards.fade_speed)?;
+        positive("guards.min_lift_thrust", self.guards.min_lift_thrust)?;
+        if !(1..=50).contains(&self.guards.allocation_iterations) {
+            return Err(invalid("guards.allocation_iterations", "must be in 1..=50"));
+        }
+        self.validate_model()
+    }
+
+    /// Every loop's nominal and feedback (zeta, omega_n).
+    fn validate_loops(&self) -> Result<(), ConfigError> {
         let pairs = [
             ("guidance_outer", &self.guidance_outer),
             ("guidance_inner", &self.guidance_inner),
@@ -253,10 +256,8 @@ impl ControllerConfig {
                 )?;
                 positive(&format!("{name}.feedback.zeta[{i}]"), l.feedback.zeta[i])?;
                 if !l.feedback.omega_n[i].is_valid() {
-                    return Err(bad(
-                        &format!("{name}.feedback.omega_n[{i}]"),
-                        "must be positive",
-                    ));
+                    let field = format!("{name}.feedback.omega_n[{i}]");
+                    return Err(invalid(&field, "must be positive"));
                 }
             }
         }
@@ -269,45 +270,34 @@ impl ControllerConfig {
             positive(&format!("{name}.nominal.omega_n"), l.nominal.omega_n)?;
             positive(&format!("{name}.feedback.zeta"), l.feedback.zeta)?;
             if !l.feedback.omega_n.is_valid() {
-                return Err(bad(&format!("{name}.feedback.omega_n"), "must be positive"));
+                return Err(invalid(
+                    &format!("{name}.feedback.omega_n"),
+                    "must be positive",
+                ));
             }
         }
-        positive("lateral_force.omega_b", self.lateral_force.omega_b)?;
-        positive(
-            "sideslip_feedback.lag_omega",
-            self.sideslip_feedback.lag_omega,
-        )?;
-        positive("guards.fade_speed", self.guards.fade_speed)?;
-        positive("guards.min_lift_thrust", self.guards.min_lift_thrust)?;
-        if self.guards.allocation_iterations == 0 || self.guards.allocation_iterations > 50 {
-            return Err(bad("guards.allocation_iterations", "must be in 1..=50"));
-        }
-        positive("model.shaft_speed_limit", self.model.shaft_speed_limit)?;
-        positive("model.rudder_angle_limit", self.model.rudder_angle_limit)?;
-        positive("model.rigid_body.m", self.model.rigid_body.m)?;
-        positive("model.rigid_body.I_z", self.model.rigid_body.I_z)?;
-        positive(
-            "model.propeller_rudder.k_Tp",
-            self.model.propeller_rudder.k_Tp,
-        )?;
-        positive(
-            "model.propeller_rudder.k_Tn",
-            self.model.propeller_rudder.k_Tn,
-        )?;
-        positive(
-            "model.propeller_rudder.k_Ldelta1",
-            self.model.propeller_rudder.k_Ldelta1,
-        )?;
-        if !(self.model.propeller_rudder.l_x.is_finite() && self.model.propeller_rudder.l_x != 0.0)
-        {
-            return Err(bad(
+        Ok(())
+    }
+
+    /// The controller's own vessel model: what the inversions divide by must be usable.
+    fn validate_model(&self) -> Result<(), ConfigError> {
+        let (m, pr) = (&self.model, &self.model.propeller_rudder);
+        positive("model.shaft_speed_limit", m.shaft_speed_limit)?;
+        positive("model.rudder_angle_limit", m.rudder_angle_limit)?;
+        positive("model.rigid_body.m", m.rigid_body.m)?;
+        positive("model.rigid_body.I_z", m.rigid_body.I_z)?;
+        positive("model.propeller_rudder.k_Tp", pr.k_Tp)?;
+        positive("model.propeller_rudder.k_Tn", pr.k_Tn)?;
+        positive("model.propeller_rudder.k_Ldelta1", pr.k_Ldelta1)?;
+        if !(pr.l_x.is_finite() && pr.l_x != 0.0) {
+            return Err(invalid(
                 "model.propeller_rudder.l_x",
                 "must be finite and non-zero",
             ));
         }
-        let d = &self.model.damping;
+        let d = &m.damping;
         if !(d.Y_v < 0.0 && d.Y_absv_v < 0.0) {
-            return Err(bad(
+            return Err(invalid(
                 "model.damping",
                 "Y_v and Y_absv_v must be negative (SNAME signs) for the sideslip solve (28)",
             ));
@@ -333,6 +323,24 @@ impl ControllerConfig {
         } else {
             rb.I_z
         }
+    }
+}
+
+fn invalid(field: &str, problem: &str) -> ConfigError {
+    ConfigError::Invalid {
+        field: field.to_owned(),
+        problem: problem.to_owned(),
+    }
+}
+
+fn positive(field: &str, v: f64) -> Result<(), ConfigError> {
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        Err(invalid(
+            field,
+            &format!("must be a positive number, got {v}"),
+        ))
     }
 }
 

@@ -38,22 +38,6 @@ pub struct IntegratorState {
     pub loop4: f64,
 }
 
-impl IntegratorState {
-    /// Every integrator finite (a checkpoint that is not is refused).
-    pub fn is_finite(&self) -> bool {
-        [
-            self.loop1[0],
-            self.loop1[1],
-            self.loop2,
-            self.loop3,
-            self.sideslip_lag,
-            self.loop4,
-        ]
-        .iter()
-        .all(|x| x.is_finite())
-    }
-}
-
 #[derive(Debug, Clone)]
 pub struct MnlTlc {
     config: ControllerConfig,

@@ -88,6 +88,29 @@ pub fn run(args: FaultsArgs) -> Result<()> {
         plan.duration() / args.time_scale
     );
     let report = vessel::faults::run_campaign(&options, plan, None, &shutdown)?;
+    print_faults(&report);
+    print_summary(&report);
+    println!(
+        "iceoryx2 files left behind after the set stopped: {}",
+        report.outcome.leftover_files.len()
+    );
+    if let Some(path) = &args.json {
+        std::fs::write(path, serde_json::to_string_pretty(&report)? + "\n")
+            .with_context(|| format!("cannot write {}", path.display()))?;
+    }
+    if report.passed {
+        println!("verdict: PASS, every fault recovered, nothing leaked");
+        Ok(())
+    } else {
+        for p in &report.problems {
+            println!("problem: {p}");
+        }
+        bail!("kill campaign failed: {} problems", report.problems.len())
+    }
+}
+
+/// One line per fault.
+fn print_faults(report: &vessel::faults::CampaignReport) {
     println!("fault  process          kind           at [s]  down [s]  failsafe [s]  recovery [s]  bound [m]  max |y_b| [m]  x_b then [m]  lost");
     for (i, r) in report.results.iter().enumerate() {
         let kind = match r.kind {
@@ -120,6 +143,10 @@ pub fn run(args: FaultsArgs) -> Result<()> {
         "\nno-fault band (vessel sim of the same mission after the warm-up, + 0.1 m): |y_b| <= {:.3} m judges recovery (|x_b| <= {:.3} m for reference), or the boat's own |y_b| in the 5 s before the fault + 0.1 m where that is larger (the bound column); failsafe bound {:.3} s (watchdog timeout + one plant period)",
         report.band.y_b, report.band.x_b, report.failsafe_bound_s
     );
+}
+
+/// The no-fault band and one line per process.
+fn print_summary(report: &vessel::faults::CampaignReport) {
     println!("process          kills  hangs (detected)  recovered  worst down [s]  worst failsafe [s]  worst recovery [s]  worst |y_b| [m]  lost");
     for s in &report.summary {
         println!(
@@ -136,22 +163,5 @@ pub fn run(args: FaultsArgs) -> Result<()> {
             s.worst_cross_track_m,
             s.samples_lost
         );
-    }
-    println!(
-        "iceoryx2 files left behind after the set stopped: {}",
-        report.outcome.leftover_files.len()
-    );
-    if let Some(path) = &args.json {
-        std::fs::write(path, serde_json::to_string_pretty(&report)? + "\n")
-            .with_context(|| format!("cannot write {}", path.display()))?;
-    }
-    if report.passed {
-        println!("verdict: PASS, every fault recovered, nothing leaked");
-        Ok(())
-    } else {
-        for p in &report.problems {
-            println!("problem: {p}");
-        }
-        bail!("kill campaign failed: {} problems", report.problems.len())
     }
 }

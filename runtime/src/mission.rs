@@ -414,8 +414,8 @@ impl MissionConfig {
     /// whole: the one way an option changes a mission.
     pub fn edited(mut self, edit: impl FnOnce(&mut Self)) -> Result<Self, MissionError> {
         edit(&mut self);
-        let source = self.source.clone();
-        self.validate(&source)?;
+        let source = format!("{} with command-line options", self.source.display());
+        self.validate(Path::new(&source))?;
         Ok(self)
     }
 

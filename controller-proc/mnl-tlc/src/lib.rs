@@ -47,6 +47,10 @@ impl Reference {
     /// order; for the short gaps of a late wake-up).
     pub fn extrapolated_to(&self, t: f64) -> Self {
         let tau = t - self.time;
+        // At its own instant (always, in lockstep and in process): itself, exactly.
+        if tau == 0.0 {
+            return *self;
+        }
         let (_, _, course_rate) = lateral_force::reference_kinematics(self);
         let p = |i: usize| {
             self.position[i] + self.velocity[i] * tau + 0.5 * self.acceleration[i] * tau * tau

@@ -7,6 +7,10 @@ use std::path::Path;
 
 use plotters::prelude::*;
 
+/// DejaVu Sans, embedded (`assets/fonts/LICENSE-DejaVu.txt`): no fontconfig, FreeType or
+/// system font needed.
+static FONT: &[u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");
+
 use crate::report::Row;
 
 /// One colour per mechanism, the same in every panel.
@@ -134,8 +138,25 @@ fn panel(
 }
 
 /// Draws the four panels from the bench's rows.
+/// A plot that cannot be drawn is not written: it is drawn beside `path` and renamed.
 pub fn distributions(path: &Path, rows: &[Row]) -> Result<(), String> {
+    let name = path
+        .file_name()
+        .and_then(|n| n.to_str())
+        .unwrap_or("plot.png");
+    let tmp = path.with_file_name(format!(".{name}.partial.png"));
+    let drawn = draw_distributions(&tmp, rows)
+        .and_then(|()| std::fs::rename(&tmp, path).map_err(|e| format!("{}: {e}", path.display())));
+    if drawn.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    drawn
+}
+
+fn draw_distributions(path: &Path, rows: &[Row]) -> Result<(), String> {
     let fail = |e: &dyn std::fmt::Display| format!("{}: {e}", path.display());
+    plotters::style::register_font("sans-serif", FontStyle::Normal, FONT)
+        .map_err(|_| fail(&"the embedded font does not parse"))?;
     let root = BitMapBackend::new(path, (1600, 1100)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| fail(&e))?;
     let panels = root.split_evenly((2, 2));

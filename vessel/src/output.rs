@@ -40,45 +40,102 @@ pub fn write_plots(
     shaft_limit: f64,
     rudder_limit: f64,
 ) -> Vec<String> {
+    type Draw<'a> = Box<dyn Fn(&Path) -> Result<(), Box<dyn std::error::Error>> + 'a>;
+    let plots: [(&str, Draw); 4] = [
+        (
+            "trajectory.png",
+            Box::new(|p| plots::trajectory(p, &format!("{label}: track"), rows)),
+        ),
+        (
+            "position_errors.png",
+            Box::new(|p| {
+                let title = format!("{label}: position and heading errors");
+                plots::position_errors(p, &title, rows)
+            }),
+        ),
+        (
+            "velocities.png",
+            Box::new(|p| plots::velocities(p, &format!("{label}: velocity tracking"), rows)),
+        ),
+        (
+            "actuators.png",
+            Box::new(|p| {
+                let title = format!("{label}: actuator commands and sideslip");
+                plots::actuators(p, &title, rows, shaft_limit, rudder_limit)
+            }),
+        ),
+    ];
     let mut failures = Vec::new();
-    let mut attempt = |name: &str, result: Result<(), Box<dyn std::error::Error>>| {
-        if let Err(e) = result {
+    for (name, draw) in plots {
+        if let Err(e) = write_whole(&dir.join(name), |p| draw(p)) {
             failures.push(format!("{name}: {e}"));
         }
-    };
-    attempt(
-        "trajectory.png",
-        plots::trajectory(
-            &dir.join("trajectory.png"),
-            &format!("{label}: track"),
-            rows,
-        ),
-    );
-    attempt(
-        "position_errors.png",
-        plots::position_errors(
-            &dir.join("position_errors.png"),
-            &format!("{label}: position and heading errors"),
-            rows,
-        ),
-    );
-    attempt(
-        "velocities.png",
-        plots::velocities(
-            &dir.join("velocities.png"),
-            &format!("{label}: velocity tracking"),
-            rows,
-        ),
-    );
-    attempt(
-        "actuators.png",
-        plots::actuators(
-            &dir.join("actuators.png"),
-            &format!("{label}: actuator commands and sideslip"),
-            rows,
-            shaft_limit,
-            rudder_limit,
-        ),
-    );
+    }
     failures
+}
+
+/// Draws into a temporary file beside `path` and renames it into place only when the
+/// drawing succeeded: a plot that cannot be drawn is not written, and never replaces a
+/// good one with a blank.
+pub fn write_whole(
+    path: &Path,
+    draw: impl FnOnce(&Path) -> Result<(), Box<dyn std::error::Error>>,
+) -> Result<(), Box<dyn std::error::Error>> {
+    let name = path
+        .file_name()
+        .and_then(|n| n.to_str())
+        .unwrap_or("plot.png");
+    // The extension stays last: the PNG encoder is chosen by it.
+    let tmp = path.with_file_name(format!(".{name}.partial.png"));
+    match draw(&tmp) {
+        Ok(()) => Ok(std::fs::rename(&tmp, path)?),
+        Err(e) => {
+            let _ = std::fs::remove_file(&tmp);
+            Err(e)
+        }
+    }
+}
+
+#[cfg(test)]
+mod plot_file_tests {
+    use super::*;
+
+    #[test]
+    fn a_plot_that_fails_is_not_written_and_keeps_the_good_one() {
+        let dir = std::env::temp_dir().join(format!("plots-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("p.png");
+        std::fs::write(&path, b"good").unwrap();
+        let failed = write_whole(&path, |tmp| {
+            std::fs::write(tmp, b"half")?;
+            Err("cannot draw".into())
+        });
+        assert!(failed.is_err());
+        assert_eq!(std::fs::read(&path).unwrap(), b"good");
+        assert_eq!(
+            std::fs::read_dir(&dir).unwrap().count(),
+            1,
+            "no partial file left"
+        );
+        write_whole(&path, |tmp| Ok(std::fs::write(tmp, b"new")?)).unwrap();
+        assert_eq!(std::fs::read(&path).unwrap(), b"new");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn the_embedded_font_draws_every_plot() {
+        let dir = std::env::temp_dir().join(format!("plots-font-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let rows: Vec<TraceRow> = (0..100)
+            .map(|k| TraceRow {
+                t: k as f64,
+                u: 0.1,
+                ..Default::default()
+            })
+            .collect();
+        let failures = write_plots(&dir, "test", &rows, 16.0, 0.5);
+        assert!(failures.is_empty(), "{failures:?}");
+        assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 4);
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 }

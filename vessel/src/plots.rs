@@ -6,6 +6,22 @@ use std::path::Path;
 
 use plotters::prelude::*;
 
+/// DejaVu Sans, embedded (its licence: `assets/fonts/LICENSE-DejaVu.txt`): the plots need
+/// no fontconfig, FreeType or system font.
+static FONT: &[u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");
+
+/// Below this speed through the water (m/s) the sideslip is not plotted.
+const MIN_SIDESLIP_SPEED: f64 = 0.01;
+
+/// Registers the embedded font as "sans-serif", once per process.
+fn font() {
+    static ONCE: std::sync::Once = std::sync::Once::new();
+    ONCE.call_once(|| {
+        // Fails only if the font does not parse, which a test would show.
+        let _ = plotters::style::register_font("sans-serif", FontStyle::Normal, FONT);
+    });
+}
+
 use crate::trace::TraceRow;
 
 /// Most points drawn per series; longer series are thinned evenly.
@@ -65,6 +81,7 @@ fn range(values: impl Iterator<Item = f64>) -> (f64, f64) {
 
 fn stacked(path: &Path, title: &str, panels: &[Panel]) -> Result<(), Box<dyn std::error::Error>> {
     let height = 260 * panels.len() as u32 + 40;
+    font();
     let root = BitMapBackend::new(path, (1100, height)).into_drawing_area();
     root.fill(&WHITE)?;
     let root = root.titled(title, ("sans-serif", 22))?;
@@ -132,6 +149,7 @@ pub fn trajectory(
     title: &str,
     rows: &[TraceRow],
 ) -> Result<(), Box<dyn std::error::Error>> {
+    font();
     let root = BitMapBackend::new(path, (900, 900)).into_drawing_area();
     root.fill(&WHITE)?;
     let (e0, e1) = range(rows.iter().flat_map(|r| [r.y, r.y_nom]));
@@ -256,6 +274,13 @@ pub fn actuators(
     shaft_limit: f64,
     rudder_limit: f64,
 ) -> Result<(), Box<dyn std::error::Error>> {
+    // Sideslip is undefined at rest: atan2(v, u) of two near-zero speeds swings to
+    // +-180 deg and would set the panel's range.
+    let moving: Vec<TraceRow> = rows
+        .iter()
+        .filter(|r| r.u.hypot(r.v) >= MIN_SIDESLIP_SPEED)
+        .copied()
+        .collect();
     stacked(
         path,
         title,
@@ -281,7 +306,7 @@ pub fn actuators(
             Panel {
                 y_label: "sideslip [deg]",
                 series: vec![
-                    series(rows, "beta = atan2(v, u)", VESSEL, |r| {
+                    series(&moving, "beta = atan2(v, u), moving", VESSEL, |r| {
                         r.sideslip().to_degrees()
                     }),
                     series(rows, "beta_nom", COMMAND, |r| r.beta_nom.to_degrees()),

@@ -10,10 +10,11 @@ use thiserror::Error;
 
 #[derive(Debug, Error)]
 pub enum MissionError {
-    #[error("cannot read mission file {path}: {source}")]
+    #[error("cannot read mission file {path}: {reason}")]
     Read {
         path: PathBuf,
-        source: std::io::Error,
+        /// Not a `source`: the message carries it, once.
+        reason: std::io::Error,
     },
     #[error("mission file {path}: {message}")]
     Parse { path: PathBuf, message: String },
@@ -380,9 +381,9 @@ impl MissionConfig {
     }
 
     pub fn load(path: &Path) -> Result<Self, MissionError> {
-        let text = std::fs::read_to_string(path).map_err(|source| MissionError::Read {
+        let text = std::fs::read_to_string(path).map_err(|reason| MissionError::Read {
             path: path.to_owned(),
-            source,
+            reason,
         })?;
         let mut mission = Self::parse(&text, path)?;
         mission.base_dir = path

@@ -161,6 +161,20 @@ pub fn create_private_dir(dir: &std::path::Path) -> Result<(), String> {
         .map_err(|e| format!("cannot create {}: {e}", dir.display()))
 }
 
+/// Logs through `tracing` to stderr, level from `RUST_LOG` (default info); colour only
+/// when stderr is a terminal and `NO_COLOR` is unset, so journald and files get plain text.
+pub fn init_logging() {
+    use std::io::IsTerminal;
+    let colour = std::io::stderr().is_terminal() && std::env::var_os("NO_COLOR").is_none();
+    let filter = tracing_subscriber::EnvFilter::try_from_default_env()
+        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info"));
+    tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_ansi(colour)
+        .with_writer(std::io::stderr)
+        .init();
+}
+
 /// The `main` of every process: logs through `tracing` to stderr (level from
 /// `RUST_LOG`, default info), runs `run`, and on failure prints one `error:` line with
 /// its causes (`{:#}`, as anyhow chains them) and exits 1.
@@ -168,12 +182,7 @@ pub fn run_process<E: std::fmt::Display>(
     process: impl std::fmt::Display,
     run: impl FnOnce() -> Result<(), E>,
 ) {
-    tracing_subscriber::fmt()
-        .with_env_filter(
-            tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "info".into()),
-        )
-        .with_writer(std::io::stderr)
-        .init();
+    init_logging();
     if let Err(e) = run() {
         eprintln!("{process}: error: {e:#}");
         std::process::exit(1);

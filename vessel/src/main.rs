@@ -34,13 +34,7 @@ enum Command {
 }
 
 fn main() {
-    tracing_subscriber::fmt()
-        .with_env_filter(
-            tracing_subscriber::EnvFilter::try_from_default_env()
-                .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info")),
-        )
-        .with_writer(std::io::stderr)
-        .init();
+    runtime::process::init_logging();
     let result = match Cli::parse().command {
         Command::Sim(args) => sim::run(args),
         Command::Launch(args) => launch::run(args),

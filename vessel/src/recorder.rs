@@ -49,6 +49,26 @@ impl MissionInfo {
     }
 }
 
+/// A UTC date and time for file names, `YYYYMMDD-HHMMSSZ` (sorts as it reads).
+pub fn utc_stamp(at: std::time::SystemTime) -> String {
+    let secs = at
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_secs());
+    let (days, rest) = (secs / 86_400, secs % 86_400);
+    // Civil date from days since 1970-01-01 (the proleptic Gregorian calendar).
+    let z = days as i64 + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z.rem_euclid(146_097);
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let day = doy - (153 * mp + 2) / 5 + 1;
+    let month = if mp < 10 { mp + 3 } else { mp - 9 };
+    let year = yoe + era * 400 + i64::from(month <= 2);
+    let (h, m, s) = (rest / 3600, rest % 3600 / 60, rest % 60);
+    format!("{year:04}{month:02}{day:02}-{h:02}{m:02}{s:02}Z")
+}
+
 /// What the recorder saw, per service.
 #[derive(Debug, Clone, Default, Serialize)]
 pub struct RecordSummary {
@@ -338,5 +358,20 @@ impl Recorder {
         self.handle
             .join()
             .map_err(|_| anyhow::anyhow!("recorder thread panicked"))?
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::time::{Duration, UNIX_EPOCH};
+
+    #[test]
+    fn utc_stamps_match_known_dates() {
+        let at = |s: u64| utc_stamp(UNIX_EPOCH + Duration::from_secs(s));
+        assert_eq!(at(0), "19700101-000000Z");
+        assert_eq!(at(951_782_400), "20000229-000000Z");
+        assert_eq!(at(1_700_000_000), "20231114-221320Z");
+        assert_eq!(at(1_798_761_599), "20261231-235959Z");
     }
 }

@@ -26,9 +26,18 @@ pub struct Recording {
     pub mission: Option<MissionInfo>,
 }
 
+/// The first bytes of every MCAP file.
+const MCAP_MAGIC: &[u8] = b"\x89MCAP0\r\n";
+
 pub fn read(path: &Path) -> Result<Recording> {
     let data =
         std::fs::read(path).with_context(|| format!("cannot read recording {}", path.display()))?;
+    if !data.starts_with(MCAP_MAGIC) {
+        bail!(
+            "{} is not an MCAP recording (it does not begin with the MCAP magic)",
+            path.display()
+        );
+    }
     let options = enumset::EnumSet::only(mcap::read::Options::IgnoreEndMagic);
     let stream = mcap::MessageStream::new_with_options(&data, options)
         .with_context(|| format!("{} is not an MCAP file", path.display()))?;

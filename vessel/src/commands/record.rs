@@ -36,10 +36,7 @@ pub fn run(args: RecordArgs) -> Result<()> {
     let mission = vessel::launch::load_mission(&options)?;
     let names = services::ServiceNames::new(&mission.namespace)?;
     let info = vessel::recorder::MissionInfo::of(&mission)?;
-    let stamp = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map(|d| d.as_secs())
-        .unwrap_or(0);
+    let stamp = vessel::recorder::utc_stamp(std::time::SystemTime::now());
     let path = args.out.join(format!("{}-{stamp}.mcap", mission.name));
     let recorder = vessel::recorder::Recorder::start(&names, &path, &info)?;
     info!(

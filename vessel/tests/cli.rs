@@ -1,0 +1,51 @@
+//! The `vessel` command line as a user meets it: plain logs when stderr is not a
+//! terminal, one error line for a value that cannot be run, the paper's spellings.
+
+use std::process::Command;
+
+fn vessel(args: &[&str]) -> (bool, String, String) {
+    let out_dir = std::env::temp_dir().join(format!("vessel-cli-{}", std::process::id()));
+    let out = Command::new(env!("CARGO_BIN_EXE_vessel"))
+        .args(args)
+        .args(["--no-plots", "--out"])
+        .arg(&out_dir)
+        .env_remove("NO_COLOR")
+        .output()
+        .expect("vessel runs");
+    let _ = std::fs::remove_dir_all(&out_dir);
+    (
+        out.status.success(),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn logs_are_plain_when_stderr_is_not_a_terminal() {
+    let (ok, stdout, stderr) = vessel(&["sim", "--duration", "5", "--damping", "A"]);
+    assert!(ok, "{stderr}");
+    assert!(!stderr.contains('\u{1b}'), "ANSI codes in {stderr:?}");
+    assert!(stdout.contains("psi_nom [rad] "), "{stdout}");
+}
+
+#[test]
+fn values_that_cannot_run_get_one_error_line() {
+    for (args, needle) in [
+        (
+            &["sim", "--duration", "-5"][..],
+            "`duration` must be a positive number",
+        ),
+        (&["sim", "--damping", "C"][..], "expected one of `A`"),
+        (
+            &["sim", "--duration", "1e12"][..],
+            "more than the 100000000",
+        ),
+        (&["sim", "--iz-scale", "0"][..], "`plant.iz_scale`"),
+    ] {
+        let (ok, _, stderr) = vessel(args);
+        assert!(!ok, "{args:?} ran");
+        assert!(stderr.contains(needle), "{args:?}: {stderr}");
+        let errors = stderr.lines().filter(|l| l.starts_with("error")).count();
+        assert_eq!(errors, 1, "{args:?}: {stderr}");
+    }
+}

@@ -18,6 +18,7 @@ use services::ProcessId;
 
 use crate::clock::{monotonic_ns, MissionClock};
 use crate::ipc::IpcError;
+use crate::notify::Notifier;
 use crate::process::Setup;
 use crate::shutdown::Shutdown;
 use crate::{MissionConfig, Mode, Schedule};
@@ -122,9 +123,11 @@ pub fn run_lockstep<N: Node, P: Ports<N>>(
     period: f64,
     last_step: u64,
     shutdown: &Shutdown,
+    notifier: &mut Notifier,
 ) -> Result<(), P::Error> {
     let mut answered: Option<u64> = None;
     while !shutdown.requested() {
+        notifier.kick();
         ports.take(node)?;
         let due = node.lockstep_due().filter(|&k| answered != Some(k));
         let Some(k) = due else {
@@ -230,16 +233,21 @@ pub fn run<N: Node, P: Ports<N>>(
     shutdown: &Shutdown,
 ) -> Result<(), P::Error> {
     let mission = &setup.mission;
-    match mission.mode {
+    // Under systemd (`Type=notify`): up now, and alive for as long as the loop turns.
+    let mut notifier = Notifier::from_env();
+    notifier.ready();
+    let result = match mission.mode {
         Mode::Lockstep => {
             let (period, last) = (mission.controller_step(), mission.steps());
-            run_lockstep(node, ports, period, last, shutdown)
+            run_lockstep(node, ports, period, last, shutdown, &mut notifier)
         }
         Mode::Realtime => {
             let timeline = Timeline::of(mission, setup.clock, process);
-            run_realtime(node, ports, &timeline, shutdown)
+            run_realtime(node, ports, &timeline, shutdown, &mut notifier)
         }
-    }
+    };
+    notifier.stopping();
+    result
 }
 
 /// Realtime: steps `node` on every tick of `timeline` until its end or a shutdown.
@@ -248,6 +256,7 @@ pub fn run_realtime<N: Node, P: Ports<N>>(
     ports: &mut P,
     timeline: &Timeline,
     shutdown: &Shutdown,
+    notifier: &mut Notifier,
 ) -> Result<(), P::Error> {
     let clock = timeline.clock;
     let mut k = timeline.first_tick(clock.now());
@@ -265,6 +274,7 @@ pub fn run_realtime<N: Node, P: Ports<N>>(
             since_last: last_t.map(|last| t - last),
             sequence: steps,
         };
+        notifier.kick();
         let release = ports.release(node, &tick, clock.monotonic_at(t))?;
         let now = clock.now();
         if now - t > SKIP_AHEAD_PERIODS * timeline.period {
@@ -353,7 +363,16 @@ mod tests {
             published: vec![],
             waits: 0,
         };
-        run_lockstep(&mut node, &mut ports, 0.01, 4, &Shutdown::never()).unwrap();
+        let mut notifier = Notifier::disabled();
+        run_lockstep(
+            &mut node,
+            &mut ports,
+            0.01,
+            4,
+            &Shutdown::never(),
+            &mut notifier,
+        )
+        .unwrap();
         assert_eq!(ports.published, vec![0, 1, 2, 3, 4]);
         assert_eq!(node.stepped[0], (0, 0.0, None));
         assert_eq!(node.stepped[3], (3, 3.0 * 0.01, Some(0.01)));

@@ -13,6 +13,7 @@ pub mod histogram;
 pub mod ipc;
 pub mod loop_timing;
 pub mod mission;
+pub mod notify;
 pub mod plant_timing;
 pub mod process;
 pub mod resolve;

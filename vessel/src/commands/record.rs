@@ -44,9 +44,14 @@ pub fn run(args: RecordArgs) -> Result<()> {
         mission.namespace,
         path.display()
     );
+    // Under systemd (`Type=notify`, `WatchdogSec=`): up, and alive while it loops.
+    let mut notifier = runtime::notify::Notifier::from_env();
+    notifier.ready();
     while !shutdown.requested() {
+        notifier.kick();
         std::thread::sleep(std::time::Duration::from_millis(100));
     }
+    notifier.stopping();
     let summary = recorder.finish()?;
     for (topic, n) in &summary.messages {
         println!("recorded {n} samples on {topic}");

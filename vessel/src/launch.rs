@@ -14,7 +14,7 @@ use services::{ProcessId, ServiceNames};
 use tracing::{info, warn};
 
 use crate::lock::NamespaceLock;
-use crate::recorder::{Heartbeats, MissionInfo, RecordSummary, Recorder};
+use crate::recorder::{planned_path, Heartbeats, MissionInfo, RecordSummary, Recorder};
 
 /// A lockstep set silent this long is stuck.
 const NO_PROGRESS: Duration = Duration::from_secs(30);
@@ -500,7 +500,8 @@ pub fn launch(options: &LaunchOptions, shutdown: &Shutdown) -> Result<LaunchOutc
         .record
         .clone()
         .unwrap_or_else(|| mission.record_path());
-    let recorder = Recorder::start(&names, &record_path, &MissionInfo::of(&mission)?)?;
+    let info = MissionInfo::of(&mission)?;
+    let recorder = Recorder::start(&names, &record_path, &info, planned_path(&mission)?)?;
     // Mission time 0 a moment from now, so every process is up before the first tick.
     let start_delay = match mission.mode {
         Mode::Lockstep => 0,

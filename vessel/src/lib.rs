@@ -2,6 +2,7 @@
 //! plots and the Table II reproduction. `main.rs` is the command line over it.
 
 pub mod faults;
+pub mod foxglove;
 pub mod launch;
 pub mod lock;
 pub mod metrics;

@@ -1,7 +1,11 @@
 //! The recorder: subscribes to every service of a set and writes the run to an MCAP file
 //! (the format Foxglove and other robotics tools open). Messages are JSON, one channel
-//! per service, log time = mission time. The file is written without chunks and flushed
-//! every 200 ms, so a killed run stays readable up to its last flush.
+//! per service, each with a JSON Schema naming every field; the vessel, the reference,
+//! the planned path and the wake also go out in Foxglove's well-known schemas for the 3D
+//! panel. Chunked, zstd-compressed and indexed (a viewer seeks without loading it all);
+//! log time is when the recorder received a message (wall clock), publish time the
+//! sample's own mission-time stamp. A chunk is closed every second, so a killed run
+//! stays readable up to its last second.
 
 use std::collections::BTreeMap;
 use std::fs::File;
@@ -22,8 +26,13 @@ use services::{
     ReferenceSample, ServiceNames, VesselState,
 };
 
+/// A chunk closes at this size (uncompressed) or at the next flush.
+const CHUNK_BYTES: u64 = 1 << 20;
+/// How often the recorder closes a chunk and flushes the file.
+const FLUSH_EVERY: Duration = Duration::from_secs(1);
+
 /// Topic of the one message that describes the recorded mission.
-pub const MISSION_TOPIC: &str = "vessel/mission";
+pub const MISSION_TOPIC: &str = "/vessel/mission";
 
 /// What a report needs to know of the mission beyond the samples.
 #[derive(Debug, Clone, Serialize, serde::Deserialize)]
@@ -67,6 +76,16 @@ pub fn utc_stamp(at: std::time::SystemTime) -> String {
     let year = yoe + era * 400 + i64::from(month <= 2);
     let (h, m, s) = (rest / 3600, rest % 3600 / 60, rest % 60);
     format!("{year:04}{month:02}{day:02}-{h:02}{m:02}{s:02}Z")
+}
+
+/// The planned path of `mission`, a point a second of mission time (at most 5000), ned m.
+pub fn planned_path(mission: &runtime::MissionConfig) -> Result<Vec<[f64; 2]>> {
+    let trajectory = trajectory::Trajectory::new(&mission.trajectory_config()?)?;
+    let step = (mission.duration / 5000.0).max(1.0);
+    let n = (mission.duration / step).ceil() as usize;
+    Ok((0..=n)
+        .map(|i| trajectory.at(i as f64 * step).position)
+        .collect())
 }
 
 /// What the recorder saw, per service.
@@ -120,12 +139,174 @@ impl Heartbeats {
     }
 }
 
-struct Channel<T: ZeroCopySend + std::fmt::Debug + Copy + Serialize + 'static> {
+/// A sample type the recorder writes: its header, and what it shows in the 3D panel.
+pub trait Recorded: ZeroCopySend + std::fmt::Debug + Copy + Serialize + Default + 'static {
+    fn header(&self) -> Header;
+    /// Foxglove's well-known messages derived from this sample, if any.
+    fn visualise(
+        &self,
+        _visuals: &mut Visuals,
+        _writer: &mut Writer,
+        _log_time: u64,
+    ) -> Result<()> {
+        Ok(())
+    }
+}
+
+macro_rules! recorded {
+    ($($t:ty),*) => {$(impl Recorded for $t {
+        fn header(&self) -> Header { self.header }
+    })*};
+}
+recorded!(
+    ActuatorCommand,
+    ControllerStatus,
+    ControllerTelemetry,
+    PlantStatus
+);
+
+impl Recorded for VesselState {
+    fn header(&self) -> Header {
+        self.header
+    }
+    fn visualise(&self, v: &mut Visuals, writer: &mut Writer, log_time: u64) -> Result<()> {
+        let t = self.header.mission_time_s;
+        let slot = visual_slot(t);
+        if v.boat_slot != Some(slot) {
+            v.boat_slot = Some(slot);
+            let boat = crate::foxglove::boat_transform(t, self.x, self.y, self.psi);
+            v.write(writer, v.tf, log_time, t, &boat)?;
+        }
+        // The wake: a point a second of mission time, the last WAKE_POINTS of them.
+        if v.wake_due.is_none_or(|due| t >= due) {
+            v.wake_due = Some(t + 1.0);
+            if v.wake.len() == WAKE_POINTS {
+                v.wake.remove(0);
+            }
+            v.wake.push([self.x, self.y]);
+            let line = crate::foxglove::line(t, "wake", &v.wake, [0.1, 0.45, 0.7, 1.0]);
+            v.write(writer, v.scene, log_time, t, &line)?;
+        }
+        Ok(())
+    }
+}
+
+impl Recorded for ReferenceSample {
+    fn header(&self) -> Header {
+        self.header
+    }
+    fn visualise(&self, v: &mut Visuals, writer: &mut Writer, log_time: u64) -> Result<()> {
+        let t = self.header.mission_time_s;
+        let slot = visual_slot(t);
+        if v.reference_slot == Some(slot) {
+            return Ok(());
+        }
+        v.reference_slot = Some(slot);
+        let pose = crate::foxglove::pose(t, self.x, self.y, self.course);
+        v.write(writer, v.reference, log_time, t, &pose)
+    }
+}
+
+/// The 3D panel's boat and reference go out at 20 Hz of mission time; every sample of
+/// the set's own channels is kept whole.
+const VISUAL_PERIOD_S: f64 = 0.05;
+
+/// The visual period a mission time falls in (a microsecond of slack: tick times are
+/// sums of periods, not exact in binary).
+fn visual_slot(t: f64) -> i64 {
+    (t / VISUAL_PERIOD_S + 1e-6).floor() as i64
+}
+
+/// Points of the wake line (one a second of mission time: the last 10 minutes).
+const WAKE_POINTS: usize = 600;
+
+/// The channels of the 3D panel and the wake so far.
+pub struct Visuals {
+    tf: u16,
+    reference: u16,
+    scene: u16,
+    wake: Vec<[f64; 2]>,
+    wake_due: Option<f64>,
+    /// The visual periods the boat and the reference were last drawn in.
+    boat_slot: Option<i64>,
+    reference_slot: Option<i64>,
+    written: u64,
+}
+
+impl Visuals {
+    /// Adds the well-known channels under `<namespace>/foxglove/`, the world-to-NED
+    /// transform and the planned path.
+    fn open(writer: &mut Writer, names: &ServiceNames, path: &[[f64; 2]]) -> Result<Self> {
+        use crate::foxglove::schemas;
+        let mut channel = |leaf: &str, schema_name: &str, schema: String| -> Result<u16> {
+            let id = writer.add_schema(schema_name, "jsonschema", schema.as_bytes())?;
+            let topic = format!("/{}/foxglove/{leaf}", names.namespace());
+            Ok(writer.add_channel(id, &topic, "json", &BTreeMap::new())?)
+        };
+        let mut visuals = Self {
+            tf: channel("tf", "foxglove.FrameTransform", schemas::frame_transform())?,
+            reference: channel(
+                "reference",
+                "foxglove.PoseInFrame",
+                schemas::pose_in_frame(),
+            )?,
+            scene: channel("scene", "foxglove.SceneUpdate", schemas::scene_update())?,
+            wake: Vec::with_capacity(WAKE_POINTS),
+            wake_due: None,
+            boat_slot: None,
+            reference_slot: None,
+            written: 0,
+        };
+        let now = wall_ns();
+        visuals.write(
+            writer,
+            visuals.tf,
+            now,
+            0.0,
+            &crate::foxglove::world_to_ned(),
+        )?;
+        let planned = crate::foxglove::line(0.0, "path", path, [0.2, 0.2, 0.2, 0.8]);
+        visuals.write(writer, visuals.scene, now, 0.0, &planned)?;
+        Ok(visuals)
+    }
+
+    fn write(
+        &mut self,
+        writer: &mut Writer,
+        channel_id: u16,
+        log_time: u64,
+        t: f64,
+        message: &serde_json::Value,
+    ) -> Result<()> {
+        let header = mcap::records::MessageHeader {
+            channel_id,
+            sequence: self.written as u32,
+            log_time,
+            publish_time: mission_ns(t),
+        };
+        writer.write_to_known_channel(&header, &serde_json::to_vec(message)?)?;
+        self.written += 1;
+        Ok(())
+    }
+}
+
+/// CLOCK_REALTIME, ns since the Unix epoch: MCAP's log time is when a message was recorded.
+fn wall_ns() -> u64 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_nanos() as u64)
+}
+
+/// A sample's own stamp, mission time, as MCAP's publish time (ns).
+fn mission_ns(t: f64) -> u64 {
+    (t.max(0.0) * 1e9) as u64
+}
+
+struct Channel<T: Recorded> {
     inlet: Inlet<T>,
     id: u16,
     topic: String,
     last_sequence: Option<u64>,
-    header: fn(&T) -> Header,
     /// The process whose liveness this channel shows.
     heartbeat: Option<ProcessId>,
 }
@@ -139,36 +320,49 @@ trait Pump {
         &mut self,
         writer: &mut Writer,
         summary: &mut RecordSummary,
-        started: Instant,
+        visuals: &mut Visuals,
     ) -> Result<usize>;
     fn heartbeat(&self) -> Option<ProcessId>;
 }
 
-impl<T: ZeroCopySend + std::fmt::Debug + Copy + Serialize + 'static> Channel<T> {
+impl<T: Recorded> Channel<T> {
     fn open(
         node: &iceoryx2::prelude::Node<iceoryx2::prelude::ipc::Service>,
         writer: &mut Writer,
         service: String,
-        header: fn(&T) -> Header,
         heartbeat: Option<ProcessId>,
     ) -> Result<Box<dyn Pump>> {
         // SAFETY: type_name only returns the literal of the derive.
         let type_name = unsafe { <T as ZeroCopySend>::type_name() };
-        let schema = format!(r#"{{"type": "object", "title": "{type_name}"}}"#);
+        let schema = crate::foxglove::schema_of::<T>(type_name);
         let schema_id = writer.add_schema(type_name, "jsonschema", schema.as_bytes())?;
-        let id = writer.add_channel(schema_id, &service, "json", &BTreeMap::new())?;
+        // Topics are the service names with a leading slash, as viewers' message paths
+        // (`/vessel/vessel_state.psi`) expect.
+        let topic = format!("/{service}");
+        let id = writer.add_channel(schema_id, &topic, "json", &BTreeMap::new())?;
         Ok(Box::new(Self {
             inlet: Inlet::with_buffer(node, &service, runtime::ipc::RECORDER_BUFFER)?,
             id,
-            topic: service,
+            topic,
             last_sequence: None,
-            header,
             heartbeat,
         }))
     }
+
+    /// Counts what the sequence numbers say was lost or restarted.
+    fn observe(&mut self, summary: &mut RecordSummary, sequence: u64) {
+        if let Some(last) = self.last_sequence {
+            if sequence > last + 1 {
+                *summary.gaps.entry(self.topic.clone()).or_default() += sequence - last - 1;
+            } else if sequence <= last {
+                *summary.restarts.entry(self.topic.clone()).or_default() += 1;
+            }
+        }
+        self.last_sequence = Some(sequence);
+    }
 }
 
-impl<T: ZeroCopySend + std::fmt::Debug + Copy + Serialize + 'static> Pump for Channel<T> {
+impl<T: Recorded> Pump for Channel<T> {
     fn heartbeat(&self) -> Option<ProcessId> {
         self.heartbeat
     }
@@ -177,31 +371,22 @@ impl<T: ZeroCopySend + std::fmt::Debug + Copy + Serialize + 'static> Pump for Ch
         &mut self,
         writer: &mut Writer,
         summary: &mut RecordSummary,
-        started: Instant,
+        visuals: &mut Visuals,
     ) -> Result<usize> {
         let mut batch = Vec::new();
         self.inlet.drain(|s| batch.push(*s))?;
+        let log_time = wall_ns();
         for sample in &batch {
-            let header = (self.header)(sample);
-            if let Some(last) = self.last_sequence {
-                if header.sequence > last + 1 {
-                    *summary.gaps.entry(self.topic.clone()).or_default() +=
-                        header.sequence - last - 1;
-                } else if header.sequence <= last {
-                    *summary.restarts.entry(self.topic.clone()).or_default() += 1;
-                }
-            }
-            self.last_sequence = Some(header.sequence);
-            let data = serde_json::to_vec(sample)?;
-            writer.write_to_known_channel(
-                &mcap::records::MessageHeader {
-                    channel_id: self.id,
-                    sequence: header.sequence as u32,
-                    log_time: (header.mission_time_s.max(0.0) * 1e9) as u64,
-                    publish_time: started.elapsed().as_nanos() as u64,
-                },
-                &data,
-            )?;
+            let header = sample.header();
+            self.observe(summary, header.sequence);
+            let message = mcap::records::MessageHeader {
+                channel_id: self.id,
+                sequence: header.sequence as u32,
+                log_time,
+                publish_time: mission_ns(header.mission_time_s),
+            };
+            writer.write_to_known_channel(&message, &serde_json::to_vec(sample)?)?;
+            sample.visualise(visuals, writer, log_time)?;
             *summary.messages.entry(self.topic.clone()).or_default() += 1;
         }
         Ok(batch.len())
@@ -215,12 +400,16 @@ fn open_channels(
     names: &ServiceNames,
     mission_json: &[u8],
 ) -> Result<Vec<Box<dyn Pump>>> {
-    let schema = writer.add_schema("vessel.MissionInfo", "jsonschema", br#"{"type": "object"}"#)?;
+    let schema = writer.add_schema(
+        "vessel.MissionInfo",
+        "jsonschema",
+        MISSION_SCHEMA.as_bytes(),
+    )?;
     let channel = writer.add_channel(schema, MISSION_TOPIC, "json", &BTreeMap::new())?;
     let header = mcap::records::MessageHeader {
         channel_id: channel,
         sequence: 0,
-        log_time: 0,
+        log_time: wall_ns(),
         publish_time: 0,
     };
     writer.write_to_known_channel(&header, mission_json)?;
@@ -230,45 +419,30 @@ fn open_channels(
         Some(ProcessId::Plant),
     );
     let channels = vec![
-        Channel::<VesselState>::open(node, writer, names.vessel_state(), |s| s.header, plant)?,
-        Channel::<ReferenceSample>::open(node, writer, names.reference(), |s| s.header, reference)?,
-        Channel::<ActuatorCommand>::open(
-            node,
-            writer,
-            names.actuator_command(),
-            |s| s.header,
-            controller,
-        )?,
-        Channel::<ControllerStatus>::open(
-            node,
-            writer,
-            names.controller_status(),
-            |s| s.header,
-            None,
-        )?,
-        Channel::<ControllerTelemetry>::open(
-            node,
-            writer,
-            names.controller_telemetry(),
-            |s| s.header,
-            None,
-        )?,
-        Channel::<PlantStatus>::open(node, writer, names.plant_status(), |s| s.header, None)?,
+        Channel::<VesselState>::open(node, writer, names.vessel_state(), plant)?,
+        Channel::<ReferenceSample>::open(node, writer, names.reference(), reference)?,
+        Channel::<ActuatorCommand>::open(node, writer, names.actuator_command(), controller)?,
+        Channel::<ControllerStatus>::open(node, writer, names.controller_status(), None)?,
+        Channel::<ControllerTelemetry>::open(node, writer, names.controller_telemetry(), None)?,
+        Channel::<PlantStatus>::open(node, writer, names.plant_status(), None)?,
     ];
     writer.flush()?;
     Ok(channels)
 }
+
+/// The mission description's schema.
+const MISSION_SCHEMA: &str = r#"{"title":"vessel.MissionInfo","type":"object","properties":{"name":{"type":"string"},"namespace":{"type":"string"},"mode":{"type":"string"},"duration_s":{"type":"number"},"steady_window_s":{"type":"number"}},"required":["name","namespace","mode","duration_s","steady_window_s"]}"#;
 
 /// The recorder thread's loop: pump every channel until told to stop and drained,
 /// flushing every 200 ms so a killed run stays readable.
 fn record(
     mut writer: Writer,
     mut channels: Vec<Box<dyn Pump>>,
+    mut visuals: Visuals,
     path: PathBuf,
     stop: &AtomicBool,
     beats: &Heartbeats,
 ) -> Result<RecordSummary> {
-    let started = Instant::now();
     let mut summary = RecordSummary {
         path,
         ..Default::default()
@@ -278,13 +452,14 @@ fn record(
         let stopping = stop.load(Ordering::Relaxed);
         let mut n = 0;
         for channel in channels.iter_mut() {
-            let count = channel.pump(&mut writer, &mut summary, started)?;
+            let count = channel.pump(&mut writer, &mut summary, &mut visuals)?;
             if let (true, Some(p)) = (count > 0, channel.heartbeat()) {
                 beats.beat(p);
             }
             n += count;
         }
-        if last_flush.elapsed() > Duration::from_millis(200) {
+        // Each flush closes a chunk: a killed run stays readable up to the last one.
+        if last_flush.elapsed() > FLUSH_EVERY {
             writer.flush()?;
             last_flush = Instant::now();
         }
@@ -302,7 +477,12 @@ fn record(
 impl Recorder {
     /// Starts recording; returns once every subscription is in place, so no sample
     /// published after this returns is missed.
-    pub fn start(names: &ServiceNames, path: &Path, mission: &MissionInfo) -> Result<Self> {
+    pub fn start(
+        names: &ServiceNames,
+        path: &Path,
+        mission: &MissionInfo,
+        planned_path: Vec<[f64; 2]>,
+    ) -> Result<Self> {
         if let Some(dir) = path.parent() {
             std::fs::create_dir_all(dir)
                 .with_context(|| format!("cannot create {}", dir.display()))?;
@@ -319,13 +499,15 @@ impl Recorder {
             let setup = || -> Result<_> {
                 let node = create_node(&names, "recorder")?;
                 let options = mcap::WriteOptions::new()
-                    .use_chunks(false)
+                    .compression(Some(mcap::Compression::Zstd))
+                    .chunk_size(Some(CHUNK_BYTES))
                     .library("vessel-tlc recorder");
                 let mut writer = options.create(BufWriter::new(file))?;
                 let channels = open_channels(&node, &mut writer, &names, &mission_json)?;
-                Ok((node, writer, channels))
+                let visuals = Visuals::open(&mut writer, &names, &planned_path)?;
+                Ok((node, writer, channels, visuals))
             };
-            let (node, writer, channels) = match setup() {
+            let (node, writer, channels, visuals) = match setup() {
                 Ok(all) => {
                     let _ = ready_tx.send(Ok(()));
                     all
@@ -335,7 +517,7 @@ impl Recorder {
                     return Err(e);
                 }
             };
-            let summary = record(writer, channels, path, &stop_flag, &beats);
+            let summary = record(writer, channels, visuals, path, &stop_flag, &beats);
             drop(node);
             summary
         };

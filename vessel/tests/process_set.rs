@@ -67,6 +67,46 @@ fn run(mission: &std::path::Path) -> LaunchOutcome {
     launch(&options, &Shutdown::never()).unwrap()
 }
 
+/// The MCAP authors' own Python reader and `jsonschema` read the recording: chunk
+/// indexes, zstd chunks, every channel's schema fields, every message valid.
+fn independent_reader_accepts(record: &std::path::Path, namespace: &str) {
+    let script =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../tools/check_recording.py");
+    let probe = std::process::Command::new("python3")
+        .args(["-c", "import mcap, jsonschema"])
+        .output();
+    if !probe.is_ok_and(|o| o.status.success()) {
+        // .ci/run installs them; a newcomer's machine may not have them.
+        println!("not checked: pip install -r tools/requirements.txt");
+        return;
+    }
+    let layout =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../deploy/foxglove/layout.json");
+    let out = std::process::Command::new("python3")
+        .arg(&script)
+        .arg(record)
+        .arg("--layout")
+        .arg(&layout)
+        .args(["--namespace", namespace])
+        .output()
+        .unwrap();
+    let report = String::from_utf8_lossy(&out.stdout);
+    println!("{report}");
+    assert!(
+        out.status.success(),
+        "{report}{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    for topic in [
+        "vessel_state",
+        "controller_telemetry",
+        "foxglove/tf",
+        "foxglove/scene",
+    ] {
+        assert!(report.contains(topic), "{topic} missing: {report}");
+    }
+}
+
 #[test]
 fn lockstep_reproduces_vessel_sim_bit_for_bit() {
     let _turn = serial();
@@ -98,6 +138,15 @@ fn lockstep_reproduces_vessel_sim_bit_for_bit() {
         assert_eq!(a.x.to_bits(), b.x.to_bits());
         assert_eq!(a.rudder_angle_cmd.to_bits(), b.rudder_angle_cmd.to_bits());
     }
+    // Compact: at most 60 KB per simulated second at the default rates.
+    let bytes = std::fs::metadata(&record).unwrap().len() as f64;
+    assert!(
+        bytes / 40.0 <= 60e3,
+        "{:.0} B per simulated second",
+        bytes / 40.0
+    );
+    let mission = runtime::MissionConfig::load(&mission_path).unwrap();
+    independent_reader_accepts(&record, &mission.namespace);
 }
 
 #[test]

@@ -38,7 +38,8 @@ pub fn run(args: RecordArgs) -> Result<()> {
     let info = vessel::recorder::MissionInfo::of(&mission)?;
     let stamp = vessel::recorder::utc_stamp(std::time::SystemTime::now());
     let path = args.out.join(format!("{}-{stamp}.mcap", mission.name));
-    let recorder = vessel::recorder::Recorder::start(&names, &path, &info)?;
+    let planned = vessel::recorder::planned_path(&mission)?;
+    let recorder = vessel::recorder::Recorder::start(&names, &path, &info, planned)?;
     info!(
         "recording namespace `{}` to {} until SIGINT or SIGTERM",
         mission.namespace,

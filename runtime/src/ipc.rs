@@ -60,6 +60,17 @@ pub fn iceoryx_config(names: &ServiceNames) -> Config {
     config
 }
 
+/// The iceoryx2 configuration file iceoryx2's own tools need to see a namespace's set
+/// (`config/iceoryx2.toml` holds the default namespace's).
+pub fn iceoryx_config_file(names: &ServiceNames) -> String {
+    format!(
+        "# iceoryx2's tools (the `iox2` CLI) see namespace `{}` with this file as\n\
+         # config/iceoryx2.toml in their working directory.\n[global]\nprefix = \"{}\"\n",
+        names.namespace(),
+        iceoryx_prefix(names)
+    )
+}
+
 /// File prefix of a namespace's iceoryx2 resources (under /dev/shm and iceoryx2's folder).
 pub fn iceoryx_prefix(names: &ServiceNames) -> String {
     format!("vtlc_{}_", names.namespace())
@@ -383,6 +394,32 @@ impl Inbox {
         // Collect further wake-ups that arrived meanwhile so they do not spin the loop.
         let _ = self.listener.try_wait(|_| woken = true);
         woken
+    }
+}
+
+#[cfg(test)]
+mod config_file_tests {
+    use super::*;
+
+    fn loaded(path: &std::path::Path) -> Config {
+        let path = iceoryx2::prelude::FilePath::new(path.to_str().unwrap().as_bytes()).unwrap();
+        Config::from_file(&path).unwrap()
+    }
+
+    #[test]
+    fn the_shipped_config_is_the_default_namespace_s() {
+        let shipped =
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../config/iceoryx2.toml");
+        assert_eq!(loaded(&shipped), iceoryx_config(&ServiceNames::default()));
+    }
+
+    #[test]
+    fn a_written_config_is_its_namespace_s() {
+        let names = ServiceNames::new("boat2").unwrap();
+        let path = std::env::temp_dir().join(format!("iox2-{}.toml", std::process::id()));
+        std::fs::write(&path, iceoryx_config_file(&names)).unwrap();
+        assert_eq!(loaded(&path), iceoryx_config(&names));
+        std::fs::remove_file(&path).unwrap();
     }
 }
 

@@ -1,6 +1,7 @@
 //! The subcommands of `vessel`, one module each, and what they share.
 
 pub mod faults;
+pub mod iox2_config;
 pub mod launch;
 pub mod record;
 pub mod report;

@@ -95,11 +95,10 @@ impl CommonArgs {
             (None, Some(file)) => epoch_from_file(file)?,
             (None, None) => crate::clock::monotonic_ns(),
         };
-        let state_dir = self.state_dir.clone().unwrap_or_else(|| {
-            std::env::temp_dir()
-                .join("vessel-tlc")
-                .join(names.namespace())
-        });
+        let state_dir = self
+            .state_dir
+            .clone()
+            .unwrap_or_else(|| default_state_dir(&names));
         create_private_dir(&state_dir)?;
         let from_mission = mission.scheduling.of(process).to_rt_args();
         let rt = self.rt.or(&from_mission).apply();
@@ -124,6 +123,22 @@ impl CommonArgs {
             names,
         })
     }
+}
+
+/// Where a namespace's processes keep their checkpoints unless told otherwise.
+pub fn default_state_dir(names: &ServiceNames) -> PathBuf {
+    std::env::temp_dir()
+        .join("vessel-tlc")
+        .join(names.namespace())
+}
+
+/// Removes the checkpoints of a namespace's mission once it has ended: a checkpoint left
+/// behind then means a mission that did not end (and the next one says so).
+pub fn remove_checkpoints(state_dir: &std::path::Path) {
+    for process in [ProcessId::Plant, ProcessId::Controller] {
+        crate::checkpoint::CheckpointFile::new(state_dir, process.name(), 0).remove();
+    }
+    let _ = std::fs::remove_dir(state_dir);
 }
 
 fn epoch_from_file(path: &std::path::Path) -> Result<u64, String> {

@@ -141,7 +141,8 @@ impl RtArgs {
     }
 }
 
-fn set_affinity(cpus: &[usize]) -> std::io::Result<()> {
+/// Pins the calling thread (and what it starts afterwards) to `cpus`.
+pub fn set_affinity(cpus: &[usize]) -> std::io::Result<()> {
     // SAFETY: cpu_set_t is plain data; CPU_ZERO/CPU_SET only touch the set we own, with
     // CPU numbers checked against CPU_SETSIZE by the parser.
     unsafe {
@@ -155,6 +156,46 @@ fn set_affinity(cpus: &[usize]) -> std::io::Result<()> {
         }
     }
     Ok(())
+}
+
+/// Makes the calling thread a background one: SCHED_IDLE (it runs only when nothing
+/// else wants the CPU, so it never delays the loop) and, if given, pinned to `cpus` (the
+/// ones the controller does not use). Returns one line per refusal.
+pub fn background_thread(cpus: Option<&[usize]>) -> Vec<String> {
+    let mut warnings = Vec::new();
+    let param = libc::sched_param { sched_priority: 0 };
+    // SAFETY: pid 0 is the calling thread; `param` outlives the call.
+    if unsafe { libc::sched_setscheduler(0, libc::SCHED_IDLE, &param) } != 0 {
+        let e = std::io::Error::last_os_error();
+        warnings.push(format!("SCHED_IDLE refused ({e})"));
+    }
+    if let Some(cpus) = cpus.filter(|c| !c.is_empty()) {
+        if let Err(e) = set_affinity(cpus) {
+            warnings.push(format!("CPU affinity {cpus:?} refused ({e})"));
+        }
+    }
+    warnings
+}
+
+/// CPU time of the calling thread so far, s.
+pub fn thread_cpu_seconds() -> f64 {
+    let mut ts = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: the kernel fills the timespec we own.
+    unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
+    ts.tv_sec as f64 + ts.tv_nsec as f64 * 1e-9
+}
+
+/// CPU time (user + system) of this whole process so far, s.
+pub fn process_cpu_seconds() -> f64 {
+    // SAFETY: rusage is plain data that getrusage fills in.
+    let mut usage: libc::rusage = unsafe { std::mem::zeroed() };
+    // SAFETY: RUSAGE_SELF on a struct we own.
+    unsafe { libc::getrusage(libc::RUSAGE_SELF, &mut usage) };
+    let seconds = |t: libc::timeval| t.tv_sec as f64 + t.tv_usec as f64 * 1e-6;
+    seconds(usage.ru_utime) + seconds(usage.ru_stime)
 }
 
 /// The CPUs the calling thread may run on.

@@ -14,7 +14,9 @@ use services::{ProcessId, ServiceNames};
 use tracing::{info, warn};
 
 use crate::lock::NamespaceLock;
-use crate::recorder::{planned_path, Heartbeats, MissionInfo, RecordSummary, Recorder};
+use crate::recorder::{
+    planned_path, recorder_cpus, Heartbeats, MissionInfo, RecordSummary, Recorder,
+};
 
 /// A lockstep set silent this long is stuck.
 const NO_PROGRESS: Duration = Duration::from_secs(30);
@@ -92,6 +94,9 @@ pub struct LaunchOutcome {
     pub namespace: String,
     pub wall_s: f64,
     pub processes: Vec<ProcessReport>,
+    /// CPU of the launcher itself (supervisor), and of its recorder thread, s.
+    pub launcher_cpu_s: f64,
+    pub recorder_cpu_s: f64,
     pub record: RecordSummary,
     pub leftover_files: Vec<PathBuf>,
     pub faults: Vec<InjectedFault>,
@@ -501,7 +506,15 @@ pub fn launch(options: &LaunchOptions, shutdown: &Shutdown) -> Result<LaunchOutc
         .clone()
         .unwrap_or_else(|| mission.record_path());
     let info = MissionInfo::of(&mission)?;
-    let recorder = Recorder::start(&names, &record_path, &info, planned_path(&mission)?)?;
+    let cpus = recorder_cpus(&mission);
+    // The launcher (and what it starts without a placement of its own) stays off the
+    // controller's CPUs too.
+    if let Some(cpus) = &cpus {
+        if let Err(e) = runtime::rt::set_affinity(cpus) {
+            warn!("launcher: CPU affinity {cpus:?} refused ({e})");
+        }
+    }
+    let recorder = Recorder::start(&names, &record_path, &info, planned_path(&mission)?, cpus)?;
     // Mission time 0 a moment from now, so every process is up before the first tick.
     let start_delay = match mission.mode {
         Mode::Lockstep => 0,
@@ -539,9 +552,12 @@ pub fn launch(options: &LaunchOptions, shutdown: &Shutdown) -> Result<LaunchOutc
     }
     supervisor.supervise(&recorder, shutdown);
     stop_all(&mut supervisor.children);
+    runtime::process::remove_checkpoints(&runtime::process::default_state_dir(&names));
     let record = recorder.finish()?;
     let leftover_files = settle_leftovers(&names);
     let wall_s = supervisor.started.elapsed().as_secs_f64();
+    let recorder_cpu_s = record.cpu_s;
+    let launcher_cpu_s = (runtime::rt::process_cpu_seconds() - recorder_cpu_s).max(0.0);
     Ok(LaunchOutcome {
         success: supervisor.failure.is_none(),
         processes: supervisor.reports(wall_s),
@@ -552,6 +568,8 @@ pub fn launch(options: &LaunchOptions, shutdown: &Shutdown) -> Result<LaunchOutc
         mission: mission.name.clone(),
         namespace: mission.namespace.clone(),
         wall_s,
+        launcher_cpu_s,
+        recorder_cpu_s,
         record,
         leftover_files,
         faults: supervisor.injected,

@@ -28,6 +28,8 @@ use services::{
 
 /// A chunk closes at this size (uncompressed) or at the next flush.
 const CHUNK_BYTES: u64 = 1 << 20;
+/// How often the recorder drains its subscribers.
+const PUMP_EVERY: Duration = Duration::from_millis(10);
 /// How often the recorder closes a chunk and flushes the file.
 const FLUSH_EVERY: Duration = Duration::from_secs(1);
 
@@ -78,6 +80,17 @@ pub fn utc_stamp(at: std::time::SystemTime) -> String {
     format!("{year:04}{month:02}{day:02}-{h:02}{m:02}{s:02}Z")
 }
 
+/// Where the recorder runs: the CPUs the mission leaves to others than the controller
+/// (none pinned: anywhere).
+pub fn recorder_cpus(mission: &runtime::MissionConfig) -> Option<Vec<usize>> {
+    let controller = mission.scheduling.controller.cpus.as_ref()?;
+    let others: Vec<usize> = runtime::rt::current_affinity()
+        .into_iter()
+        .filter(|c| !controller.contains(c))
+        .collect();
+    (!others.is_empty()).then_some(others)
+}
+
 /// The planned path of `mission`, a point a second of mission time (at most 5000), ned m.
 pub fn planned_path(mission: &runtime::MissionConfig) -> Result<Vec<[f64; 2]>> {
     let trajectory = trajectory::Trajectory::new(&mission.trajectory_config()?)?;
@@ -97,6 +110,8 @@ pub struct RecordSummary {
     pub gaps: BTreeMap<String, u64>,
     /// Times a publisher's sequence went backwards (it restarted).
     pub restarts: BTreeMap<String, u64>,
+    /// CPU time of the recorder's thread, s.
+    pub cpu_s: f64,
 }
 
 pub struct Recorder {
@@ -466,22 +481,26 @@ fn record(
         if stopping && n == 0 {
             break;
         }
-        if n == 0 {
-            std::thread::sleep(Duration::from_millis(2));
-        }
+        // Batches: every subscriber holds seconds of samples, so the recorder wakes
+        // 100 times a second whatever the rates, not once per sample.
+        std::thread::sleep(PUMP_EVERY);
     }
     writer.finish()?;
+    summary.cpu_s = runtime::rt::thread_cpu_seconds();
     Ok(summary)
 }
 
 impl Recorder {
     /// Starts recording; returns once every subscription is in place, so no sample
     /// published after this returns is missed.
+    /// The recorder's thread runs at SCHED_IDLE on `cpus` (the CPUs the controller does
+    /// not use; all when none), so recording never takes a core from the loop.
     pub fn start(
         names: &ServiceNames,
         path: &Path,
         mission: &MissionInfo,
         planned_path: Vec<[f64; 2]>,
+        cpus: Option<Vec<usize>>,
     ) -> Result<Self> {
         if let Some(dir) = path.parent() {
             std::fs::create_dir_all(dir)
@@ -496,6 +515,9 @@ impl Recorder {
         let mission_json = serde_json::to_vec(mission)?;
         let (stop_flag, beats) = (Arc::clone(&stop), Arc::clone(&heartbeats));
         let thread = move || -> Result<RecordSummary> {
+            for w in runtime::rt::background_thread(cpus.as_deref()) {
+                tracing::warn!("recorder: {w}; it competes with the loop for the CPU");
+            }
             let setup = || -> Result<_> {
                 let node = create_node(&names, "recorder")?;
                 let options = mcap::WriteOptions::new()

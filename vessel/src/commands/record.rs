@@ -39,7 +39,8 @@ pub fn run(args: RecordArgs) -> Result<()> {
     let stamp = vessel::recorder::utc_stamp(std::time::SystemTime::now());
     let path = args.out.join(format!("{}-{stamp}.mcap", mission.name));
     let planned = vessel::recorder::planned_path(&mission)?;
-    let recorder = vessel::recorder::Recorder::start(&names, &path, &info, planned)?;
+    let cpus = vessel::recorder::recorder_cpus(&mission);
+    let recorder = vessel::recorder::Recorder::start(&names, &path, &info, planned, cpus)?;
     info!(
         "recording namespace `{}` to {} until SIGINT or SIGTERM",
         mission.namespace,

@@ -39,6 +39,9 @@ fn read(what: &'static str, path: &Path) -> Result<String, ConfigError> {
     })
 }
 
+/// Share of the propeller's largest surge force the reference's start may ask for.
+pub const START_THRUST_SHARE: f64 = 0.5;
+
 /// Merges `overlay` into `base`: tables field by field, anything else replaced.
 fn merge(base: &mut toml::Value, overlay: toml::Value) {
     match (base, overlay) {
@@ -93,8 +96,13 @@ impl MissionConfig {
                 })?
             }
         };
-        if let Some(ramp) = r.ramp_duration {
-            config.ramp_duration = ramp;
+        match r.ramp_duration {
+            Some(ramp) => config.ramp_duration = ramp,
+            // A path file may set its own; otherwise the start the vessel can follow.
+            None if config.ramp_duration == 0.0 => {
+                config.ramp_duration = self.start_ramp(config.speed)?;
+            }
+            None => {}
         }
         if config.speed > services::MAX_SPEED_M_S {
             return Err(ConfigError::SpeedBeyondContract {
@@ -159,6 +167,21 @@ impl MissionConfig {
         Ok(params)
     }
 
+    /// The default start from rest (docs/controller.md C14): the shortest C2 speed ramp
+    /// along which the nominal surge force (the controller's own model: inertia and
+    /// damping in a straight line) stays within [`START_THRUST_SHARE`] of the largest
+    /// the propeller gives, leaving the rest to the feedback.
+    pub fn start_ramp(&self, speed: f64) -> Result<f64, ConfigError> {
+        let model = self.controller_config()?.model;
+        let (rb, d, pr) = (&model.rigid_body, &model.damping, &model.propeller_rudder);
+        let most = vessel_model::actuator::control_force(pr, model.shaft_speed_limit, 0.0)[0];
+        let bound = START_THRUST_SHARE * most;
+        Ok(trajectory::speed_profile::SpeedProfile::shortest_ramp(
+            speed,
+            |u, u_dot| vessel_model::model::straight_line_surge_force(rb, d, u, u_dot) <= bound,
+        ))
+    }
+
     /// Where the vessel starts: at rest at the trajectory's start, bow along its course.
     pub fn start_pose(&self) -> Result<([f64; 2], f64), ConfigError> {
         let start = Trajectory::new(&self.trajectory_config()?)?.at(0.0);
@@ -215,5 +238,34 @@ mod tests {
             back.steering_inner.nominal = table1.steering_inner.nominal;
             assert_eq!(back, table1, "{file}");
         }
+    }
+
+    #[test]
+    fn the_default_start_follows_from_the_propeller_and_the_hull() {
+        let mission = MissionConfig::builtin_default();
+        let ramp = mission.trajectory_config().unwrap().ramp_duration;
+        let model = mission.controller_config().unwrap().model;
+        let most = vessel_model::actuator::control_force(&model.propeller_rudder, 16.0, 0.0)[0];
+        println!("start ramp {ramp:.3} s; largest surge force {most:.4} N");
+        // The ramp's hardest instant asks for exactly half the largest force.
+        let profile = trajectory::speed_profile::SpeedProfile {
+            speed: 0.13,
+            ramp_duration: ramp,
+        };
+        let (rb, d) = (&model.rigid_body, &model.damping);
+        let peak = (1..1000)
+            .map(|i| profile.at(ramp * i as f64 / 1000.0))
+            .map(|a| vessel_model::model::straight_line_surge_force(rb, d, a.s_dot, a.s_ddot))
+            .fold(0.0, f64::max);
+        assert!(
+            (peak / (START_THRUST_SHARE * most) - 1.0).abs() < 1e-3,
+            "{peak} of {most}"
+        );
+        // An explicit ramp, and the step start, win over the derived one.
+        let step = mission
+            .clone()
+            .edited(|m| m.reference.ramp_duration = Some(0.0))
+            .unwrap();
+        assert_eq!(step.trajectory_config().unwrap().ramp_duration, 0.0);
     }
 }

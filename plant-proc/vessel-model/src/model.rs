@@ -85,6 +85,12 @@ pub fn damping_force(d: &Damping, nu: &Vector3<f64>) -> Vector3<f64> {
     )
 }
 
+/// Surge force that accelerating at `u_dot` from surge speed `u` in a straight line takes,
+/// N: (m - X_udot) u_dot against the damping of (7) (v = r = 0 in (2)).
+pub fn straight_line_surge_force(rb: &RigidBody, d: &Damping, u: f64, u_dot: f64) -> f64 {
+    (rb.m - rb.X_udot) * u_dot - damping_force(d, &Vector3::new(u, 0.0, 0.0))[0]
+}
+
 /// Body-frame acceleration nudot from M nudot = tau_C + F_D(nu_r) - C_RB(nu) nu -
 /// C_A(nu_r) nu_r + M_A nudot_c, with nu_r = nu - nu_c the velocity relative to a
 /// constant irrotational current nu_c (body frame) and nudot_c its rate of change as

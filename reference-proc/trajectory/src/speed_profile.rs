@@ -49,4 +49,47 @@ impl SpeedProfile {
     pub fn is_ramping(&self, t: f64) -> bool {
         t < self.ramp_duration
     }
+
+    /// The shortest ramp to `speed` along which every (speed, acceleration) the profile
+    /// asks for is allowed by `feasible`: 1 ms resolution, at most 1000 s (and that if
+    /// nothing shorter is feasible).
+    pub fn shortest_ramp(speed: f64, feasible: impl Fn(f64, f64) -> bool) -> f64 {
+        let ok = |ramp: f64| {
+            let profile = Self {
+                speed,
+                ramp_duration: ramp,
+            };
+            (1..200).all(|i| {
+                let arc = profile.at(ramp * i as f64 / 200.0);
+                feasible(arc.s_dot, arc.s_ddot)
+            })
+        };
+        let (mut short, mut long) = (0.0, 1000.0);
+        if !ok(long) {
+            return long;
+        }
+        while long - short > 1e-3 {
+            let mid = 0.5 * (short + long);
+            if ok(mid) {
+                long = mid;
+            } else {
+                short = mid;
+            }
+        }
+        long
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_shortest_ramp_meets_an_acceleration_bound_exactly() {
+        // The quintic's peak acceleration is 15/8 v / T: a bound of 0.01 m/s^2 on a
+        // 0.13 m/s ramp needs T = 1.875 * 0.13 / 0.01 = 24.375 s.
+        let ramp = SpeedProfile::shortest_ramp(0.13, |_, a| a <= 0.01);
+        assert!((ramp - 24.375).abs() < 5e-3, "{ramp}");
+        assert_eq!(SpeedProfile::shortest_ramp(0.13, |_, _| false), 1000.0);
+    }
 }

@@ -60,7 +60,8 @@ pub struct SimArgs {
     /// Controller file: an overlay on Table I (config/controller/table1.toml).
     #[arg(long, value_name = "FILE")]
     config: Option<PathBuf>,
-    /// Duration of the C2 speed ramp from rest, s (0: full speed from t = 0, as the paper).
+    /// Duration of the C2 speed ramp from rest, s; default: the shortest the vessel can
+    /// follow with half its thrust (docs/controller.md C14); 0: full speed from t = 0.
     #[arg(long, value_name = "SECONDS", allow_negative_numbers = true)]
     ramp: Option<f64>,
     /// Largest RK4 step of the plant, s; it sub-steps each controller period.
@@ -208,12 +209,41 @@ fn write_run(
 }
 
 /// The paper's cases on the mission: scenario, plant I_z and lateral-force switch per
-/// case, everything else as the command line says.
+/// case, everything else as the command line says. Both starts, the default one from
+/// rest and the paper's step (full speed at t = 0), unless `--ramp` chose one.
 fn run_table2(args: &SimArgs, mission: &MissionConfig) -> Result<()> {
     let dir = args
         .out
         .clone()
         .unwrap_or_else(|| PathBuf::from("out/table2"));
+    let starts: Vec<(&str, Option<f64>)> = match args.ramp {
+        Some(ramp) => vec![("start", Some(ramp))],
+        None => vec![("default-start", None), ("step-start", Some(0.0))],
+    };
+    let mut markdown = String::new();
+    for (name, ramp) in starts {
+        let mission = mission
+            .clone()
+            .edited(|m| m.reference.ramp_duration = ramp)?;
+        let ramp_s = mission.trajectory_config()?.ramp_duration;
+        let title = match ramp_s {
+            r if r > 0.0 => format!("Start from rest: C2 speed ramp of {r:.1} s"),
+            _ => "Step start: the reference at full speed from t = 0".to_owned(),
+        };
+        let text = table2_for(args, &mission, &dir.join(name))?;
+        markdown.push_str(&format!("## {title}\n\n{text}\n"));
+    }
+    std::fs::write(dir.join("table2.md"), &markdown)?;
+    println!("{markdown}");
+    info!(
+        "Table II and every case's trace and plots in {}",
+        dir.display()
+    );
+    Ok(())
+}
+
+/// Every case of Table II on `mission`, written under `dir`; the table as markdown.
+fn table2_for(args: &SimArgs, mission: &MissionConfig, dir: &Path) -> Result<String> {
     let bar = progress_bar(100 * table2::CASES.len() as u64, "Table II");
     let mut results = Vec::new();
     for (i, case) in table2::CASES.iter().enumerate() {
@@ -236,17 +266,12 @@ fn run_table2(args: &SimArgs, mission: &MissionConfig) -> Result<()> {
     }
     bar.finish_and_clear();
     let table = table2::build(mission.duration, &results);
-    let markdown = table2::markdown(&table);
-    std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;
-    std::fs::write(dir.join("table2.md"), &markdown)?;
+    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     std::fs::write(
         dir.join("table2.json"),
         serde_json::to_string_pretty(&table)? + "\n",
     )?;
-    println!("{markdown}");
-    info!(
-        "Table II and every case's trace and plots in {}",
-        dir.display()
-    );
-    Ok(())
+    let markdown = table2::markdown(&table);
+    std::fs::write(dir.join("table2.md"), &markdown)?;
+    Ok(markdown)
 }

@@ -1,0 +1,528 @@
+//! The bench run: every one-way mechanism with every payload, then the closed loops and
+//! their baselines, the table, the plot and the JSON.
+
+use std::io::{BufRead, BufReader, Write};
+use std::path::PathBuf;
+use std::process::{Command, Stdio};
+use std::time::Instant;
+
+use anyhow::{bail, Context, Result};
+use latency_bench::payload::Payload;
+use latency_bench::report::{
+    fill_floor_ratios, table, BenchResult, LoopFigures, Machine, Percentiles, Row, Target,
+};
+use latency_bench::tracker::Received;
+use runtime::clock::monotonic_ns;
+use runtime::histogram::HistogramDump;
+use runtime::rt::{CpuList, RtArgs};
+
+use crate::mechanisms::{Mechanism, PayloadKind, RunSpec, Sender};
+use crate::{closed_loop, targets::judge, BenchArgs};
+
+fn machine(policy: &str, pinned: &[usize]) -> Machine {
+    let read = |p: &str| std::fs::read_to_string(p).unwrap_or_default();
+    let cpu_model = read("/proc/cpuinfo")
+        .lines()
+        .find(|l| l.starts_with("model name"))
+        .and_then(|l| l.split_once(':'))
+        .map(|(_, m)| m.trim().to_owned())
+        .unwrap_or_default();
+    // SAFETY: sysconf with a constant name.
+    let online = unsafe { libc::sysconf(libc::_SC_NPROCESSORS_ONLN) }.max(1) as usize;
+    Machine {
+        cpus_online: online,
+        kernel: format!(
+            "{} {}",
+            read("/proc/sys/kernel/osrelease").trim(),
+            read("/proc/sys/kernel/version").trim()
+        ),
+        preempt_rt: runtime::rt::kernel_is_preempt_rt(),
+        policy: policy.to_owned(),
+        pinned_cpus: pinned.to_vec(),
+        cpu_model,
+    }
+}
+
+/// Spawns this binary in a child role; returns the child and its stdout lines.
+fn spawn_self(
+    args: &[String],
+) -> Result<(
+    std::process::Child,
+    std::io::Lines<BufReader<std::process::ChildStdout>>,
+)> {
+    let mut child = Command::new(std::env::current_exe()?)
+        .args(args)
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::inherit())
+        .spawn()
+        .context("starting the receiving process")?;
+    let lines = BufReader::new(child.stdout.take().context("child stdout")?).lines();
+    Ok((child, lines))
+}
+
+fn next_line(
+    lines: &mut std::io::Lines<BufReader<std::process::ChildStdout>>,
+    prefix: &str,
+) -> Result<String> {
+    for line in lines.by_ref() {
+        let line = line?;
+        if let Some(rest) = line.strip_prefix(prefix) {
+            return Ok(rest.trim().to_owned());
+        }
+    }
+    bail!("the child process ended before it said `{prefix}`")
+}
+
+struct Plan {
+    pair: Option<(usize, usize)>,
+    fifo: Option<u8>,
+}
+
+impl Plan {
+    fn rt(&self, cpu: Option<usize>, fifo: bool) -> RtArgs {
+        RtArgs {
+            fifo: if fifo { self.fifo } else { None },
+            cpus: cpu.map(|c| CpuList(vec![c])),
+            mlockall: false,
+        }
+    }
+}
+
+fn one_way<P: Payload>(spec: &RunSpec, plan: &Plan) -> Result<Received> {
+    let mut sender = Sender::<P>::new(spec)?;
+    let receiver_rt = plan.rt(plan.pair.map(|p| p.1), !spec.mechanism.spins_unbounded());
+    let mut args = vec!["receive".to_owned()];
+    args.extend(spec.args());
+    args.extend(receiver_rt.to_args());
+    let (mut child, mut lines) = spawn_self(&args)?;
+    let port: u16 = next_line(&mut lines, "ready")?.parse().unwrap_or(0);
+    sender.connect(port)?;
+    // A moment for the connection to settle; then the schedule starts.
+    let start = monotonic_ns() + 20_000_000;
+    {
+        let stdin = child.stdin.as_mut().context("child stdin")?;
+        writeln!(stdin, "start {start}")?;
+        stdin.flush()?;
+    }
+    crate::mechanisms::send_all(&sender, spec, start)?;
+    let result = next_line(&mut lines, "result")?;
+    let status = child.wait()?;
+    if !status.success() {
+        bail!("the receiver exited with {status}");
+    }
+    Ok(serde_json::from_str(&result)?)
+}
+
+fn baseline(rate: f64, count: u64, plan: &Plan) -> Result<HistogramDump> {
+    let mut args = vec![
+        "cyclic".to_owned(),
+        "--rate".into(),
+        rate.to_string(),
+        "--count".into(),
+        count.to_string(),
+    ];
+    args.extend(plan.rt(plan.pair.map(|p| p.1), true).to_args());
+    let (mut child, mut lines) = spawn_self(&args)?;
+    let result = next_line(&mut lines, "result")?;
+    child.wait()?;
+    Ok(serde_json::from_str(&result)?)
+}
+
+/// One line error for options that cannot be run.
+fn check(args: &BenchArgs) -> Result<()> {
+    if !(args.rate.is_finite() && args.rate > 0.0 && args.rate <= 100_000.0) {
+        bail!("--rate must be in (0, 100000] Hz, got {}", args.rate);
+    }
+    if args.samples == 0 {
+        bail!("--samples must be at least 1");
+    }
+    let seconds = args.closed_loop_seconds;
+    if !(seconds.is_finite() && seconds > 0.0) {
+        bail!("--closed-loop-seconds must be positive, got {seconds}");
+    }
+    let warmup = args.closed_loop_warmup;
+    if !(warmup.is_finite() && warmup >= 0.0) {
+        bail!("--closed-loop-warmup must be >= 0, got {warmup}");
+    }
+    let bad_rate = |r: &&f64| !r.is_finite() || **r < 0.0 || **r > 10_000.0;
+    if let Some(r) = args.closed_loop.iter().find(bad_rate) {
+        bail!("--closed-loop rates must be in (0, 10000] Hz (0 for none), got {r}");
+    }
+    Ok(())
+}
+
+/// The sender's and the receiver's CPU: `--cpus`, or the first two this process may use.
+fn cpu_pair(args: &BenchArgs) -> Result<Option<(usize, usize)>> {
+    if args.no_pin {
+        return Ok(None);
+    }
+    if let Some(c) = &args.cpus {
+        return match c.0.as_slice() {
+            [a, b, ..] => Ok(Some((*a, *b))),
+            _ => bail!("--cpus needs two CPUs (sender, receiver), got {c}"),
+        };
+    }
+    match runtime::rt::current_affinity().as_slice() {
+        [a, b, ..] => Ok(Some((*a, *b))),
+        _ => {
+            eprintln!("warning: fewer than two CPUs; nothing pinned");
+            Ok(None)
+        }
+    }
+}
+
+/// A whole bench run: where its files go, its progress, what it leaked.
+struct Run<'a> {
+    args: &'a BenchArgs,
+    plan: Plan,
+    tmp: PathBuf,
+    shm_dir: PathBuf,
+    done: usize,
+    total: usize,
+    leaked: Vec<String>,
+}
+
+impl Run<'_> {
+    fn progress(&mut self, what: std::fmt::Arguments) {
+        self.done += 1;
+        eprintln!("[{}/{}] {what}", self.done, self.total);
+    }
+
+    /// Every mechanism with every payload, one way.
+    fn one_way_rows(&mut self, mechanisms: &[Mechanism]) -> Result<Vec<Row>> {
+        let args = self.args;
+        let count = args.samples + args.warmup;
+        let mut rows = Vec::new();
+        for &payload in &args.payload {
+            for &mechanism in mechanisms {
+                let (label, name) = (mechanism.label(), payload.name());
+                let secs = count as f64 / args.rate;
+                self.progress(format_args!(
+                    "{label}, {name}: {count} samples at {} Hz ({secs:.1} s)",
+                    args.rate
+                ));
+                rows.push(self.one_way_row(mechanism, payload, count)?);
+            }
+        }
+        fill_floor_ratios(&mut rows, Mechanism::Floor.label());
+        Ok(rows)
+    }
+
+    fn one_way_row(
+        &mut self,
+        mechanism: Mechanism,
+        payload: PayloadKind,
+        count: u64,
+    ) -> Result<Row> {
+        let args = self.args;
+        let pid = std::process::id();
+        let spec = RunSpec {
+            mechanism,
+            payload,
+            count,
+            warmup: args.warmup,
+            rate: args.rate,
+            namespace: format!("lb{pid}{}", self.done),
+            shm: self.shm_dir.join(format!("vtlc-latency-bench-{pid}")),
+            uds: self.tmp.join("uds.sock"),
+            max_wake_lead_us: args.max_wake_lead_us,
+            spin_past_due_us: args.spin_past_due_us,
+        };
+        let received = match payload {
+            PayloadKind::VesselState => one_way::<services::VesselState>(&spec, &self.plan),
+            PayloadKind::ActuatorCommand => one_way::<services::ActuatorCommand>(&spec, &self.plan),
+        }
+        .with_context(|| format!("{} with {}", mechanism.label(), payload.name()))?;
+        let _ = std::fs::remove_file(&spec.shm);
+        self.leaked.extend(release_namespace(&spec.namespace));
+        let h = received.latency.to_histogram();
+        let mut row = Row::new(mechanism.label(), payload.name(), "one-way", args.rate, &h);
+        row.sent = received.sent;
+        row.lost = received.lost;
+        row.reordered = received.reordered;
+        row.duplicates = received.duplicates;
+        if mechanism == Mechanism::IoxController && received.wall_ns > 0 {
+            row.spin_share = Some(received.spin_ns as f64 / received.wall_ns as f64);
+        }
+        Ok(row)
+    }
+
+    /// The baseline and the closed loop through the process set at `rate`.
+    fn closed_loop(
+        &mut self,
+        rate: f64,
+        bin_dir: &std::path::Path,
+    ) -> Result<(Vec<Row>, LoopFigures)> {
+        let args = self.args;
+        let seconds = args.closed_loop_seconds;
+        self.progress(format_args!(
+            "clock_nanosleep baseline at {rate} Hz ({seconds:.1} s)"
+        ));
+        let cycles = (rate * seconds).round().max(1.0) as u64;
+        let base = baseline(rate, cycles, &self.plan)?.to_histogram();
+        let total_s = args.closed_loop_warmup + seconds + 0.5;
+        self.progress(format_args!(
+            "closed loop through the process set at {rate} Hz ({total_s:.1} s)"
+        ));
+        let namespace = format!("lb{}c{}", std::process::id(), rate as u64);
+        let spec = closed_loop::LoopSpec {
+            rate_hz: rate,
+            warmup_s: args.closed_loop_warmup,
+            seconds,
+            max_wake_lead_us: args.max_wake_lead_us,
+            spin_past_due_us: args.spin_past_due_us,
+            cpus: self.plan.pair,
+            fifo: args.fifo,
+            namespace: namespace.clone(),
+            work_dir: self.tmp.join(format!("closed-loop-{rate}")),
+        };
+        let result = closed_loop::run(bin_dir, &spec);
+        self.leaked.extend(release_namespace(&namespace));
+        Ok(closed_loop_rows(rate, &result?, &base, cycles))
+    }
+}
+
+/// The table rows and the controller's figures of one closed loop and its baseline.
+fn closed_loop_rows(
+    rate: f64,
+    result: &closed_loop::LoopResult,
+    base: &hdrhistogram::Histogram<u64>,
+    cycles: u64,
+) -> (Vec<Row>, LoopFigures) {
+    let (c, p) = (&result.controller, &result.plant);
+    let mut s2a = Row::new(
+        &format!("closed loop {rate} Hz"),
+        "State -> Command",
+        "sensor to actuator",
+        rate,
+        &p.sensor_to_actuator.to_histogram(),
+    );
+    s2a.sent = p.ticks;
+    s2a.lost = p.command_gaps + c.input_gaps;
+    s2a.late = p.unanswered;
+    let controller_spin = if c.running_ns > 0 {
+        c.spin_ns_total as f64 / c.running_ns as f64
+    } else {
+        0.0
+    };
+    s2a.spin_share = Some(controller_spin);
+    let lateness = c.lateness.to_histogram();
+    let row = |name: String, what: &str, h: &hdrhistogram::Histogram<u64>, sent: u64| {
+        let mut row = Row::new(&name, "-", what, rate, h);
+        row.sent = sent;
+        row
+    };
+    let rows = vec![
+        s2a,
+        row(
+            format!("controller {rate} Hz"),
+            "wake-up lateness",
+            &lateness,
+            c.cycles,
+        ),
+        row(
+            format!("controller {rate} Hz, its sleep alone"),
+            "sleep lateness",
+            &c.sleep_lateness.to_histogram(),
+            c.cycles,
+        ),
+        row(
+            format!("clock_nanosleep baseline {rate} Hz"),
+            "wake-up lateness",
+            base,
+            cycles,
+        ),
+    ];
+    let plant_running = (p.ticks as f64 / rate * 1e9).max(1.0);
+    let figures = LoopFigures {
+        rate_hz: rate,
+        cycles: c.cycles,
+        deadline_misses: c.deadline_misses,
+        blocked_waits: c.blocked_waits,
+        wakeup_lateness: Percentiles::of(&lateness),
+        baseline_lateness: Some(Percentiles::of(base)),
+        spin_time: Percentiles::of(&c.spin.to_histogram()),
+        compute_time: Percentiles::of(&c.compute.to_histogram()),
+        controller_spin_share: controller_spin,
+        plant_spin_share: p.spin_ns_total as f64 / plant_running,
+        unanswered_states: p.unanswered,
+    };
+    (rows, figures)
+}
+
+/// The table, the controller's loops against their baselines, and the targets.
+fn print_results(
+    args: &BenchArgs,
+    rows: &[Row],
+    loops: &[LoopFigures],
+    targets: &[Target],
+    policy: &str,
+    pinned: &[usize],
+) {
+    println!("{}", table(rows));
+    println!(
+        "one-way runs at {} Hz; policy {policy}; CPUs {pinned:?}",
+        args.rate
+    );
+    let us = |ns: u64| ns as f64 / 1e3;
+    for l in loops {
+        let (w, b) = (&l.wakeup_lateness, l.baseline_lateness.unwrap_or_default());
+        println!(
+            "controller at {} Hz: {} cycles, {} deadline misses, {} blocked waits, spin {:.2} % of a core (plant {:.2} %), wake-up lateness p50/p99/p99.9 {:.1}/{:.1}/{:.1} us vs baseline {:.1}/{:.1}/{:.1} us (ratios {:.2}/{:.2}/{:.2})",
+            l.rate_hz,
+            l.cycles,
+            l.deadline_misses,
+            l.blocked_waits,
+            100.0 * l.controller_spin_share,
+            100.0 * l.plant_spin_share,
+            us(w.p50_ns),
+            us(w.p99_ns),
+            us(w.p999_ns),
+            us(b.p50_ns),
+            us(b.p99_ns),
+            us(b.p999_ns),
+            ratio(w.p50_ns, b.p50_ns),
+            ratio(w.p99_ns, b.p99_ns),
+            ratio(w.p999_ns, b.p999_ns),
+        );
+    }
+    println!("\ntargets (ratios within this run):");
+    for t in targets {
+        let verdict = if t.met { "met" } else { "NOT met" };
+        println!("  [{verdict}] {}: {}", t.what, t.measured);
+    }
+}
+
+/// The options of the run, for its JSON.
+fn options_json(args: &BenchArgs, closed_rates: &[f64]) -> serde_json::Value {
+    serde_json::json!({
+        "samples": args.samples,
+        "warmup": args.warmup,
+        "rate_hz": args.rate,
+        "payloads": args.payload.iter().map(|p| p.name()).collect::<Vec<_>>(),
+        "closed_loop_hz": closed_rates,
+        "closed_loop_seconds": args.closed_loop_seconds,
+        "closed_loop_warmup_s": args.closed_loop_warmup,
+        "fifo": args.fifo,
+        "max_wake_lead_us": args.max_wake_lead_us,
+        "spin_past_due_us": args.spin_past_due_us,
+    })
+}
+
+/// The CPUs and policy of the run; the bench process (the sender of every one-way run)
+/// takes its own. Returns the plan, the policy it got and the CPUs pinned.
+fn sender_setup(args: &BenchArgs) -> Result<(Plan, String, Vec<usize>)> {
+    let pair = cpu_pair(args)?;
+    let plan = Plan {
+        pair,
+        fifo: args.fifo,
+    };
+    let own = plan.rt(pair.map(|p| p.0), true).apply();
+    for w in &own.warnings {
+        eprintln!("warning: {w}");
+    }
+    let pinned: Vec<usize> = pair.map_or_else(Vec::new, |(a, b)| vec![a, b]);
+    Ok((plan, own.policy.clone(), pinned))
+}
+
+pub(crate) fn bench(args: BenchArgs) -> Result<()> {
+    check(&args)?;
+    let (plan, policy, pinned) = sender_setup(&args)?;
+    let mut mechanisms = vec![Mechanism::Floor];
+    mechanisms.extend(
+        args.mechanisms
+            .iter()
+            .copied()
+            .filter(|m| *m != Mechanism::Floor),
+    );
+    let closed_rates: Vec<f64> = args
+        .closed_loop
+        .iter()
+        .copied()
+        .filter(|r| *r > 0.0)
+        .collect();
+    let bin_dir = match closed_rates.is_empty() {
+        true => None,
+        false => Some(closed_loop::process_binaries(args.bin_dir.as_deref())?),
+    };
+    // Timed from here: building the process binaries is not part of the run.
+    let began = Instant::now();
+    let tmp = std::env::temp_dir().join(format!("latency-bench-{}", std::process::id()));
+    std::fs::create_dir_all(&tmp)?;
+    let shm = std::path::Path::new("/dev/shm");
+    let mut run = Run {
+        args: &args,
+        plan,
+        shm_dir: if shm.is_dir() {
+            shm.to_owned()
+        } else {
+            tmp.clone()
+        },
+        tmp: tmp.clone(),
+        done: 0,
+        total: mechanisms.len() * args.payload.len() + 2 * closed_rates.len(),
+        leaked: Vec::new(),
+    };
+    let mut rows = run.one_way_rows(&mechanisms)?;
+    let mut loops = Vec::new();
+    for &rate in &closed_rates {
+        let bin_dir = bin_dir.as_deref().context("process binaries")?;
+        let (loop_rows, figures) = run.closed_loop(rate, bin_dir)?;
+        rows.extend(loop_rows);
+        loops.push(figures);
+    }
+    let _ = std::fs::remove_dir_all(&tmp);
+    let leaked = std::mem::take(&mut run.leaked);
+    let targets = judge(&rows, &loops);
+    if leaked.is_empty() {
+        eprintln!("iceoryx2 files left behind: none");
+    } else {
+        eprintln!("warning: iceoryx2 files left behind: {leaked:?}");
+    }
+    print_results(&args, &rows, &loops, &targets, &policy, &pinned);
+    if let Some(path) = &args.png {
+        match latency_bench::plot::distributions(path, &rows) {
+            Ok(()) => eprintln!("wrote {}", path.display()),
+            Err(e) => eprintln!("warning: plot not written: {e}"),
+        }
+    }
+    let wall_s = began.elapsed().as_secs_f64();
+    if let Some(path) = &args.json {
+        let result = BenchResult {
+            machine: machine(&policy, &pinned),
+            options: options_json(&args, &closed_rates),
+            rows,
+            controller: loops,
+            targets,
+            leftover_ipc_files: leaked,
+            wall_s,
+        };
+        std::fs::write(path, serde_json::to_string_pretty(&result)?)
+            .with_context(|| format!("writing {}", path.display()))?;
+        eprintln!("wrote {}", path.display());
+    }
+    eprintln!("finished in {wall_s:.1} s");
+    Ok(())
+}
+
+/// After a run: removes the namespace's node counter (iceoryx2 keeps it for ever) and
+/// returns whatever else of the namespace is still on disk (nothing, when all went well).
+fn release_namespace(namespace: &str) -> Vec<String> {
+    let Ok(names) = services::ServiceNames::new(namespace) else {
+        return Vec::new();
+    };
+    runtime::ipc::remove_namespace_segment(&names);
+    runtime::ipc::leftover_files(&names)
+        .into_iter()
+        .map(|p| p.display().to_string())
+        .collect()
+}
+
+pub(crate) fn ratio(a: u64, b: u64) -> f64 {
+    if b == 0 {
+        f64::NAN
+    } else {
+        a as f64 / b as f64
+    }
+}

@@ -1,0 +1,97 @@
+//! The latency targets, each judged from ratios within one run.
+
+use latency_bench::report::{LoopFigures, Row, Target};
+
+use crate::bench::ratio;
+use crate::mechanisms::Mechanism;
+
+/// The latency targets (README, Latency), each judged from figures of this run.
+pub(crate) fn judge(rows: &[Row], loops: &[LoopFigures]) -> Vec<Target> {
+    let mut payloads: Vec<&str> = Vec::new();
+    for r in rows.iter().filter(|r| r.measures == "one-way") {
+        if !payloads.contains(&r.payload.as_str()) {
+            payloads.push(&r.payload);
+        }
+    }
+    let mut targets = Vec::new();
+    for p in &payloads {
+        let poll = find_row(rows, Mechanism::IoxPoll.label(), p);
+        if let Some(x) = poll.and_then(|r| r.ratio_to_floor_p50) {
+            targets.push(Target {
+                what: format!("iceoryx2 busy-poll p50 within 4x of the floor ({p})"),
+                measured: format!("{x:.2}x"),
+                met: x <= 4.0,
+            });
+        }
+    }
+    for l in loops {
+        targets.extend(loop_targets(rows, l, &payloads));
+    }
+    targets.extend(lost_at_1khz(rows));
+    targets
+}
+
+/// The one-way row of a mechanism and payload that has figures.
+fn find_row<'a>(rows: &'a [Row], mechanism: &str, payload: &str) -> Option<&'a Row> {
+    rows.iter()
+        .find(|r| r.mechanism == mechanism && r.payload == payload && r.latency.count > 0)
+}
+
+/// Sensor to actuator against UDS; at 1 kHz the lateness against the baseline and the
+/// spin share.
+fn loop_targets(rows: &[Row], l: &LoopFigures, payloads: &[&str]) -> Vec<Target> {
+    let us = |ns: u64| ns as f64 / 1e3;
+    let mut targets = Vec::new();
+    let name = format!("closed loop {} Hz", l.rate_hz);
+    let s2a = rows.iter().find(|r| r.mechanism == name);
+    for p in payloads {
+        if let (Some(s2a), Some(uds)) = (s2a, find_row(rows, Mechanism::Uds.label(), p)) {
+            let (a, b) = (s2a.latency.p50_ns, uds.latency.p50_ns);
+            targets.push(Target {
+                what: format!(
+                    "sensor to actuator p50 at {} Hz below the UDS one-way p50 ({p})",
+                    l.rate_hz
+                ),
+                measured: format!("{:.1} us vs {:.1} us ({:.2}x)", us(a), us(b), ratio(a, b)),
+                met: a < b,
+            });
+        }
+    }
+    if (l.rate_hz - 1000.0).abs() >= 1e-9 {
+        return targets;
+    }
+    if let Some(b) = l.baseline_lateness {
+        let a = l.wakeup_lateness.p99_ns;
+        targets.push(Target {
+            what: "controller wake-up lateness p99 at 1 kHz no worse than the clock_nanosleep baseline p99".into(),
+            measured: format!("{:.1} us vs {:.1} us ({:.2}x)", us(a), us(b.p99_ns), ratio(a, b.p99_ns)),
+            met: a <= b.p99_ns,
+        });
+    }
+    targets.push(Target {
+        what: "controller spins at most 5 % of a core at 1 kHz".into(),
+        measured: format!("{:.2} %", 100.0 * l.controller_spin_share),
+        met: l.controller_spin_share <= 0.05,
+    });
+    targets
+}
+
+fn lost_at_1khz(rows: &[Row]) -> Option<Target> {
+    let at_1k: Vec<&Row> = rows
+        .iter()
+        .filter(|r| {
+            (r.rate_hz - 1000.0).abs() < 1e-9
+                && matches!(r.measures.as_str(), "one-way" | "sensor to actuator")
+        })
+        .collect();
+    if at_1k.is_empty() {
+        return None;
+    }
+    let lost: u64 = at_1k.iter().map(|r| r.lost).sum();
+    let sent: u64 = at_1k.iter().map(|r| r.sent).sum();
+    Some(Target {
+        what: "zero samples lost in the latency runs at 1 kHz".into(),
+        measured: format!("{lost} lost of {sent}"),
+        met: lost == 0,
+    })
+}

@@ -253,7 +253,7 @@ impl Run<'_> {
         &mut self,
         rate: f64,
         bin_dir: &std::path::Path,
-    ) -> Result<(Vec<Row>, LoopFigures)> {
+    ) -> Result<(Vec<Row>, LoopFigures, Option<LoopFigures>)> {
         let args = self.args;
         let seconds = args.closed_loop_seconds;
         self.progress(format_args!(
@@ -279,7 +279,28 @@ impl Run<'_> {
         };
         let result = closed_loop::run(bin_dir, &spec);
         self.leaked.extend(release_namespace(&namespace));
-        Ok(closed_loop_rows(rate, &result?, &base, cycles))
+        let (mut rows, bare) = closed_loop_rows(rate, &result?, &base, cycles);
+        if args.no_launched {
+            return Ok((rows, bare, None));
+        }
+        self.progress(format_args!(
+            "the same loop through vessel launch, recorder on, at {rate} Hz ({total_s:.1} s)"
+        ));
+        let launched_spec = closed_loop::LoopSpec {
+            namespace: format!("lb{}l{}", std::process::id(), rate as u64),
+            work_dir: self.tmp.join(format!("launched-{rate}")),
+            ..spec
+        };
+        let result = closed_loop::run_launched(bin_dir, &launched_spec);
+        self.leaked
+            .extend(release_namespace(&launched_spec.namespace));
+        let (launched_rows, launched) = closed_loop_rows(rate, &result?, &base, cycles);
+        // Sensor to actuator and the controller's lateness; the baseline is the bare one's.
+        for mut row in launched_rows.into_iter().take(2) {
+            row.mechanism = format!("launched: {}", row.mechanism);
+            rows.push(row);
+        }
+        Ok((rows, bare, Some(launched)))
     }
 }
 
@@ -461,20 +482,23 @@ pub(crate) fn bench(args: BenchArgs) -> Result<()> {
         },
         tmp: tmp.clone(),
         done: 0,
-        total: mechanisms.len() * args.payload.len() + 2 * closed_rates.len(),
+        total: mechanisms.len() * args.payload.len()
+            + (if args.no_launched { 2 } else { 3 }) * closed_rates.len(),
         leaked: Vec::new(),
     };
     let mut rows = run.one_way_rows(&mechanisms)?;
-    let mut loops = Vec::new();
+    let (mut loops, mut launched) = (Vec::new(), Vec::new());
     for &rate in &closed_rates {
         let bin_dir = bin_dir.as_deref().context("process binaries")?;
-        let (loop_rows, figures) = run.closed_loop(rate, bin_dir)?;
+        let (loop_rows, figures, through_launch) = run.closed_loop(rate, bin_dir)?;
         rows.extend(loop_rows);
         loops.push(figures);
+        launched.extend(through_launch);
     }
     let _ = std::fs::remove_dir_all(&tmp);
     let leaked = std::mem::take(&mut run.leaked);
-    let targets = judge(&rows, &loops);
+    let mut targets = judge(&rows, &loops);
+    targets.extend(crate::targets::launched_targets(&rows, &loops, &launched));
     if leaked.is_empty() {
         eprintln!("iceoryx2 files left behind: none");
     } else {
@@ -494,6 +518,7 @@ pub(crate) fn bench(args: BenchArgs) -> Result<()> {
             options: options_json(&args, &closed_rates),
             rows,
             controller: loops,
+            launched,
             targets,
             leftover_ipc_files: leaked,
             wall_s,

@@ -16,6 +16,8 @@ use runtime::rt::RtArgs;
 use services::ProcessId;
 
 const PROCESSES: [&str; 3] = ProcessId::ALL_BINARIES;
+/// The launcher, for the closed loop through `vessel launch`.
+const LAUNCHER: &str = "vessel";
 
 /// Where the process binaries are: beside this one, built on demand when run by cargo.
 pub fn process_binaries(bin_dir: Option<&Path>) -> Result<PathBuf> {
@@ -44,7 +46,7 @@ pub fn process_binaries(bin_dir: Option<&Path>) -> Result<PathBuf> {
             // With latency-bench itself in the set, features unify exactly as for the
             // build that is running, so nothing shared is rebuilt.
             build.args(["-p", "latency-bench"]);
-            for p in PROCESSES {
+            for p in PROCESSES.iter().chain([&LAUNCHER]) {
                 build.args(["-p", p]);
             }
             let status = build.status().context("running cargo build")?;
@@ -53,7 +55,7 @@ pub fn process_binaries(bin_dir: Option<&Path>) -> Result<PathBuf> {
             }
         }
     }
-    for p in PROCESSES {
+    for p in PROCESSES.iter().chain([&LAUNCHER]) {
         if !dir.join(p).is_file() {
             bail!(
                 "{} not found in {}: build the workspace (`cargo build --release --workspace`) \
@@ -85,8 +87,10 @@ pub struct LoopResult {
     pub plant: PlantTimingDump,
 }
 
-fn mission_text(spec: &LoopSpec) -> String {
-    format!(
+/// The mission of a run; `placed` adds the `[scheduling]` tables that place the processes
+/// as the bare loop's command lines do (for `vessel launch`).
+fn mission_text(spec: &LoopSpec, placed: bool) -> String {
+    let mut text = format!(
         "name = \"latency-bench-{rate}hz\"\nnamespace = \"{ns}\"\nmode = \"realtime\"\n\
          duration = {duration}\ntime_scale = 1.0\n\n[reference]\nscenario = \"circle\"\n\
          rate_hz = 100.0\n\n[controller]\nrate_hz = {rate}\nschedule = \"time-triggered\"\n\
@@ -96,7 +100,20 @@ fn mission_text(spec: &LoopSpec) -> String {
         duration = spec.warmup_s + spec.seconds,
         lead = spec.max_wake_lead_us,
         spin = spec.spin_past_due_us,
-    )
+    );
+    if placed {
+        let fifo = spec
+            .fifo
+            .map_or(String::new(), |f| format!("fifo_priority = {f}\n"));
+        for (process, cpu) in [("reference", 0), ("controller", 1), ("plant", 0)] {
+            text.push_str(&format!("\n[scheduling.{process}]\n{fifo}"));
+            if let Some(pair) = spec.cpus {
+                let cpu = if cpu == 1 { pair.1 } else { pair.0 };
+                text.push_str(&format!("cpus = [{cpu}]\n"));
+            }
+        }
+    }
+    text
 }
 
 struct Running {
@@ -191,7 +208,10 @@ fn wait_all(running: &mut [Running], deadline: Instant) -> Result<Vec<String>> {
 
 pub fn run(bin_dir: &Path, spec: &LoopSpec) -> Result<LoopResult> {
     std::fs::create_dir_all(&spec.work_dir)?;
-    std::fs::write(spec.work_dir.join("mission.toml"), mission_text(spec))?;
+    std::fs::write(
+        spec.work_dir.join("mission.toml"),
+        mission_text(spec, false),
+    )?;
     let epoch = monotonic_ns() + 500_000_000;
     let files = TimingFiles {
         controller: spec.work_dir.join("controller-timing.json"),
@@ -218,6 +238,53 @@ pub fn run(bin_dir: &Path, spec: &LoopSpec) -> Result<LoopResult> {
     Ok(LoopResult {
         controller: serde_json::from_str(&read(&files.controller)?)?,
         plant: serde_json::from_str(&read(&files.plant)?)?,
+    })
+}
+
+/// The same closed loop through `vessel launch` itself: the recorder on, the processes
+/// placed by the mission, as a user runs it.
+pub fn run_launched(bin_dir: &Path, spec: &LoopSpec) -> Result<LoopResult> {
+    std::fs::create_dir_all(&spec.work_dir)?;
+    let mission = spec.work_dir.join("mission.toml");
+    std::fs::write(&mission, mission_text(spec, true))?;
+    let log = spec.work_dir.join("launch.log");
+    let child = Command::new(bin_dir.join(LAUNCHER))
+        .arg("launch")
+        .arg(&mission)
+        .arg("--bin-dir")
+        .arg(bin_dir)
+        .arg("--no-plots")
+        .arg("--record")
+        .arg(spec.work_dir.join("run.mcap"))
+        .arg("--timing-dir")
+        .arg(&spec.work_dir)
+        .args(["--timing-warmup", &spec.warmup_s.to_string()])
+        .stdin(Stdio::null())
+        .stdout(std::fs::File::create(spec.work_dir.join("launch.out"))?)
+        .stderr(std::fs::File::create(&log)?)
+        .spawn()
+        .with_context(|| format!("starting {}", bin_dir.join(LAUNCHER).display()))?;
+    let mut running = [Running {
+        name: LAUNCHER,
+        child,
+        log,
+    }];
+    let deadline = Instant::now() + Duration::from_secs_f64(spec.warmup_s + spec.seconds + 30.0);
+    let failures = wait_all(&mut running, deadline)?;
+    if !failures.is_empty() {
+        bail!(
+            "launched loop at {} Hz failed:\n{}",
+            spec.rate_hz,
+            failures.join("\n")
+        );
+    }
+    let read = |name: &str| -> Result<String> {
+        let path = spec.work_dir.join(name);
+        std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))
+    };
+    Ok(LoopResult {
+        controller: serde_json::from_str(&read("controller-timing.json")?)?,
+        plant: serde_json::from_str(&read("plant-timing.json")?)?,
     })
 }
 

@@ -74,6 +74,10 @@ pub(crate) struct BenchArgs {
     /// Seconds of each closed-loop run left out of the figures.
     #[arg(long, default_value_t = 1.0)]
     closed_loop_warmup: f64,
+    /// Skip the closed loops through `vessel launch` itself (recorder on, processes placed
+    /// by the mission), run after each bare closed loop.
+    #[arg(long)]
+    no_launched: bool,
     /// Two CPUs, sender/plant first and receiver/controller second; default the first
     /// two this process may use (no pinning with one).
     #[arg(long, value_parser = runtime::rt::parse_cpu_list)]

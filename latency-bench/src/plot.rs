@@ -23,6 +23,14 @@ fn color_of(mechanism: &str) -> RGBColor {
         ("Unix", RGBColor(214, 39, 40)),
         ("UDP", RGBColor(148, 103, 189)),
     ];
+    // Through `vessel launch`: the bare loop's hue, darker (100 Hz) or orange (1 kHz).
+    if mechanism.starts_with("launched") {
+        return if mechanism.contains(" 100 Hz") {
+            RGBColor(23, 60, 120)
+        } else {
+            RGBColor(255, 127, 14)
+        };
+    }
     if mechanism.contains("sleep alone") {
         return if mechanism.contains(" 100 Hz") {
             RGBColor(140, 190, 230)

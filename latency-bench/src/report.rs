@@ -114,6 +114,8 @@ pub struct BenchResult {
     pub options: serde_json::Value,
     pub rows: Vec<Row>,
     pub controller: Vec<LoopFigures>,
+    /// The same loops through `vessel launch` (recorder on), when run.
+    pub launched: Vec<LoopFigures>,
     pub targets: Vec<Target>,
     /// iceoryx2 files of the bench's namespaces still on disk after its runs.
     pub leftover_ipc_files: Vec<String>,

@@ -95,3 +95,65 @@ fn lost_at_1khz(rows: &[Row]) -> Option<Target> {
         met: lost == 0,
     })
 }
+
+/// What a user launches against the bare loop of the same run: at 1 kHz deadline misses
+/// at most 1.5x and sensor to actuator p50 and p99 within 1.5x; at 100 Hz no deadline
+/// miss, and wake-up lateness p99 and sensor to actuator p99 within 1.5x.
+pub(crate) fn launched_targets(
+    rows: &[Row],
+    bare: &[LoopFigures],
+    launched: &[LoopFigures],
+) -> Vec<Target> {
+    let mut targets = Vec::new();
+    let s2a = |name: String| rows.iter().find(|r| r.mechanism == name).map(|r| r.latency);
+    for l in launched {
+        let Some(b) = bare.iter().find(|b| b.rate_hz == l.rate_hz) else {
+            continue;
+        };
+        let rate = l.rate_hz;
+        let (Some(ls), Some(bs)) = (
+            s2a(format!("launched: closed loop {rate} Hz")),
+            s2a(format!("closed loop {rate} Hz")),
+        ) else {
+            continue;
+        };
+        let within = |what: String, a: u64, b: u64| Target {
+            measured: format!(
+                "{:.1} us vs {:.1} us ({:.2}x)",
+                a as f64 / 1e3,
+                b as f64 / 1e3,
+                ratio(a, b)
+            ),
+            met: a as f64 <= 1.5 * b as f64,
+            what,
+        };
+        if (rate - 1000.0).abs() < 1e-9 {
+            targets.push(Target {
+                what: "launched at 1 kHz: deadline misses at most 1.5x the bare loop's".into(),
+                measured: format!("{} vs {}", l.deadline_misses, b.deadline_misses),
+                met: l.deadline_misses as f64 <= 1.5 * b.deadline_misses as f64,
+            });
+            let what = |q: &str| {
+                format!("launched at 1 kHz: sensor to actuator {q} within 1.5x of the bare loop's")
+            };
+            targets.push(within(what("p50"), ls.p50_ns, bs.p50_ns));
+            targets.push(within(what("p99"), ls.p99_ns, bs.p99_ns));
+        }
+        if (rate - 100.0).abs() < 1e-9 {
+            targets.push(Target {
+                what: "launched at 100 Hz: no deadline miss".into(),
+                measured: format!("{}", l.deadline_misses),
+                met: l.deadline_misses == 0,
+            });
+            let what =
+                |q: &str| format!("launched at 100 Hz: {q} p99 within 1.5x of the bare loop's");
+            targets.push(within(
+                what("wake-up lateness"),
+                l.wakeup_lateness.p99_ns,
+                b.wakeup_lateness.p99_ns,
+            ));
+            targets.push(within(what("sensor to actuator"), ls.p99_ns, bs.p99_ns));
+        }
+    }
+    targets
+}

@@ -13,7 +13,7 @@ fn bin_dir() -> PathBuf {
         .parent()
         .unwrap()
         .to_path_buf();
-    for name in ["plant-proc", "controller-proc", "reference-proc"] {
+    for name in ["plant-proc", "controller-proc", "reference-proc", "vessel"] {
         assert!(
             dir.join(name).exists(),
             "{} missing: run the workspace's tests (cargo test --workspace), which build it",
@@ -83,7 +83,14 @@ fn every_mechanism_delivers_and_every_closed_loop_answers() {
         }
     }
     for rate in ["100", "1000"] {
-        for kind in ["closed loop", "controller", "clock_nanosleep baseline"] {
+        for kind in [
+            "closed loop",
+            "controller",
+            "clock_nanosleep baseline",
+            // The same loop through `vessel launch`, recorder on (what users run).
+            "launched: closed loop",
+            "launched: controller",
+        ] {
             let name = format!("{kind} {rate} Hz");
             let row = rows
                 .iter()
@@ -96,6 +103,7 @@ fn every_mechanism_delivers_and_every_closed_loop_answers() {
         }
     }
     assert!(!result["targets"].as_array().unwrap().is_empty());
+    assert_eq!(result["launched"].as_array().unwrap().len(), 2);
     assert_eq!(
         result["leftover_ipc_files"].as_array().unwrap().len(),
         0,

@@ -44,6 +44,35 @@ pub struct LaunchOptions {
     pub verbose_children: bool,
     /// Faults to inject, at mission times (the kill campaign and its tests).
     pub faults: Vec<Fault>,
+    /// The controller's and the plant's loop timing to files at exit (latency-bench).
+    pub timing: Option<TimingOut>,
+}
+
+/// Where the controller and the plant write their timing at exit, and the start-up they
+/// leave out of it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TimingOut {
+    pub dir: PathBuf,
+    pub warmup_s: f64,
+}
+
+impl TimingOut {
+    /// The timing file of `process`, if it writes one.
+    pub fn file(&self, process: ProcessId) -> Option<PathBuf> {
+        (process != ProcessId::Reference)
+            .then(|| self.dir.join(format!("{}-timing.json", process.name())))
+    }
+
+    fn args(&self, process: ProcessId) -> Vec<String> {
+        self.file(process).map_or_else(Vec::new, |file| {
+            vec![
+                "--timing-out".into(),
+                file.display().to_string(),
+                "--timing-warmup".into(),
+                self.warmup_s.to_string(),
+            ]
+        })
+    }
 }
 
 /// What a fault does to a process.
@@ -532,7 +561,17 @@ pub fn launch(options: &LaunchOptions, shutdown: &Shutdown) -> Result<LaunchOutc
             time_scale: mission.time_scale,
         },
         children: ProcessId::ALL
-            .map(|p| Supervised::new(p, bin_dir.join(p.binary()), args.clone()))
+            .map(|p| {
+                let mut args = args.clone();
+                args.extend(
+                    options
+                        .timing
+                        .as_ref()
+                        .map(|t| t.args(p))
+                        .unwrap_or_default(),
+                );
+                Supervised::new(p, bin_dir.join(p.binary()), args)
+            })
             .into(),
         pending_faults,
         injected: Vec::new(),

@@ -56,6 +56,7 @@ fn every_process_killed_once_and_one_hung_recovers_without_leaks() {
         record: Some(dir.join("run.mcap")),
         verbose_children: false,
         faults: Vec::new(),
+        timing: None,
     };
     let report = run_campaign(&options, plan, Some(faults), &Shutdown::never()).unwrap();
     for r in &report.results {

@@ -63,6 +63,7 @@ fn run(mission: &std::path::Path) -> LaunchOutcome {
         record: None,
         verbose_children: false,
         faults: Vec::new(),
+        timing: None,
     };
     launch(&options, &Shutdown::never()).unwrap()
 }
@@ -172,6 +173,7 @@ fn realtime_at_high_time_scale_tracks_the_circle() {
             record: Some(workdir("realtime-second").join("run.mcap")),
             verbose_children: false,
             faults: Vec::new(),
+            timing: None,
         },
         &Shutdown::never(),
     );

@@ -78,6 +78,7 @@ pub fn run(args: FaultsArgs) -> Result<()> {
         ),
         verbose_children: false,
         faults: Vec::new(),
+        timing: None,
     };
     info!(
         "kill campaign: {} faults, seed {}, {:.0} s of mission at x{} (about {:.0} s wall)",

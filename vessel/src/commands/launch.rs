@@ -40,6 +40,13 @@ pub struct LaunchArgs {
     /// Skip the PNG plots.
     #[arg(long)]
     no_plots: bool,
+    /// Have the controller and the plant write their loop timing (full histograms) to
+    /// DIR/controller-timing.json and DIR/plant-timing.json at exit.
+    #[arg(long, value_name = "DIR")]
+    timing_dir: Option<PathBuf>,
+    /// With --timing-dir: leave the first S seconds of mission time out of the timing.
+    #[arg(long, value_name = "S", default_value_t = 0.0)]
+    timing_warmup: f64,
 }
 
 pub fn run(args: LaunchArgs) -> Result<()> {
@@ -55,6 +62,13 @@ pub fn run(args: LaunchArgs) -> Result<()> {
         record: args.record.clone(),
         verbose_children: args.verbose,
         faults: Vec::new(),
+        timing: args
+            .timing_dir
+            .clone()
+            .map(|dir| vessel::launch::TimingOut {
+                dir,
+                warmup_s: args.timing_warmup,
+            }),
     };
     let outcome = vessel::launch::launch(&options, &shutdown)?;
     let record = outcome.record.path.clone();

@@ -32,6 +32,7 @@ pub fn run(args: RecordArgs) -> Result<()> {
         record: None,
         verbose_children: false,
         faults: Vec::new(),
+        timing: None,
     };
     let mission = vessel::launch::load_mission(&options)?;
     let names = services::ServiceNames::new(&mission.namespace)?;

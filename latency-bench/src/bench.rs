@@ -248,6 +248,23 @@ impl Run<'_> {
         Ok(row)
     }
 
+    /// Every closed loop: rows, the bare loops' figures and the launched ones'.
+    fn closed_loops(
+        &mut self,
+        rates: &[f64],
+        bin_dir: Option<&std::path::Path>,
+    ) -> Result<(Vec<Row>, Vec<LoopFigures>, Vec<LoopFigures>)> {
+        let (mut rows, mut loops, mut launched) = (Vec::new(), Vec::new(), Vec::new());
+        for &rate in rates {
+            let bin_dir = bin_dir.context("process binaries")?;
+            let (loop_rows, figures, through_launch) = self.closed_loop(rate, bin_dir)?;
+            rows.extend(loop_rows);
+            loops.push(figures);
+            launched.extend(through_launch);
+        }
+        Ok((rows, loops, launched))
+    }
+
     /// The baseline and the closed loop through the process set at `rate`.
     fn closed_loop(
         &mut self,
@@ -487,14 +504,8 @@ pub(crate) fn bench(args: BenchArgs) -> Result<()> {
         leaked: Vec::new(),
     };
     let mut rows = run.one_way_rows(&mechanisms)?;
-    let (mut loops, mut launched) = (Vec::new(), Vec::new());
-    for &rate in &closed_rates {
-        let bin_dir = bin_dir.as_deref().context("process binaries")?;
-        let (loop_rows, figures, through_launch) = run.closed_loop(rate, bin_dir)?;
-        rows.extend(loop_rows);
-        loops.push(figures);
-        launched.extend(through_launch);
-    }
+    let (loop_rows, loops, launched) = run.closed_loops(&closed_rates, bin_dir.as_deref())?;
+    rows.extend(loop_rows);
     let _ = std::fs::remove_dir_all(&tmp);
     let leaked = std::mem::take(&mut run.leaked);
     let mut targets = judge(&rows, &loops);

@@ -524,6 +524,55 @@ fn common_args(
     Ok(args)
 }
 
+/// The launcher (and what it starts without a placement of its own) stays off the
+/// controller's CPUs, on `cpus`.
+fn keep_off_the_controller(cpus: Option<&[usize]>) {
+    if let Some(cpus) = cpus {
+        if let Err(e) = runtime::rt::set_affinity(cpus) {
+            warn!("launcher: CPU affinity {cpus:?} refused ({e})");
+        }
+    }
+}
+
+impl<'a> Supervisor<'a> {
+    /// The set's three processes, not yet started, on the mission clock of `epoch_ns`.
+    fn new(
+        mission: &'a MissionConfig,
+        options: &'a LaunchOptions,
+        bin_dir: &Path,
+        epoch_ns: u64,
+    ) -> Result<Self> {
+        let args = common_args(mission, options, epoch_ns)?;
+        let mut pending_faults = options.faults.clone();
+        pending_faults.sort_by(|a, b| b.at.total_cmp(&a.at));
+        let child = |p: ProcessId| {
+            let mut args = args.clone();
+            args.extend(
+                options
+                    .timing
+                    .as_ref()
+                    .map(|t| t.args(p))
+                    .unwrap_or_default(),
+            );
+            Supervised::new(p, bin_dir.join(p.binary()), args)
+        };
+        Ok(Self {
+            mission,
+            options,
+            clock: runtime::MissionClock {
+                epoch_ns,
+                time_scale: mission.time_scale,
+            },
+            children: ProcessId::ALL.map(child).into(),
+            pending_faults,
+            injected: Vec::new(),
+            hangs_detected: 0,
+            started: Instant::now(),
+            failure: None,
+        })
+    }
+}
+
 /// Runs a mission to its end (or to a stop request) and reports how it went.
 pub fn launch(options: &LaunchOptions, shutdown: &Shutdown) -> Result<LaunchOutcome> {
     let mission = load_mission(options)?;
@@ -536,13 +585,7 @@ pub fn launch(options: &LaunchOptions, shutdown: &Shutdown) -> Result<LaunchOutc
         .unwrap_or_else(|| mission.record_path());
     let info = MissionInfo::of(&mission)?;
     let cpus = recorder_cpus(&mission);
-    // The launcher (and what it starts without a placement of its own) stays off the
-    // controller's CPUs too.
-    if let Some(cpus) = &cpus {
-        if let Err(e) = runtime::rt::set_affinity(cpus) {
-            warn!("launcher: CPU affinity {cpus:?} refused ({e})");
-        }
-    }
+    keep_off_the_controller(cpus.as_deref());
     let recorder = Recorder::start(&names, &record_path, &info, planned_path(&mission)?, cpus)?;
     // Mission time 0 a moment from now, so every process is up before the first tick.
     let start_delay = match mission.mode {
@@ -550,35 +593,7 @@ pub fn launch(options: &LaunchOptions, shutdown: &Shutdown) -> Result<LaunchOutc
         Mode::Realtime => 500_000_000,
     };
     let epoch_ns = runtime::clock::monotonic_ns() + start_delay;
-    let args = common_args(&mission, options, epoch_ns)?;
-    let mut pending_faults = options.faults.clone();
-    pending_faults.sort_by(|a, b| b.at.total_cmp(&a.at));
-    let mut supervisor = Supervisor {
-        mission: &mission,
-        options,
-        clock: runtime::MissionClock {
-            epoch_ns,
-            time_scale: mission.time_scale,
-        },
-        children: ProcessId::ALL
-            .map(|p| {
-                let mut args = args.clone();
-                args.extend(
-                    options
-                        .timing
-                        .as_ref()
-                        .map(|t| t.args(p))
-                        .unwrap_or_default(),
-                );
-                Supervised::new(p, bin_dir.join(p.binary()), args)
-            })
-            .into(),
-        pending_faults,
-        injected: Vec::new(),
-        hangs_detected: 0,
-        started: Instant::now(),
-        failure: None,
-    };
+    let mut supervisor = Supervisor::new(&mission, options, &bin_dir, epoch_ns)?;
     info!(
         "launching mission `{}` ({:?}, {} s, time scale {}) in namespace `{}`",
         mission.name, mission.mode, mission.duration, mission.time_scale, mission.namespace

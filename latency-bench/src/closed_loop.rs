@@ -134,6 +134,45 @@ struct TimingFiles {
     plant: PathBuf,
 }
 
+impl TimingFiles {
+    /// The two files in `dir`, as the processes (and `vessel launch --timing-dir`) name them.
+    fn in_dir(dir: &Path) -> Self {
+        Self {
+            controller: dir.join("controller-timing.json"),
+            plant: dir.join("plant-timing.json"),
+        }
+    }
+
+    fn read(&self) -> Result<LoopResult> {
+        let read = |path: &Path| -> Result<String> {
+            std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))
+        };
+        Ok(LoopResult {
+            controller: serde_json::from_str(&read(&self.controller)?)?,
+            plant: serde_json::from_str(&read(&self.plant)?)?,
+        })
+    }
+}
+
+/// Waits for `running` to end within `slack` s past the run; then its timing files.
+fn finish(
+    running: &mut [Running],
+    spec: &LoopSpec,
+    slack: f64,
+    files: &TimingFiles,
+) -> Result<LoopResult> {
+    let deadline = Instant::now() + Duration::from_secs_f64(spec.warmup_s + spec.seconds + slack);
+    let failures = wait_all(running, deadline)?;
+    if !failures.is_empty() {
+        bail!(
+            "closed loop at {} Hz failed:\n{}",
+            spec.rate_hz,
+            failures.join("\n")
+        );
+    }
+    files.read()
+}
+
 /// Starts one process of the set on the run's mission, epoch, CPU and timing files.
 fn start(
     process: ProcessId,
@@ -213,32 +252,14 @@ pub fn run(bin_dir: &Path, spec: &LoopSpec) -> Result<LoopResult> {
         mission_text(spec, false),
     )?;
     let epoch = monotonic_ns() + 500_000_000;
-    let files = TimingFiles {
-        controller: spec.work_dir.join("controller-timing.json"),
-        plant: spec.work_dir.join("plant-timing.json"),
-    };
+    let files = TimingFiles::in_dir(&spec.work_dir);
     let _ = std::fs::remove_file(&files.controller);
     let _ = std::fs::remove_file(&files.plant);
     let mut running = Vec::new();
     for process in ProcessId::ALL {
         running.push(start(process, bin_dir, spec, epoch, &files)?);
     }
-    let deadline = Instant::now() + Duration::from_secs_f64(spec.warmup_s + spec.seconds + 15.0);
-    let failures = wait_all(&mut running, deadline)?;
-    if !failures.is_empty() {
-        bail!(
-            "closed loop at {} Hz failed:\n{}",
-            spec.rate_hz,
-            failures.join("\n")
-        );
-    }
-    let read = |path: &Path| -> Result<String> {
-        std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))
-    };
-    Ok(LoopResult {
-        controller: serde_json::from_str(&read(&files.controller)?)?,
-        plant: serde_json::from_str(&read(&files.plant)?)?,
-    })
+    finish(&mut running, spec, 15.0, &files)
 }
 
 /// The same closed loop through `vessel launch` itself: the recorder on, the processes
@@ -269,23 +290,12 @@ pub fn run_launched(bin_dir: &Path, spec: &LoopSpec) -> Result<LoopResult> {
         child,
         log,
     }];
-    let deadline = Instant::now() + Duration::from_secs_f64(spec.warmup_s + spec.seconds + 30.0);
-    let failures = wait_all(&mut running, deadline)?;
-    if !failures.is_empty() {
-        bail!(
-            "launched loop at {} Hz failed:\n{}",
-            spec.rate_hz,
-            failures.join("\n")
-        );
-    }
-    let read = |name: &str| -> Result<String> {
-        let path = spec.work_dir.join(name);
-        std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))
-    };
-    Ok(LoopResult {
-        controller: serde_json::from_str(&read("controller-timing.json")?)?,
-        plant: serde_json::from_str(&read("plant-timing.json")?)?,
-    })
+    finish(
+        &mut running,
+        spec,
+        30.0,
+        &TimingFiles::in_dir(&spec.work_dir),
+    )
 }
 
 /// The baseline (child role): `count` cycles of a plain absolute-time sleep at `rate`,

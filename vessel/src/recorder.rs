@@ -37,7 +37,7 @@ const FLUSH_EVERY: Duration = Duration::from_secs(1);
 pub const MISSION_TOPIC: &str = "/vessel/mission";
 
 /// What a report needs to know of the mission beyond the samples.
-#[derive(Debug, Clone, Serialize, serde::Deserialize)]
+#[derive(Debug, Clone, Default, Serialize, serde::Deserialize)]
 pub struct MissionInfo {
     pub name: String,
     pub namespace: String,
@@ -418,7 +418,7 @@ fn open_channels(
     let schema = writer.add_schema(
         "vessel.MissionInfo",
         "jsonschema",
-        MISSION_SCHEMA.as_bytes(),
+        crate::foxglove::schema_of::<MissionInfo>("vessel.MissionInfo").as_bytes(),
     )?;
     let channel = writer.add_channel(schema, MISSION_TOPIC, "json", &BTreeMap::new())?;
     let header = mcap::records::MessageHeader {
@@ -444,9 +444,6 @@ fn open_channels(
     writer.flush()?;
     Ok(channels)
 }
-
-/// The mission description's schema.
-const MISSION_SCHEMA: &str = r#"{"title":"vessel.MissionInfo","type":"object","properties":{"name":{"type":"string"},"namespace":{"type":"string"},"mode":{"type":"string"},"duration_s":{"type":"number"},"steady_window_s":{"type":"number"}},"required":["name","namespace","mode","duration_s","steady_window_s"]}"#;
 
 /// The recorder thread's loop: pump every channel until told to stop and drained,
 /// flushing every 200 ms so a killed run stays readable.

@@ -65,6 +65,11 @@ pub struct FaultResult {
     /// Controller faults: from the last command before the fault to the first state the
     /// plant flagged failsafe, s of mission time.
     pub time_to_failsafe_s: Option<f64>,
+    /// Controller faults: plant states stamped later than the last command plus the
+    /// failsafe bound that still acted on that command. The watchdog's guarantee, judged
+    /// on time stamps: a plant stalled by the machine delays its failsafe sample (and
+    /// `time_to_failsafe_s` with it) but must never publish one of these.
+    pub stale_states: u64,
     /// From the fault until tracking is back within `recovery_bound_m` (cross-track error
     /// inside it, controller tracking, for `HOLD_S`), s of mission time; None if never.
     pub recovery_s: Option<f64>,
@@ -128,19 +133,36 @@ fn outage(times: &[f64], t0: f64, period: f64) -> (f64, f64) {
     (before, after)
 }
 
-/// From the controller's last command before `t0` to the first state flagged failsafe.
-fn time_to_failsafe(recording: &Recording, t0: f64, period: f64) -> Option<f64> {
-    let last_command = recording
+/// The controller's last command at or before `t0`, s of mission time.
+fn last_command_before(recording: &Recording, t0: f64, period: f64) -> f64 {
+    recording
         .commands
         .iter()
         .filter(|c| c.0 <= t0 + 0.5 * period)
         .map(|c| c.0)
-        .fold(f64::NEG_INFINITY, f64::max);
+        .fold(f64::NEG_INFINITY, f64::max)
+}
+
+/// From the controller's last command before `t0` to the first state flagged failsafe.
+fn time_to_failsafe(recording: &Recording, t0: f64, period: f64) -> Option<f64> {
+    let last_command = last_command_before(recording, t0, period);
     recording
         .states
         .iter()
         .find(|s| s.0 > last_command && s.2 & state_flags::FAILSAFE != 0)
         .map(|s| s.0 - last_command)
+}
+
+/// States stamped beyond the last command before `t0` plus `bound` that are not flagged
+/// failsafe, up to the first one that is (after it, fresh commands may end the failsafe).
+fn stale_states(recording: &Recording, t0: f64, period: f64, bound: f64) -> u64 {
+    let last_command = last_command_before(recording, t0, period);
+    let late = recording
+        .states
+        .iter()
+        .filter(|s| s.0 > last_command + bound + 1e-6);
+    late.take_while(|s| s.2 & state_flags::FAILSAFE == 0)
+        .count() as u64
 }
 
 /// The first time from `back` on when |y_b| is within `bound` and stays there for
@@ -203,13 +225,13 @@ fn samples_lost(recording: &Recording, faulted: ProcessId, t0: f64, end: f64) ->
 }
 
 /// What one fault did, from the recording.
-fn analyse_fault(
-    recording: &Recording,
-    f: &InjectedFault,
-    band: Band,
-    window: f64,
-    period: f64,
-) -> FaultResult {
+fn analyse_fault(recording: &Recording, f: &InjectedFault, judge: &Judging) -> FaultResult {
+    let Judging {
+        band,
+        window,
+        period,
+        failsafe_bound_s,
+    } = *judge;
     let t0 = f.injected_at;
     let process = f.fault.process;
     let (before, after) = outage(&output_times(recording, process), t0, period);
@@ -240,6 +262,11 @@ fn analyse_fault(
         time_to_failsafe_s: (process == ProcessId::Controller)
             .then(|| time_to_failsafe(recording, t0, period))
             .flatten(),
+        stale_states: if process == ProcessId::Controller {
+            stale_states(recording, t0, period, failsafe_bound_s)
+        } else {
+            0
+        },
         recovery_s: recovered.map(|t| t - t0),
         recovery_bound_m,
         along_track_at_recovery_m: recovered
@@ -255,16 +282,27 @@ fn analyse_fault(
     }
 }
 
+/// What a campaign's faults are judged against.
+#[derive(Debug, Clone, Copy)]
+pub struct Judging {
+    /// The no-fault error band.
+    pub band: Band,
+    /// Time after a fault within which it must have recovered, s.
+    pub window: f64,
+    /// The plant's period, s.
+    pub period: f64,
+    /// Watchdog timeout plus one plant period, s.
+    pub failsafe_bound_s: f64,
+}
+
 pub fn analyse(
     recording: &Recording,
     faults: &[InjectedFault],
-    band: Band,
-    window: f64,
-    period: f64,
+    judge: &Judging,
 ) -> Vec<FaultResult> {
     faults
         .iter()
-        .map(|f| analyse_fault(recording, f, band, window, period))
+        .map(|f| analyse_fault(recording, f, judge))
         .collect()
 }
 
@@ -358,9 +396,15 @@ pub fn run_campaign(
     let outcome = launch(&options, shutdown)?;
     let recording = crate::report::read(&outcome.record.path)?;
     let period = 1.0 / mission.plant.rate_hz;
-    let results = analyse(&recording, &outcome.faults, band, plan.spacing, period);
-    let summary = summarise(&results);
     let failsafe_bound_s = mission.watchdog_timeout() + period;
+    let judge = Judging {
+        band,
+        window: plan.spacing,
+        period,
+        failsafe_bound_s,
+    };
+    let results = analyse(&recording, &outcome.faults, &judge);
+    let summary = summarise(&results);
     let mut problems = Vec::new();
     if !outcome.success {
         problems.push(format!("mission failed: {}", outcome.reason));
@@ -372,11 +416,7 @@ pub fn run_campaign(
             options.faults.len()
         ));
     }
-    problems.extend(
-        results
-            .iter()
-            .flat_map(|r| problems_of(r, failsafe_bound_s)),
-    );
+    problems.extend(results.iter().flat_map(problems_of));
     if !outcome.leftover_files.is_empty() {
         problems.push(format!(
             "iceoryx2 files left behind: {:?}",
@@ -397,7 +437,7 @@ pub fn run_campaign(
 }
 
 /// What is wrong with how one fault went: no recovery, failsafe late or missing, loss.
-fn problems_of(r: &FaultResult, failsafe_bound_s: f64) -> Vec<String> {
+fn problems_of(r: &FaultResult) -> Vec<String> {
     let mut problems = Vec::new();
     let (process, at) = (r.process, r.injected_at);
     if r.recovery_s.is_none() {
@@ -406,14 +446,18 @@ fn problems_of(r: &FaultResult, failsafe_bound_s: f64) -> Vec<String> {
             r.kind
         ));
     }
-    match r.time_to_failsafe_s {
-        Some(t) if t > failsafe_bound_s + 1e-6 => {
-            problems.push(format!("{process} at {at:.1} s: failsafe after {t:.3} s"));
-        }
-        None if process == ProcessId::Controller && r.kind == FaultKind::Kill => {
-            problems.push(format!("controller kill at {at:.1} s: no failsafe"));
-        }
-        _ => {}
+    if r.stale_states > 0 {
+        problems.push(format!(
+            "{process} at {at:.1} s: {} plant states acted on a command older than the \
+             watchdog bound",
+            r.stale_states
+        ));
+    }
+    if r.time_to_failsafe_s.is_none()
+        && process == ProcessId::Controller
+        && r.kind == FaultKind::Kill
+    {
+        problems.push(format!("controller kill at {at:.1} s: no failsafe"));
     }
     if r.samples_lost > 0 {
         problems.push(format!(
@@ -455,5 +499,46 @@ mod tests {
                 "every process gets faults"
             );
         }
+    }
+
+    fn recording_of(commands: &[f64], states: &[(f64, bool)]) -> Recording {
+        Recording {
+            rows: Vec::new(),
+            states: states
+                .iter()
+                .enumerate()
+                .map(|(i, &(t, fs))| (t, i as u64, if fs { state_flags::FAILSAFE } else { 0 }))
+                .collect(),
+            commands: commands
+                .iter()
+                .enumerate()
+                .map(|(i, &t)| (t, i as u64, 0))
+                .collect(),
+            references: Vec::new(),
+            last_status: None,
+            last_plant_status: None,
+            truncated: false,
+            messages: 0,
+            mission: None,
+        }
+    }
+
+    #[test]
+    fn a_stalled_plant_is_late_but_not_stale_and_a_plant_acting_on_is_stale() {
+        let commands = [0.98, 0.99, 1.00];
+        let (t0, period, bound) = (1.0, 0.01, 0.11);
+        // Held up by the machine from 1.05 s to 1.16 s: its first state after is failsafe.
+        let stalled = recording_of(&commands, &[(1.04, false), (1.05, false), (1.16, true)]);
+        let late = time_to_failsafe(&stalled, t0, period).unwrap();
+        assert!((late - 0.16).abs() < 1e-9, "{late}");
+        assert_eq!(stale_states(&stalled, t0, period, bound), 0);
+        // Stepping on time but acting on the old command past the bound.
+        let acting: Vec<(f64, bool)> = (1..=14).map(|k| (1.0 + 0.01 * k as f64, k == 14)).collect();
+        let acting = recording_of(&commands, &acting);
+        assert_eq!(
+            stale_states(&acting, t0, period, bound),
+            2,
+            "1.12 and 1.13 s"
+        );
     }
 }

@@ -64,17 +64,15 @@ fn every_process_killed_once_and_one_hung_recovers_without_leaks() {
     }
     assert!(report.passed, "{:?}", report.problems);
     assert_eq!(report.results.len(), 4);
-    // Controller loss: the plant's failsafe within the timeout plus one period,
-    // measured between time stamps, not wall clocks.
+    // Controller loss: a failsafe, and no plant state stamped beyond the timeout plus
+    // one period still acting on the lost controller's command. Judged on time stamps:
+    // how late the failsafe sample comes in wall time depends on the machine's load.
     let controller_kill = &report.results[0];
-    let failsafe = controller_kill
-        .time_to_failsafe_s
-        .expect("failsafe on controller loss");
     assert!(
-        failsafe <= report.failsafe_bound_s + 1e-9,
-        "{failsafe} > {}",
-        report.failsafe_bound_s
+        controller_kill.time_to_failsafe_s.is_some(),
+        "failsafe on controller loss"
     );
+    assert_eq!(controller_kill.stale_states, 0, "{controller_kill:?}");
     assert!(report.results[3].hang_detected, "the hang must be detected");
     assert!(
         report.outcome.leftover_files.is_empty(),

@@ -112,7 +112,7 @@ pub fn run(args: FaultsArgs) -> Result<()> {
 
 /// One line per fault.
 fn print_faults(report: &vessel::faults::CampaignReport) {
-    println!("fault  process          kind           at [s]  down [s]  failsafe [s]  recovery [s]  bound [m]  max |y_b| [m]  x_b then [m]  lost");
+    println!("fault  process          kind           at [s]  down [s]  failsafe [s]  stale  recovery [s]  bound [m]  max |y_b| [m]  x_b then [m]  lost");
     for (i, r) in report.results.iter().enumerate() {
         let kind = match r.kind {
             vessel::launch::FaultKind::Kill => "kill".to_owned(),
@@ -125,13 +125,14 @@ fn print_faults(report: &vessel::faults::CampaignReport) {
         };
         let opt = |v: Option<f64>| v.map_or("-".to_owned(), |v| format!("{v:.3}"));
         println!(
-            "{:>5}  {:<16} {:<12} {:>8.1} {:>9.2} {:>13} {:>13} {:>10.3} {:>14.3} {:>13} {:>5}",
+            "{:>5}  {:<16} {:<12} {:>8.1} {:>9.2} {:>13} {:>6} {:>13} {:>10.3} {:>14.3} {:>13} {:>5}",
             i + 1,
             r.process,
             kind,
             r.injected_at,
             r.downtime_s,
             opt(r.time_to_failsafe_s),
+            r.stale_states,
             opt(r.recovery_s),
             r.recovery_bound_m,
             r.max_cross_track_m,
@@ -141,7 +142,7 @@ fn print_faults(report: &vessel::faults::CampaignReport) {
     }
     println!("(* hang detected by the launcher and ended with a restart)");
     println!(
-        "\nno-fault band (vessel sim of the same mission after the warm-up, + 0.1 m): |y_b| <= {:.3} m judges recovery (|x_b| <= {:.3} m for reference), or the boat's own |y_b| in the 5 s before the fault + 0.1 m where that is larger (the bound column); failsafe bound {:.3} s (watchdog timeout + one plant period)",
+        "\nno-fault band (vessel sim of the same mission after the warm-up, + 0.1 m): |y_b| <= {:.3} m judges recovery (|x_b| <= {:.3} m for reference), or the boat's own |y_b| in the 5 s before the fault + 0.1 m where that is larger (the bound column); failsafe bound {:.3} s (watchdog timeout + one plant period; stale: plant states stamped beyond it that still acted on the lost controller's command, which must be 0; a failsafe later than the bound with none stale is the plant itself held up by the machine)",
         report.band.y_b, report.band.x_b, report.failsafe_bound_s
     );
 }

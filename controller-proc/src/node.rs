@@ -268,6 +268,8 @@ impl ControllerNode {
             e_u: signals.loop2.velocity_error[0],
             e_v: signals.loop2.velocity_error[1],
             e_r: signals.loop4.r_error,
+            current_north: signals.current[0],
+            current_east: signals.current[1],
             flags,
             mode,
         };

@@ -16,7 +16,7 @@ use serde::{Deserialize, Serialize};
 use crate::error::ValidationError;
 
 /// Version of every layout in this file. Part of each iceoryx2 type name.
-pub const SAMPLE_LAYOUT_VERSION: u32 = 3;
+pub const SAMPLE_LAYOUT_VERSION: u32 = 4;
 
 /// Largest position magnitude accepted in any sample, m. A vessel mission that leaves a
 /// 1000 km box around its origin is a corrupted sample, not a mission.
@@ -41,7 +41,7 @@ pub const RUDDER_ANGLE_LIMIT_RAD: f64 = 30.0 * std::f64::consts::PI / 180.0;
 /// Sequence number and time stamp carried by every sample.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, Deserialize)]
-#[type_name("vessel.Header.v3")]
+#[type_name("vessel.Header.v4")]
 pub struct Header {
     /// Increases by one per sample of a publisher; restarts at 0 when it restarts.
     pub sequence: u64,
@@ -79,7 +79,7 @@ pub mod reference_flags {
 /// The nominal trajectory at one instant: P_nom(t) and its analytic time derivatives.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, Deserialize)]
-#[type_name("vessel.ReferenceSample.v3")]
+#[type_name("vessel.ReferenceSample.v4")]
 pub struct ReferenceSample {
     pub header: Header,
     /// Nominal north position x_nom, m.
@@ -132,7 +132,7 @@ pub mod state_flags {
 /// The measured vessel state: pose eta = (x, y, psi) in NED and body velocities nu = (u, v, r).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, Deserialize)]
-#[type_name("vessel.VesselState.v3")]
+#[type_name("vessel.VesselState.v4")]
 pub struct VesselState {
     pub header: Header,
     /// North position, m.
@@ -203,7 +203,7 @@ impl ControllerMode {
 /// The controller's answer to one state: commanded shaft speed and rudder angle.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, Deserialize)]
-#[type_name("vessel.ActuatorCommand.v3")]
+#[type_name("vessel.ActuatorCommand.v4")]
 pub struct ActuatorCommand {
     pub header: Header,
     /// Sequence number of the [`VesselState`] this command answers.
@@ -240,7 +240,7 @@ impl ActuatorCommand {
 /// Percentiles of one loop-timing figure, ns.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ZeroCopySend, Serialize, Deserialize)]
-#[type_name("vessel.TimingFigures.v3")]
+#[type_name("vessel.TimingFigures.v4")]
 pub struct TimingFigures {
     pub p50_ns: u64,
     pub p99_ns: u64,
@@ -251,7 +251,7 @@ pub struct TimingFigures {
 /// What the controller reports about itself: mode, counters and loop timing.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, Deserialize)]
-#[type_name("vessel.ControllerStatus.v3")]
+#[type_name("vessel.ControllerStatus.v4")]
 pub struct ControllerStatus {
     pub header: Header,
     /// [`ControllerMode`] as u32.
@@ -308,7 +308,7 @@ impl ControllerStatus {
 /// What the plant reports about itself: the watchdog's view of the command stream.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, Deserialize)]
-#[type_name("vessel.PlantStatus.v3")]
+#[type_name("vessel.PlantStatus.v4")]
 pub struct PlantStatus {
     pub header: Header,
     /// Commands applied to the actuators.
@@ -349,7 +349,7 @@ pub mod telemetry_flags {
 /// run by, exactly as `vessel sim` judges its own.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, Deserialize)]
-#[type_name("vessel.ControllerTelemetry.v3")]
+#[type_name("vessel.ControllerTelemetry.v4")]
 pub struct ControllerTelemetry {
     pub header: Header,
     pub state_sequence: u64,
@@ -385,6 +385,9 @@ pub struct ControllerTelemetry {
     pub e_u: f64,
     pub e_v: f64,
     pub e_r: f64,
+    /// The controller's current estimate, NED (north, east), m/s; zero when it is off.
+    pub current_north: f64,
+    pub current_east: f64,
     /// Bit set of [`telemetry_flags`].
     pub flags: u32,
     /// [`ControllerMode`] as u32.
@@ -515,12 +518,13 @@ mod tests {
                 size_of::<ControllerTelemetry>(),
                 align_of::<ControllerTelemetry>()
             ),
-            (256, 8)
+            (272, 8)
         );
         assert_eq!(offset_of!(ControllerTelemetry, x_nom), 32);
         assert_eq!(offset_of!(ControllerTelemetry, shaft_speed_cmd), 120);
         assert_eq!(offset_of!(ControllerTelemetry, e_xb), 192);
-        assert_eq!(offset_of!(ControllerTelemetry, flags), 248);
+        assert_eq!(offset_of!(ControllerTelemetry, current_north), 248);
+        assert_eq!(offset_of!(ControllerTelemetry, flags), 264);
     }
 
     fn good_state() -> VesselState {

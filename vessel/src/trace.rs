@@ -40,6 +40,9 @@ pub struct TraceRow {
     pub e_u: f64,
     pub e_v: f64,
     pub e_r: f64,
+    /// The controller's current estimate, NED, m/s (docs/controller.md C18).
+    pub current_north: f64,
+    pub current_east: f64,
     pub rudder_saturated: bool,
     pub shaft_saturated: bool,
 }
@@ -75,6 +78,8 @@ impl From<&ControllerTelemetry> for TraceRow {
             e_u: c.e_u,
             e_v: c.e_v,
             e_r: c.e_r,
+            current_north: c.current_north,
+            current_east: c.current_east,
             rudder_saturated: c.flags & telemetry_flags::RUDDER_SATURATED != 0,
             shaft_saturated: c.flags & telemetry_flags::SHAFT_SATURATED != 0,
         }

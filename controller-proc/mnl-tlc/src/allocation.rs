@@ -18,6 +18,43 @@ pub struct Allocation {
     pub rudder_saturated: bool,
 }
 
+/// Which way each actuator is stuck at its limit, for the integrators' anti-windup
+/// (docs/controller.md C19): +1 or -1 when more surge force or yaw moment in that
+/// direction cannot be had, 0 when the actuator has room.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Saturation {
+    pub surge: f64,
+    pub yaw: f64,
+}
+
+impl Saturation {
+    /// From the allocation of the step before and the yaw moment it was asked for. Astern
+    /// the rudder has no wash and so no authority at all: the moment asked for is stuck.
+    pub fn of(allocation: &Allocation, yaw_moment: f64, enabled: bool) -> Self {
+        if !enabled {
+            return Self::default();
+        }
+        let surge = if allocation.shaft_saturated {
+            allocation.shaft_speed.signum()
+        } else {
+            0.0
+        };
+        let yaw_stuck = allocation.rudder_saturated || allocation.shaft_speed < 0.0;
+        let yaw = if yaw_stuck && yaw_moment != 0.0 {
+            yaw_moment.signum()
+        } else {
+            0.0
+        };
+        Self { surge, yaw }
+    }
+
+    /// Conditional integration: an integrator whose step would push the actuator with
+    /// sign `push` further into the limit it is stuck at (`stuck`) holds still.
+    pub fn allows(push: f64, stuck: f64) -> bool {
+        push * stuck <= 0.0
+    }
+}
+
 /// Shaft speed for a thrust (52), docs/controller.md C4: reverse thrust uses k_Tn,
 /// omega = -sqrt(|T| / k_Tn).
 pub fn shaft_speed_for_thrust(m: &ControllerModel, thrust: f64) -> f64 {

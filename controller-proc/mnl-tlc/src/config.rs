@@ -88,6 +88,26 @@ pub struct SideslipFeedback {
     pub lag_omega: f64,
 }
 
+/// The current estimate (not in the paper; docs/controller.md C18): the inversions and
+/// the sideslip work on the velocity through the water.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CurrentEstimate {
+    /// Off: the paper's controller, every velocity taken as through the water.
+    pub enabled: bool,
+    /// Bandwidth of the estimate, rad/s: the low-pass on the model's velocity residual.
+    pub omega: f64,
+}
+
+/// Integrator protection when an actuator saturates (not in the paper; docs/controller.md
+/// C19): conditional integration.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AntiWindup {
+    /// Off: every integrator integrates always, as printed.
+    pub enabled: bool,
+}
+
 /// Guards the paper leaves implicit.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -138,6 +158,8 @@ pub struct ControllerConfig {
     pub steering_inner: SingleLoop,
     pub lateral_force: LateralForce,
     pub sideslip_feedback: SideslipFeedback,
+    pub current_estimate: CurrentEstimate,
+    pub anti_windup: AntiWindup,
     pub guards: Guards,
     pub model: ControllerModel,
 }
@@ -199,6 +221,11 @@ impl Default for ControllerConfig {
                 enabled: true,
                 lag_omega: 1.0 / 75.0,
             },
+            current_estimate: CurrentEstimate {
+                enabled: true,
+                omega: 0.05,
+            },
+            anti_windup: AntiWindup { enabled: true },
             guards: Guards {
                 fade_speed: 0.02,
                 min_lift_thrust: 1e-3,
@@ -233,6 +260,7 @@ impl ControllerConfig {
         positive("lateral_force.omega_b", self.lateral_force.omega_b)?;
         let lag = self.sideslip_feedback.lag_omega;
         positive("sideslip_feedback.lag_omega", lag)?;
+        positive("current_estimate.omega", self.current_estimate.omega)?;
         positive("guards.fade_speed", self.guards.fade_speed)?;
         positive("guards.min_lift_thrust", self.guards.min_lift_thrust)?;
         if !(1..=50).contains(&self.guards.allocation_iterations) {

@@ -2,13 +2,16 @@
 //! nested loops of section III, then allocation. One call of [`MnlTlc::step`] per
 //! controller period; the same call serves `vessel sim`, lockstep and realtime.
 
-use crate::allocation::{allocate, Allocation};
+use crate::allocation::{allocate, Allocation, Saturation};
 use crate::config::ControllerConfig;
-use crate::lateral_force::{LateralForceGeneration, NominalHeading};
+use crate::current_observer::{relative_velocity, CurrentObserver};
+use crate::lateral_force::{through_water, LateralForceGeneration, NominalHeading};
 use crate::rotational_dynamics::{RotationalDynamics, RotationalDynamicsOutput};
 use crate::rotational_kinematics::{RotationalKinematics, RotationalKinematicsOutput};
 use crate::translational_dynamics::{TranslationalDynamics, TranslationalDynamicsOutput};
-use crate::translational_kinematics::{TranslationalKinematics, TranslationalKinematicsOutput};
+use crate::translational_kinematics::{
+    LoopOneCommand, TranslationalKinematics, TranslationalKinematicsOutput,
+};
 use crate::{Measurement, Reference};
 use vessel_model::model::body_to_ned;
 
@@ -25,6 +28,12 @@ pub struct ControllerSignals {
     /// N_C,com (50), N m.
     pub yaw_moment: f64,
     pub allocation: Allocation,
+    /// The current estimate, NED, m/s (docs/controller.md C18; zero when off).
+    pub current: [f64; 2],
+    /// The measured surge and sway through the water the loops used, m/s.
+    pub through_water: [f64; 2],
+    /// The actuator limits the integrators respected this step (C19).
+    pub saturation: Saturation,
 }
 
 /// The controller's memory that filters cannot rebuild from one measurement: the PI
@@ -36,6 +45,9 @@ pub struct IntegratorState {
     pub loop3: f64,
     pub sideslip_lag: f64,
     pub loop4: f64,
+    /// The current estimate, NED, m/s: it takes the hull's time constant to rebuild.
+    #[serde(default)]
+    pub current: [f64; 2],
 }
 
 #[derive(Debug, Clone)]
@@ -46,6 +58,7 @@ pub struct MnlTlc {
     loop2: TranslationalDynamics,
     loop3: RotationalKinematics,
     loop4: RotationalDynamics,
+    current: CurrentObserver,
     previous: ControllerSignals,
     started: bool,
 }
@@ -59,6 +72,7 @@ impl MnlTlc {
             loop2: TranslationalDynamics::new(&config),
             loop3: RotationalKinematics::new(&config),
             loop4: RotationalDynamics::new(&config),
+            current: CurrentObserver::new(&config),
             config,
             previous: ControllerSignals::default(),
             started: false,
@@ -73,16 +87,27 @@ impl MnlTlc {
     /// reference, so the first command follows from where the vessel is and how it
     /// moves: no jump in psi_nom, no fictitious acceleration in the differentiators.
     pub fn initialise(&mut self, reference: &Reference, measured: &Measurement) {
+        self.initialise_with_current(reference, measured, [0.0, 0.0]);
+    }
+
+    fn initialise_with_current(
+        &mut self,
+        reference: &Reference,
+        measured: &Measurement,
+        current: [f64; 2],
+    ) {
+        self.current.reset(measured, current);
+        let through_water = relative_velocity(measured, self.current.current());
         self.lateral_force.reset(measured.psi);
         self.loop1.reset(
             reference.position,
             body_to_ned(measured.psi, [measured.u, measured.v]),
         );
-        self.loop2.reset([measured.u, measured.v]);
+        self.loop2.reset(through_water);
         self.loop3.reset(measured.psi, measured.r);
         self.loop4.reset(measured.r);
         self.previous = ControllerSignals::default();
-        self.previous.loop1.v_nom = [measured.u, measured.v];
+        self.previous.loop1.v_nom = through_water;
         self.previous.allocation.rudder_angle = 0.0;
         self.started = true;
     }
@@ -95,10 +120,11 @@ impl MnlTlc {
             loop3,
             sideslip_lag,
             loop4: self.loop4.integral(),
+            current: self.current.current(),
         }
     }
 
-    pub fn set_integrators(&mut self, state: IntegratorState) {
+    fn set_integrators(&mut self, state: IntegratorState) {
         self.loop1.set_integral(state.loop1);
         self.loop2.set_integral(state.loop2);
         self.loop3.set_integral((state.loop3, state.sideslip_lag));
@@ -113,7 +139,7 @@ impl MnlTlc {
         measured: &Measurement,
         integrators: IntegratorState,
     ) {
-        self.initialise(reference, measured);
+        self.initialise_with_current(reference, measured, integrators.current);
         self.set_integrators(integrators);
     }
 
@@ -125,35 +151,48 @@ impl MnlTlc {
         }
         let t = reference.time;
         let model = self.config.model;
-        let u_nom_prev = self.previous.loop1.v_nom[0];
+        let previous = self.previous;
+        let saturation = Saturation::of(
+            &previous.allocation,
+            previous.yaw_moment,
+            self.config.anti_windup.enabled,
+        ); // C19
+        let a = previous.allocation;
+        self.current.update(measured, a.shaft_speed, a.rudder_angle); // C18
+        let current = self.current.current();
+        let water = relative_velocity(measured, current);
 
-        let heading = self.lateral_force.update(reference, u_nom_prev); // (25)-(32)
-        let loop1 = self.loop1.update(
+        let heading = self
+            .lateral_force
+            .update(&through_water(reference, current), previous.loop1.v_nom[0]); // (25)-(32)
+        let command = LoopOneCommand {
+            p_com: reference.position,
+            psi_nom: heading.psi_nom,
+            r_nom: heading.r_nom,
+        };
+        let p_sen = [measured.x, measured.y];
+        let loop1 = self.loop1.update(t, command, p_sen, current, &saturation); // (17), (22), (37), (42)
+        let v_error = water[1] - loop1.v_com[1];
+        let loop3 = self.loop3.update(
             t,
-            reference.position,
-            [measured.x, measured.y],
             heading.psi_nom,
-            heading.r_nom,
-        ); // (17), (22), (37), (42)
-        let v_error = measured.v - loop1.v_com[1];
-        let loop3 = self
-            .loop3
-            .update(t, heading.psi_nom, v_error, loop1.v_nom[0], measured.psi); // (19)-(20), (44), (45)
-        let loop2 = self.loop2.update(
-            t,
-            &model,
-            loop1.v_com,
-            loop3.r_com,
-            heading.r_nom,
-            [measured.u, measured.v],
-        ); // (18), (23), (43)
+            v_error,
+            loop1.v_nom[0],
+            measured.psi,
+            &saturation,
+        ); // (19)-(20), (44), (45)
+        let (v_com, r_com) = (loop1.v_com, loop3.r_com);
+        let loop2 = self
+            .loop2
+            .update(t, &model, v_com, r_com, heading.r_nom, water, &saturation); // (18), (23), (43)
         let loop4 = self.loop4.update(
             t,
             &model,
-            loop1.v_com,
+            v_com,
             loop2.v_com_rate,
-            loop3.r_com,
+            r_com,
             measured.r,
+            &saturation,
         ); // (21), (24), (46)
         let surge_force = loop2.force_nom + loop2.force_ctrl; // (49)
         let yaw_moment = loop4.moment_nom + loop4.moment_ctrl; // (50)
@@ -162,7 +201,7 @@ impl MnlTlc {
             &self.config.guards,
             surge_force,
             yaw_moment,
-            self.previous.allocation.rudder_angle,
+            a.rudder_angle,
         ); // (51)-(53)
         let signals = ControllerSignals {
             heading,
@@ -173,6 +212,9 @@ impl MnlTlc {
             surge_force,
             yaw_moment,
             allocation,
+            current,
+            through_water: water,
+            saturation,
         };
         self.previous = signals;
         signals

@@ -54,6 +54,26 @@ pub fn reference_kinematics(reference: &Reference) -> (f64, f64, f64) {
     (speed, speed_rate, course_rate)
 }
 
+/// The reference as the water sees it (docs/controller.md C18): its velocity less the
+/// current, its course that velocity's, kept continuous with the path's. The acceleration
+/// is unchanged: the current is taken as constant over the ground.
+pub fn through_water(reference: &Reference, current: [f64; 2]) -> Reference {
+    let velocity = [
+        reference.velocity[0] - current[0],
+        reference.velocity[1] - current[1],
+    ];
+    let mut course = reference.course;
+    if velocity[0].hypot(velocity[1]) > 1e-9 {
+        let turn = velocity[1].atan2(velocity[0]) - reference.course;
+        course += crate::rotational_kinematics::wrap_angle(turn);
+    }
+    Reference {
+        velocity,
+        course,
+        ..*reference
+    }
+}
+
 /// Required lateral force (27): F_req = m Vdot_ref - m S(r_ref) V_ref with V_ref = [U, 0].
 pub fn required_force(m: f64, speed: f64, speed_rate: f64, course_rate: f64) -> [f64; 2] {
     [m * speed_rate, m * course_rate * speed]

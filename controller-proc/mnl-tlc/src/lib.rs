@@ -12,6 +12,7 @@
 //! | allocation | [`allocation`] | (49)-(53) |
 //! | gains | [`gains`] | (47)-(48) |
 //! | pseudo-differentiator | [`pseudo_differentiator`] | (22) |
+//! | current estimate (not in the paper) | [`current_observer`] | (2) on nu_r |
 //!
 //! The vessel-model terms the inversions need (F_H, F_D, N_H, N_D, thrust, lift, drag)
 //! are `vessel-model`'s own functions, evaluated with the controller's own model
@@ -20,6 +21,7 @@
 pub mod allocation;
 pub mod config;
 pub mod controller;
+pub mod current_observer;
 pub mod gains;
 pub mod lateral_force;
 pub mod pseudo_differentiator;

@@ -3,6 +3,7 @@
 
 use nalgebra::Vector3;
 
+use crate::allocation::Saturation;
 use crate::config::{ControllerConfig, ControllerModel, Feedback};
 use crate::gains::pi_coefficients;
 use crate::pseudo_differentiator::PseudoDifferentiator;
@@ -79,6 +80,7 @@ impl RotationalDynamics {
         self.integral = value;
     }
 
+    #[allow(clippy::too_many_arguments)]
     pub fn update(
         &mut self,
         t: f64,
@@ -87,6 +89,7 @@ impl RotationalDynamics {
         v_com_rate: [f64; 2],
         r_com: f64,
         r_sen: f64,
+        saturation: &Saturation,
     ) -> RotationalDynamicsOutput {
         self.differentiator.update(r_com); // (22)
         let r_com_rate = self.differentiator.rate();
@@ -98,7 +101,9 @@ impl RotationalDynamics {
         if self.feedback_enabled {
             let (a1, a2) = self.coefficients(t);
             moment_ctrl = -self.gain_inertia * (a1 * r_error + a2 * self.integral); // (46)
-            self.integral += r_error * self.step;
+            if Saturation::allows(-r_error, saturation.yaw) {
+                self.integral += r_error * self.step;
+            }
         }
         RotationalDynamicsOutput {
             r_com_rate,

@@ -2,6 +2,7 @@
 //! from psi_nom and the sideslip-error correction (44), its pseudo-differentiated rate as
 //! r_nom (20), and PI feedback (45) on the heading error.
 
+use crate::allocation::Saturation;
 use crate::config::{ControllerConfig, Feedback};
 use crate::gains::pi_coefficients;
 use crate::lateral_force::low_speed_fade;
@@ -99,6 +100,7 @@ impl RotationalKinematics {
         v_error: f64,
         u_nom: f64,
         psi_sen: f64,
+        saturation: &Saturation,
     ) -> RotationalKinematicsOutput {
         let mut beta_ctrl = self.sideslip_lag.value;
         if self.sideslip_enabled {
@@ -115,7 +117,10 @@ impl RotationalKinematics {
         if self.feedback_enabled {
             let (a1, a2) = self.coefficients(t);
             r_ctrl = -a1 * psi_error - a2 * self.integral; // (45)
-            self.integral += psi_error * self.step;
+                                                           // More r_com asks for more yaw moment: a step pushes the moment by -psi_error.
+            if Saturation::allows(-psi_error, saturation.yaw) {
+                self.integral += psi_error * self.step;
+            }
         }
         RotationalKinematicsOutput {
             beta_ctrl,

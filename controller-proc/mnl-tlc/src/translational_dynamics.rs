@@ -5,6 +5,7 @@
 
 use nalgebra::Vector3;
 
+use crate::allocation::Saturation;
 use crate::config::{ControllerConfig, ControllerModel, PairFeedback};
 use crate::gains::pi_coefficients;
 use crate::pseudo_differentiator::PseudoDifferentiator;
@@ -84,6 +85,8 @@ impl TranslationalDynamics {
         self.integral = value;
     }
 
+    /// `v_sen` is the measured velocity through the water (docs/controller.md C18).
+    #[allow(clippy::too_many_arguments)]
     pub fn update(
         &mut self,
         t: f64,
@@ -92,6 +95,7 @@ impl TranslationalDynamics {
         r_com: f64,
         r_nom: f64,
         v_sen: [f64; 2],
+        saturation: &Saturation,
     ) -> TranslationalDynamicsOutput {
         for (d, v) in self.differentiators.iter_mut().zip(v_com) {
             d.update(v); // (22)
@@ -111,7 +115,9 @@ impl TranslationalDynamics {
             // the coupling of (39).
             force_ctrl = -self.gain_mass
                 * (a1 * velocity_error[0] + r_nom * velocity_error[1] + a2 * self.integral);
-            self.integral += velocity_error[0] * self.step;
+            if Saturation::allows(-velocity_error[0], saturation.surge) {
+                self.integral += velocity_error[0] * self.step;
+            }
         }
         TranslationalDynamicsOutput {
             v_com_rate,

@@ -4,6 +4,7 @@
 
 use nalgebra::Vector2;
 
+use crate::allocation::Saturation;
 use crate::config::{ControllerConfig, PairFeedback};
 use crate::gains::pi_coefficients;
 use crate::pseudo_differentiator::PseudoDifferentiator;
@@ -19,6 +20,14 @@ pub struct TranslationalKinematicsOutput {
     pub v_com: [f64; 2],
     /// Position error in the nominal body frame R_b (37): [along-track, cross-track], m.
     pub error_body: [f64; 2],
+}
+
+/// What loop 1 tracks: the position command and the nominal heading it is seen from.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct LoopOneCommand {
+    pub p_com: [f64; 2],
+    pub psi_nom: f64,
+    pub r_nom: f64,
 }
 
 #[derive(Debug, Clone)]
@@ -79,14 +88,21 @@ impl TranslationalKinematics {
         self.integral = Vector2::from(value);
     }
 
+    /// `current` is the current estimate, NED (docs/controller.md C18): (17) then gives the
+    /// velocity through the water that makes good the path's velocity over the ground.
     pub fn update(
         &mut self,
         t: f64,
-        p_com: [f64; 2],
+        command: LoopOneCommand,
         p_sen: [f64; 2],
-        psi_nom: f64,
-        r_nom: f64,
+        current: [f64; 2],
+        saturation: &Saturation,
     ) -> TranslationalKinematicsOutput {
+        let LoopOneCommand {
+            p_com,
+            psi_nom,
+            r_nom,
+        } = command;
         for (d, p) in self.differentiators.iter_mut().zip(p_com) {
             d.update(p); // (22)
         }
@@ -94,7 +110,7 @@ impl TranslationalKinematics {
             self.differentiators[0].rate(),
             self.differentiators[1].rate(),
         ];
-        let v_nom = ned_to_body(psi_nom, p_dot); // (17)
+        let v_nom = ned_to_body(psi_nom, [p_dot[0] - current[0], p_dot[1] - current[1]]); // (17)
         let error_body = body_frame_error(psi_nom, p_sen, p_com); // (37)
         let mut v_ctrl = [0.0, 0.0];
         if self.feedback_enabled {
@@ -102,7 +118,14 @@ impl TranslationalKinematics {
             let e = Vector2::from(error_body);
             let u = -kp * e - ki * self.integral; // (42)
             v_ctrl = [u[0], u[1]];
-            self.integral += e * self.step;
+            // A step of the integral pushes u_com by -e_x (surge force) and v_com by -e_y,
+            // which through (44) turns the bow and asks for yaw moment of the same sign.
+            if Saturation::allows(-e[0], saturation.surge) {
+                self.integral[0] += e[0] * self.step;
+            }
+            if Saturation::allows(-e[1], saturation.yaw) {
+                self.integral[1] += e[1] * self.step;
+            }
         }
         TranslationalKinematicsOutput {
             v_nom,

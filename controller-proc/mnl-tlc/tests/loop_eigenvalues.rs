@@ -3,11 +3,12 @@
 //! The gains are probed black-box through each loop's `update`, so the test checks what
 //! the controller actually does, not a formula copied from it.
 
+use mnl_tlc::allocation::Saturation;
 use mnl_tlc::config::ControllerConfig;
 use mnl_tlc::rotational_dynamics::RotationalDynamics;
 use mnl_tlc::rotational_kinematics::RotationalKinematics;
 use mnl_tlc::translational_dynamics::TranslationalDynamics;
-use mnl_tlc::translational_kinematics::TranslationalKinematics;
+use mnl_tlc::translational_kinematics::{LoopOneCommand, TranslationalKinematics};
 use nalgebra::{Complex, DMatrix};
 
 fn designed(zeta: f64, w: f64) -> [Complex<f64>; 2] {
@@ -57,8 +58,13 @@ fn loop1_translational_kinematics() {
         let p_err = vessel_model::model::body_to_ned(psi_nom, e);
         let mut l = TranslationalKinematics::new(&c);
         l.reset([0.0, 0.0], [0.0, 0.0]);
-        let first = l.update(0.0, [0.0, 0.0], p_err, psi_nom, r_nom);
-        let second = l.update(0.0, [0.0, 0.0], p_err, psi_nom, r_nom);
+        let command = LoopOneCommand {
+            p_com: [0.0, 0.0],
+            psi_nom,
+            r_nom,
+        };
+        let first = l.update(0.0, command, p_err, [0.0, 0.0], &Saturation::default());
+        let second = l.update(0.0, command, p_err, [0.0, 0.0], &Saturation::default());
         for i in 0..2 {
             kp[(i, j)] = -first.v_ctrl[i];
             ki[(i, j)] = -(second.v_ctrl[i] - first.v_ctrl[i]) / dt;
@@ -88,8 +94,8 @@ fn loop2_translational_dynamics_surge() {
         let mut l = TranslationalDynamics::new(&c);
         l.reset([0.0, 0.0]);
         let v_sen = [u_err, v_err];
-        let a = l.update(0.0, &c.model, [0.0, 0.0], 0.0, r_nom, v_sen);
-        let b = l.update(0.0, &c.model, [0.0, 0.0], 0.0, r_nom, v_sen);
+        let a = l.update(0.0, &c.model, [0.0, 0.0], 0.0, r_nom, v_sen, &Saturation::default());
+        let b = l.update(0.0, &c.model, [0.0, 0.0], 0.0, r_nom, v_sen, &Saturation::default());
         (a.force_ctrl, b.force_ctrl)
     };
     let (f1, f2) = probe(1.0, 0.0);
@@ -113,8 +119,8 @@ fn loop3_rotational_kinematics() {
     let probe = |psi_err: f64| {
         let mut l = RotationalKinematics::new(&c);
         l.reset(0.0, 0.0);
-        let a = l.update(0.0, 0.0, 0.0, 0.13, psi_err);
-        let b = l.update(0.0, 0.0, 0.0, 0.13, psi_err);
+        let a = l.update(0.0, 0.0, 0.0, 0.13, psi_err, &Saturation::default());
+        let b = l.update(0.0, 0.0, 0.0, 0.13, psi_err, &Saturation::default());
         (a.r_ctrl, b.r_ctrl)
     };
     let (r1, r2) = probe(1e-3);
@@ -136,8 +142,8 @@ fn loop4_rotational_dynamics() {
     let probe = |r_err: f64| {
         let mut l = RotationalDynamics::new(&c);
         l.reset(0.0);
-        let a = l.update(0.0, &c.model, [0.0, 0.0], [0.0, 0.0], 0.0, r_err);
-        let b = l.update(0.0, &c.model, [0.0, 0.0], [0.0, 0.0], 0.0, r_err);
+        let a = l.update(0.0, &c.model, [0.0, 0.0], [0.0, 0.0], 0.0, r_err, &Saturation::default());
+        let b = l.update(0.0, &c.model, [0.0, 0.0], [0.0, 0.0], 0.0, r_err, &Saturation::default());
         (a.moment_ctrl, b.moment_ctrl)
     };
     let (n1, n2) = probe(1.0);
@@ -165,8 +171,8 @@ fn time_varying_bandwidth_keeps_the_designed_error_dynamics() {
     let t = 50.0;
     let mut l = RotationalDynamics::new(&c);
     l.reset(0.0);
-    let a = l.update(t, &c.model, [0.0, 0.0], [0.0, 0.0], 0.0, 1.0);
-    let b = l.update(t, &c.model, [0.0, 0.0], [0.0, 0.0], 0.0, 1.0);
+    let a = l.update(t, &c.model, [0.0, 0.0], [0.0, 0.0], 0.0, 1.0, &Saturation::default());
+    let b = l.update(t, &c.model, [0.0, 0.0], [0.0, 0.0], 0.0, 1.0, &Saturation::default());
     let inertia = c.yaw_gain_inertia();
     let ki = -(b.moment_ctrl - a.moment_ctrl) / (inertia * c.step);
     let (w, wd) = c.steering_inner.feedback.omega_n.at(t);

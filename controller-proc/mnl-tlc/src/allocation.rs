@@ -155,4 +155,30 @@ mod tests {
         let a = allocate(&c.model, &c.guards, 10.0, 0.0, 0.0);
         assert!(a.shaft_saturated && a.shaft_speed == c.model.shaft_speed_limit);
     }
+
+    #[test]
+    fn saturation_stops_only_the_integration_that_pushes_into_the_limit() {
+        let c = ControllerConfig::default();
+        let full_ahead = allocate(&c.model, &c.guards, 10.0, 0.0, 0.0);
+        let s = Saturation::of(&full_ahead, 0.0, true);
+        assert_eq!((s.surge, s.yaw), (1.0, 0.0));
+        assert!(
+            !Saturation::allows(1.0, s.surge),
+            "more thrust cannot be had"
+        );
+        assert!(Saturation::allows(-1.0, s.surge), "less thrust can");
+        assert!(Saturation::allows(1.0, s.yaw));
+        let hard_over = allocate(&c.model, &c.guards, 0.1, -0.5, 0.0);
+        assert!(hard_over.rudder_saturated);
+        let s = Saturation::of(&hard_over, -0.5, true);
+        assert_eq!(s.yaw, -1.0);
+        assert!(!Saturation::allows(-0.2, s.yaw) && Saturation::allows(0.2, s.yaw));
+        // Astern the rudder has no authority: the moment asked for is stuck.
+        let astern = allocate(&c.model, &c.guards, -0.05, 0.01, 0.0);
+        assert_eq!(Saturation::of(&astern, 0.01, true).yaw, 1.0);
+        assert_eq!(
+            Saturation::of(&hard_over, -0.5, false),
+            Saturation::default()
+        );
+    }
 }

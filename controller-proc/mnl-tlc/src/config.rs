@@ -83,8 +83,9 @@ pub struct LateralForce {
 #[serde(deny_unknown_fields)]
 pub struct SideslipFeedback {
     pub enabled: bool,
-    /// Bandwidth of the lag, rad/s: Table I's lateral guidance inner-loop feedback
-    /// bandwidth (1/75), the loop that has no lateral actuator of its own.
+    /// Bandwidth of the lag, rad/s; the paper gives none. 1/30: half the bandwidth of
+    /// the heading loop it commands (1/15), and well above the rate at which the
+    /// sideslip a path needs changes in a current (docs/controller.md C10).
     pub lag_omega: f64,
 }
 
@@ -219,7 +220,7 @@ impl Default for ControllerConfig {
             },
             sideslip_feedback: SideslipFeedback {
                 enabled: true,
-                lag_omega: 1.0 / 75.0,
+                lag_omega: 1.0 / 30.0,
             },
             current_estimate: CurrentEstimate {
                 enabled: true,

@@ -94,8 +94,24 @@ fn loop2_translational_dynamics_surge() {
         let mut l = TranslationalDynamics::new(&c);
         l.reset([0.0, 0.0]);
         let v_sen = [u_err, v_err];
-        let a = l.update(0.0, &c.model, [0.0, 0.0], 0.0, r_nom, v_sen, &Saturation::default());
-        let b = l.update(0.0, &c.model, [0.0, 0.0], 0.0, r_nom, v_sen, &Saturation::default());
+        let a = l.update(
+            0.0,
+            &c.model,
+            [0.0, 0.0],
+            0.0,
+            r_nom,
+            v_sen,
+            &Saturation::default(),
+        );
+        let b = l.update(
+            0.0,
+            &c.model,
+            [0.0, 0.0],
+            0.0,
+            r_nom,
+            v_sen,
+            &Saturation::default(),
+        );
         (a.force_ctrl, b.force_ctrl)
     };
     let (f1, f2) = probe(1.0, 0.0);
@@ -142,8 +158,24 @@ fn loop4_rotational_dynamics() {
     let probe = |r_err: f64| {
         let mut l = RotationalDynamics::new(&c);
         l.reset(0.0);
-        let a = l.update(0.0, &c.model, [0.0, 0.0], [0.0, 0.0], 0.0, r_err, &Saturation::default());
-        let b = l.update(0.0, &c.model, [0.0, 0.0], [0.0, 0.0], 0.0, r_err, &Saturation::default());
+        let a = l.update(
+            0.0,
+            &c.model,
+            [0.0, 0.0],
+            [0.0, 0.0],
+            0.0,
+            r_err,
+            &Saturation::default(),
+        );
+        let b = l.update(
+            0.0,
+            &c.model,
+            [0.0, 0.0],
+            [0.0, 0.0],
+            0.0,
+            r_err,
+            &Saturation::default(),
+        );
         (a.moment_ctrl, b.moment_ctrl)
     };
     let (n1, n2) = probe(1.0);
@@ -171,8 +203,24 @@ fn time_varying_bandwidth_keeps_the_designed_error_dynamics() {
     let t = 50.0;
     let mut l = RotationalDynamics::new(&c);
     l.reset(0.0);
-    let a = l.update(t, &c.model, [0.0, 0.0], [0.0, 0.0], 0.0, 1.0, &Saturation::default());
-    let b = l.update(t, &c.model, [0.0, 0.0], [0.0, 0.0], 0.0, 1.0, &Saturation::default());
+    let a = l.update(
+        t,
+        &c.model,
+        [0.0, 0.0],
+        [0.0, 0.0],
+        0.0,
+        1.0,
+        &Saturation::default(),
+    );
+    let b = l.update(
+        t,
+        &c.model,
+        [0.0, 0.0],
+        [0.0, 0.0],
+        0.0,
+        1.0,
+        &Saturation::default(),
+    );
     let inertia = c.yaw_gain_inertia();
     let ki = -(b.moment_ctrl - a.moment_ctrl) / (inertia * c.step);
     let (w, wd) = c.steering_inner.feedback.omega_n.at(t);

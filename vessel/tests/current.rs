@@ -1,0 +1,90 @@
+//! The boat in a constant current (docs/controller.md C18, C19): 0.05 m/s, about
+//! 0.4 m/s at full scale, from eight directions, on the paper's circle and sine over the
+//! paper's 2000 s. The bounds are issue 11's targets, not fitted to our results.
+
+use mnl_tlc::ControllerConfig;
+use trajectory::TrajectoryConfig;
+use vessel::metrics::{compute, Metrics};
+use vessel::sim::{simulate, SimConfig};
+use vessel::trace::TraceRow;
+use vessel_model::VesselParams;
+
+const DURATION_S: f64 = 2000.0;
+
+fn in_current(
+    trajectory: TrajectoryConfig,
+    controller: ControllerConfig,
+    speed: f64,
+    direction_deg: f64,
+) -> (Vec<TraceRow>, Metrics) {
+    let mut vessel = VesselParams::default();
+    vessel.current.speed = speed;
+    vessel.current.direction = direction_deg.to_radians();
+    let config = SimConfig::with("current", trajectory, controller, vessel, DURATION_S);
+    let rows = simulate(&config, |_| {}).unwrap();
+    let metrics = compute("current", &rows, 100.0);
+    (rows, metrics)
+}
+
+#[test]
+fn a_current_from_eight_directions_leaves_the_boat_on_track_and_is_estimated() {
+    let speed = 0.05;
+    for (name, path) in [
+        ("circle", TrajectoryConfig::paper_circle()),
+        ("sine", TrajectoryConfig::paper_sine()),
+    ] {
+        for k in 0..8 {
+            let direction = 45.0 * k as f64;
+            let (rows, m) = in_current(path.clone(), ControllerConfig::default(), speed, direction);
+            let last = rows.last().unwrap();
+            let truth = vessel_model::params::Current {
+                speed,
+                direction: direction.to_radians(),
+            }
+            .velocity_ned();
+            let miss = (last.current_north - truth[0]).hypot(last.current_east - truth[1]);
+            let saturated = m.actuators.rudder_saturated_after_transient_s;
+            println!(
+                "{name} {direction:>5} deg: y_b {:.3} m peak, {:.3} m rms; estimate off by {miss:.5} m/s; rudder saturated after the start {saturated} s",
+                m.errors.y_b.inf, m.errors.y_b.rms
+            );
+            assert!(
+                m.errors.y_b.rms <= 0.5,
+                "{name} {direction}: {:?}",
+                m.errors.y_b
+            );
+            assert_eq!(saturated, 0.0, "{name} {direction}");
+            assert!(
+                miss < 0.1 * speed,
+                "{name} {direction}: estimate off by {miss}"
+            );
+        }
+    }
+}
+
+/// With the sideslip lag of Table I's lateral bandwidth (1/75 rad/s, this project's
+/// first choice) and neither remedy, the boat is lost; anti-windup alone keeps it near the
+/// path; the default controller needs the estimate to meet the bound above.
+#[test]
+fn the_paper_controller_loses_the_boat_and_each_remedy_is_needed() {
+    let circle = TrajectoryConfig::paper_circle;
+    let configure = |lag_omega: f64, estimate: bool, anti_windup: bool| {
+        let mut c = ControllerConfig::default();
+        c.sideslip_feedback.lag_omega = lag_omega;
+        c.current_estimate.enabled = estimate;
+        c.anti_windup.enabled = anti_windup;
+        c
+    };
+    let default_lag = ControllerConfig::default().sideslip_feedback.lag_omega;
+    let rms = |c: ControllerConfig| in_current(circle(), c, 0.05, 0.0).1.errors.y_b.rms;
+    let paper = rms(configure(1.0 / 75.0, false, false));
+    let anti_windup = rms(configure(1.0 / 75.0, false, true));
+    let no_estimate = rms(configure(default_lag, false, true));
+    let full = rms(ControllerConfig::default());
+    println!(
+        "circle, 0.05 m/s from north, y_b rms: lag 1/75 alone {paper:.3} m, with anti-windup {anti_windup:.3} m; default lag without the estimate {no_estimate:.3} m, with it {full:.3} m"
+    );
+    assert!(paper > 5.0, "the paper's controller held on: {paper}");
+    assert!(anti_windup < 0.5 * paper, "anti-windup must help");
+    assert!(full < 0.5 * no_estimate, "the estimate must help");
+}

@@ -43,6 +43,7 @@ fn run(cli: Cli) -> Result<()> {
     let (position, course) = mission.start_pose()?;
     let mut node = PlantNode::new(
         mission.vessel_params().context("plant configuration")?,
+        mission.environment_config().context("environment")?,
         PlantState::at_rest(position, course),
         WatchdogConfig::of(mission),
         mission.plant.integration_step,

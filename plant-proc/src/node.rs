@@ -6,6 +6,9 @@
 use runtime::driver::{Node, Tick};
 use serde::{Deserialize, Serialize};
 use services::{state_flags, ActuatorCommand, Header, PlantStatus, VesselState};
+use vessel_model::environment::{
+    with_wave_motion, Environment, EnvironmentConfig, EnvironmentSample,
+};
 use vessel_model::{ModelError, PlantState, Vessel, VesselParams};
 
 use crate::watchdog::{Rejection, Watchdog, WatchdogConfig};
@@ -24,6 +27,10 @@ const RESUMED_FLAG_S: f64 = 1.0;
 #[derive(Debug, Clone)]
 pub struct PlantNode {
     vessel: Vessel,
+    /// Current, wind and waves (docs/model.md M9-M12), sampled at each emitted tick and
+    /// held over the interval to the next.
+    environment: Environment,
+    surroundings: EnvironmentSample,
     pub watchdog: Watchdog,
     /// Largest RK4 step, s; each step is integrated in sub-steps no longer.
     integration_step: f64,
@@ -37,12 +44,15 @@ pub struct PlantNode {
 impl PlantNode {
     pub fn new(
         params: VesselParams,
+        environment: EnvironmentConfig,
         start: PlantState,
         watchdog: WatchdogConfig,
         integration_step: f64,
     ) -> Result<Self, ModelError> {
         Ok(Self {
             vessel: Vessel::new(params, start)?,
+            environment: Environment::new(environment)?,
+            surroundings: EnvironmentSample::default(),
             watchdog: Watchdog::new(watchdog),
             integration_step,
             last_emitted: None,
@@ -54,6 +64,7 @@ impl PlantNode {
     /// Resumes the boat from a checkpoint taken at `mission_time`.
     pub fn resume(&mut self, mission_time: f64, c: &PlantCheckpoint) -> Result<(), ModelError> {
         self.vessel.set_state(c.state)?;
+        self.sense(mission_time);
         self.first_step = c.step;
         self.resumed_until = mission_time + RESUMED_FLAG_S;
         Ok(())
@@ -71,6 +82,28 @@ impl PlantNode {
 
     pub fn vessel(&self) -> &Vessel {
         &self.vessel
+    }
+
+    /// The environment at the newest tick: what the boat is in, for plots and tests.
+    pub fn surroundings(&self) -> &EnvironmentSample {
+        &self.surroundings
+    }
+
+    /// Samples the environment at `t` for the boat where it is, to hold until the next
+    /// tick; the boat as its sensors would see it, wave-frequency motion included.
+    fn sense(&mut self, t: f64) -> PlantState {
+        let s = *self.vessel.state();
+        self.surroundings = self.environment.at(t, [s.x, s.y], s.psi);
+        let hull = self.environment.config().hull;
+        self.vessel.set_surroundings(hull, self.surroundings);
+        let (position, nu) = with_wave_motion(&self.surroundings, [s.x, s.y], s.psi, [s.u, s.v]);
+        PlantState {
+            x: position[0],
+            y: position[1],
+            u: nu[0],
+            v: nu[1],
+            ..s
+        }
     }
 
     /// Sequence of the newest state emitted (0 before the first).
@@ -151,10 +184,7 @@ impl Node for PlantNode {
         }
         self.last_emitted = Some((tick.sequence, tick.t));
         let header = Header::new(tick.sequence, tick.t);
-        Ok(state_sample(
-            self.vessel.state(),
-            header,
-            self.flags(tick.t),
-        ))
+        let sensed = self.sense(tick.t);
+        Ok(state_sample(&sensed, header, self.flags(tick.t)))
     }
 }

@@ -125,10 +125,6 @@ pub struct PlantSection {
     pub x_g: Option<f64>,
     #[serde(default)]
     pub quadratic_rudder: bool,
-    #[serde(default)]
-    pub current_speed: f64,
-    #[serde(default)]
-    pub current_direction_deg: f64,
     /// Largest RK4 step, s.
     #[serde(default = "default_step")]
     pub integration_step: f64,
@@ -234,6 +230,9 @@ pub struct MissionConfig {
     pub reference: ReferenceSection,
     pub controller: ControllerSection,
     pub plant: PlantSection,
+    /// Current, wind and waves on the simulated vessel; calm water when absent.
+    #[serde(default)]
+    pub environment: EnvironmentSection,
     #[serde(default)]
     pub supervisor: SupervisorSection,
     /// Realtime scheduling of each process (`[scheduling.controller]`, ...); a process's
@@ -246,6 +245,39 @@ pub struct MissionConfig {
     /// Where the mission came from, for error messages; not part of the file.
     #[serde(skip)]
     pub source: PathBuf,
+}
+
+/// The water, the air and the sea the simulated vessel is in (docs/model.md M9-M12): a
+/// named sea state, each option below replacing one of its numbers. Model scale, SI,
+/// directions in degrees from north. The controller is told none of it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct EnvironmentSection {
+    /// calm (the default), moderate or rough, Froude-scaled from full scale.
+    #[serde(default)]
+    pub sea_state: vessel_model::environment::SeaState,
+    /// Seed of the gusts, the wave phases and the current's wandering.
+    #[serde(default)]
+    pub seed: u64,
+    /// Mean current speed, m/s.
+    pub current_speed: Option<f64>,
+    /// Direction the current flows towards, deg.
+    pub current_towards_deg: Option<f64>,
+    /// Gauss-Markov wandering of the current: speed sd (m/s), direction sd (deg), time
+    /// constant (s); zero sds: a constant current.
+    pub current_speed_sigma: Option<f64>,
+    pub current_direction_sigma_deg: Option<f64>,
+    pub current_time_constant: Option<f64>,
+    /// Mean wind speed, m/s, and the direction it blows from, deg.
+    pub wind_speed: Option<f64>,
+    pub wind_from_deg: Option<f64>,
+    /// Harris-spectrum gusts on the mean wind.
+    pub gusts: Option<bool>,
+    /// Significant wave height H_s, m, peak period T_p, s, and the direction the waves
+    /// come from, deg.
+    pub wave_height: Option<f64>,
+    pub wave_period: Option<f64>,
+    pub waves_from_deg: Option<f64>,
 }
 
 /// The overrides every process and the launcher take on the command line.
@@ -474,6 +506,11 @@ impl MissionConfig {
         self.check_timing()
             .and_then(|_| self.check_schedule())
             .and_then(|_| self.check_reference_and_plant())
+            .and_then(|_| {
+                self.environment_config()
+                    .map(|_| ())
+                    .map_err(|e| ("environment", e.to_string()))
+            })
             .and_then(|_| self.check_scheduling())
             .and_then(|_| self.check_supervisor())
             .map_err(|(field, problem)| MissionError::Invalid {
@@ -553,12 +590,6 @@ impl MissionConfig {
         positive("plant.iz_scale", p.iz_scale)?;
         if p.x_g.is_some_and(|x| !x.is_finite()) {
             return Err(("plant.x_g", "must be finite".into()));
-        }
-        if !(p.current_speed.is_finite() && p.current_speed >= 0.0) {
-            return Err(("plant.current_speed", "must be >= 0 m/s".into()));
-        }
-        if !p.current_direction_deg.is_finite() {
-            return Err(("plant.current_direction_deg", "must be finite".into()));
         }
         positive("plant.failsafe_shaft_ramp", p.failsafe_shaft_ramp)?;
         if let Some(t) = p.watchdog_timeout {

@@ -4,6 +4,7 @@
 //! these same functions.
 
 use std::path::{Path, PathBuf};
+use vessel_model::environment::EnvironmentConfig;
 
 use mnl_tlc::ControllerConfig;
 use trajectory::{Trajectory, TrajectoryConfig};
@@ -159,12 +160,38 @@ impl MissionConfig {
         if p.quadratic_rudder {
             params.propeller_rudder.quadratic_rudder_terms = true;
         }
-        if p.current_speed > 0.0 {
-            params.current.speed = p.current_speed;
-            params.current.direction = p.current_direction_deg.to_radians();
-        }
         params.validate()?;
         Ok(params)
+    }
+
+    /// The environment of the simulated vessel: the named sea state with the mission's
+    /// numbers in place of its own, directions turned to radians.
+    pub fn environment_config(&self) -> Result<EnvironmentConfig, vessel_model::ModelError> {
+        let e = &self.environment;
+        let mut c = e.sea_state.environment(e.seed);
+        let set = |target: &mut f64, value: Option<f64>| *target = value.unwrap_or(*target);
+        let set_deg = |target: &mut f64, value: Option<f64>| {
+            *target = value.map_or(*target, f64::to_radians);
+        };
+        set(&mut c.current.speed, e.current_speed);
+        set_deg(&mut c.current.direction, e.current_towards_deg);
+        set(&mut c.current.speed_sigma, e.current_speed_sigma);
+        set_deg(
+            &mut c.current.direction_sigma,
+            e.current_direction_sigma_deg,
+        );
+        set(&mut c.current.time_constant, e.current_time_constant);
+        set(&mut c.wind.speed, e.wind_speed);
+        set_deg(&mut c.wind.from, e.wind_from_deg);
+        c.wind.gusts = e.gusts.unwrap_or(c.wind.gusts);
+        set(&mut c.waves.significant_height, e.wave_height);
+        set(&mut c.waves.peak_period, e.wave_period);
+        set_deg(&mut c.waves.from, e.waves_from_deg);
+        if c.waves.gamma < 1.0 {
+            c.waves.gamma = 1.0;
+        }
+        c.validate()?;
+        Ok(c)
     }
 
     /// The default start from rest (docs/controller.md C14): the shortest C2 speed ramp

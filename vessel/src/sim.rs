@@ -11,6 +11,7 @@ use reference_proc::ReferenceNode;
 use runtime::driver::{Node, Tick};
 use runtime::MissionConfig;
 use trajectory::{Trajectory, TrajectoryConfig};
+use vessel_model::environment::EnvironmentConfig;
 use vessel_model::{PlantState, VesselParams};
 
 use crate::trace::TraceRow;
@@ -23,6 +24,8 @@ pub struct SimConfig {
     pub controller: ControllerConfig,
     /// The simulated vessel: may differ from the controller's model (mismatch runs).
     pub vessel: VesselParams,
+    /// Current, wind and waves on the simulated vessel (the controller knows none of it).
+    pub environment: EnvironmentConfig,
     /// Simulated time, s.
     pub duration: f64,
     /// Largest RK4 step of the plant, s; the plant sub-steps each controller period.
@@ -62,6 +65,7 @@ impl SimConfig {
             trajectory: mission.trajectory_config()?,
             controller: mission.controller_config()?,
             vessel: mission.vessel_params()?,
+            environment: mission.environment_config()?,
             duration: mission.steps() as f64 * mission.controller_step(),
             plant_step: mission.plant.integration_step,
             stale_after: mission.stale_after(),
@@ -83,6 +87,7 @@ impl SimConfig {
             trajectory,
             controller,
             vessel,
+            environment: EnvironmentConfig::default(),
             duration,
             plant_step: mission.plant.integration_step,
             stale_after: mission.stale_after(),
@@ -104,6 +109,7 @@ impl InProcess {
         let start = trajectory.at(0.0);
         let plant = PlantNode::new(
             config.vessel,
+            config.environment,
             PlantState::at_rest(start.position, start.course),
             config.watchdog,
             config.plant_step,

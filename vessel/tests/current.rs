@@ -17,10 +17,15 @@ fn in_current(
     speed: f64,
     direction_deg: f64,
 ) -> (Vec<TraceRow>, Metrics) {
-    let mut vessel = VesselParams::default();
-    vessel.current.speed = speed;
-    vessel.current.direction = direction_deg.to_radians();
-    let config = SimConfig::with("current", trajectory, controller, vessel, DURATION_S);
+    let mut config = SimConfig::with(
+        "current",
+        trajectory,
+        controller,
+        VesselParams::default(),
+        DURATION_S,
+    );
+    config.environment.current.speed = speed;
+    config.environment.current.direction = direction_deg.to_radians();
     let rows = simulate(&config, |_| {}).unwrap();
     let metrics = compute("current", &rows, 100.0);
     (rows, metrics)
@@ -37,11 +42,8 @@ fn a_current_from_eight_directions_leaves_the_boat_on_track_and_is_estimated() {
             let direction = 45.0 * k as f64;
             let (rows, m) = in_current(path.clone(), ControllerConfig::default(), speed, direction);
             let last = rows.last().unwrap();
-            let truth = vessel_model::params::Current {
-                speed,
-                direction: direction.to_radians(),
-            }
-            .velocity_ned();
+            let towards = direction.to_radians();
+            let truth = [speed * towards.cos(), speed * towards.sin()];
             let miss = (last.current_north - truth[0]).hypot(last.current_east - truth[1]);
             let saturated = m.actuators.rudder_saturated_after_transient_s;
             println!(

@@ -5,8 +5,10 @@
 //! every correction to the printed equations are in `docs/model.md`.
 
 pub mod actuator;
+pub mod environment;
 pub mod model;
 pub mod params;
+pub mod rng;
 pub mod steady_turn;
 pub mod vessel;
 

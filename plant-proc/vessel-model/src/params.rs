@@ -209,26 +209,6 @@ impl ActuatorDynamics {
     }
 }
 
-/// A constant, irrotational ocean current in the NED frame.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
-#[serde(deny_unknown_fields)]
-pub struct Current {
-    /// Speed, m/s. 0 (the default) is calm water, as in the paper.
-    pub speed: f64,
-    /// Direction the current flows towards, rad from north (NED).
-    pub direction: f64,
-}
-
-impl Current {
-    /// Current velocity in NED, m/s.
-    pub fn velocity_ned(&self) -> [f64; 2] {
-        [
-            self.speed * self.direction.cos(),
-            self.speed * self.direction.sin(),
-        ]
-    }
-}
-
 /// Everything that defines the simulated vessel.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -238,7 +218,6 @@ pub struct VesselParams {
     pub propeller_rudder: PropellerRudder,
     pub shaft: ActuatorDynamics,
     pub rudder: ActuatorDynamics,
-    pub current: Current,
 }
 
 impl Default for VesselParams {
@@ -255,7 +234,6 @@ impl VesselParams {
             propeller_rudder: PropellerRudder::default(),
             shaft: ActuatorDynamics::shaft(),
             rudder: ActuatorDynamics::rudder(),
-            current: Current::default(),
         }
     }
 
@@ -269,7 +247,6 @@ impl VesselParams {
             ("rigid_body.x_g", rb.x_g),
             ("shaft.omega_n", self.shaft.omega_n),
             ("rudder.omega_n", self.rudder.omega_n),
-            ("current.speed", self.current.speed),
         ];
         for (name, value) in all {
             if !value.is_finite() {
@@ -298,12 +275,6 @@ impl VesselParams {
             if matches!(a.rate_limit, Some(r) if r.is_nan() || r <= 0.0) {
                 return Err(BadParameter(name, "rate_limit must be positive"));
             }
-        }
-        if self.current.speed < 0.0 || !self.current.direction.is_finite() {
-            return Err(BadParameter(
-                "current",
-                "speed must be >= 0 and direction finite",
-            ));
         }
         Ok(())
     }

@@ -3,6 +3,7 @@
 use nalgebra::{SVector, Vector3};
 
 use crate::actuator::{self, ActuatorState};
+use crate::environment::{environment_force, EnvironmentSample, HullExposure};
 use crate::model;
 use crate::params::VesselParams;
 use crate::ModelError;
@@ -97,6 +98,9 @@ pub struct ActuatorInput {
 pub struct Vessel {
     params: VesselParams,
     state: PlantState,
+    /// Current, wind and wave drift, held over each step (calm water until set).
+    surroundings: EnvironmentSample,
+    hull: HullExposure,
 }
 
 impl Vessel {
@@ -108,7 +112,22 @@ impl Vessel {
         Ok(Self {
             params,
             state: initial,
+            surroundings: EnvironmentSample::default(),
+            hull: HullExposure::default(),
         })
+    }
+
+    /// The environment to hold over the next steps (docs/model.md M9-M11): the current
+    /// the hull moves through, and the wind and wave drift forces on `hull`.
+    pub fn set_surroundings(&mut self, hull: HullExposure, sample: EnvironmentSample) {
+        self.hull = hull;
+        self.surroundings = sample;
+    }
+
+    /// Wind and wave drift force on the hull now, body frame [X, Y, N].
+    pub fn environment_force(&self) -> [f64; 3] {
+        let s = &self.state;
+        environment_force(&self.hull, &self.surroundings, s.psi, [s.u, s.v])
     }
 
     pub fn params(&self) -> &VesselParams {
@@ -192,8 +211,15 @@ impl Vessel {
         // that overshoots a stop cannot produce force the actuator cannot.
         let shaft_speed = state.shaft.position.clamp(-p.shaft.limit, p.shaft.limit);
         let rudder_angle = state.rudder.position.clamp(-p.rudder.limit, p.rudder.limit);
-        let tau = actuator::control_force(&p.propeller_rudder, shaft_speed, rudder_angle);
-        let current_body = model::ned_to_body(state.psi, p.current.velocity_ned());
+        let environment = environment_force(
+            &self.hull,
+            &self.surroundings,
+            state.psi,
+            [state.u, state.v],
+        );
+        let tau = actuator::control_force(&p.propeller_rudder, shaft_speed, rudder_angle)
+            + Vector3::from(environment);
+        let current_body = model::ned_to_body(state.psi, self.surroundings.current_ned);
         let nu = state.nu();
         let nu_dot = model::body_acceleration(&p.rigid_body, &p.damping, &nu, current_body, &tau);
         let position_dot = model::body_to_ned(state.psi, [state.u, state.v]);

@@ -267,10 +267,12 @@ fn non_finite_commands_are_rejected_and_leave_the_state_untouched() {
 
 #[test]
 fn a_current_carries_the_drifting_vessel_along() {
-    let mut params = VesselParams::default();
-    params.current.speed = 0.05;
-    params.current.direction = std::f64::consts::FRAC_PI_2; // towards east
-    let mut boat = vessel(params, PlantState::default());
+    let mut boat = vessel(VesselParams::default(), PlantState::default());
+    let towards_east = vessel_model::environment::EnvironmentSample {
+        current_ned: [0.0, 0.05],
+        ..Default::default()
+    };
+    boat.set_surroundings(Default::default(), towards_east);
     for _ in 0..60_000 {
         boat.step(ActuatorInput::default(), 0.01).unwrap();
     }

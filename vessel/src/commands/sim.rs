@@ -5,13 +5,14 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
 use clap::Args;
-use runtime::mission::{parse_enum, Scenario};
+use runtime::mission::{parse_enum, EnvironmentSection, Scenario};
 use runtime::MissionConfig;
 use tracing::{info, warn};
 use vessel::metrics::{self, Metrics};
 use vessel::sim::{simulate, SimConfig};
 use vessel::trace::TraceRow;
 use vessel::{output, scenario, table2};
+use vessel_model::environment::SeaState;
 use vessel_model::DampingSet;
 
 use super::{print_metrics, progress_bar};
@@ -51,6 +52,21 @@ pub struct SimArgs {
     /// flows towards, deg from north.
     #[arg(long, value_name = "SPEED,DIR_DEG", value_parser = parse_current)]
     current: Option<(f64, f64)>,
+    /// Named sea state on the simulated vessel: calm, moderate (full scale: current
+    /// 0.5 m/s, wind 10 m/s, H_s 1.5 m) or rough (1 m/s, 15 m/s, 3 m), Froude-scaled to
+    /// the model; --current, --wind and --waves then replace its parts.
+    #[arg(long, value_parser = parse_enum::<SeaState>, value_name = "NAME")]
+    sea_state: Option<SeaState>,
+    /// Mean wind on the simulated vessel, m/s, and the direction it blows from, deg.
+    #[arg(long, value_name = "SPEED,FROM_DEG", value_parser = parse_wind)]
+    wind: Option<(f64, f64)>,
+    /// Waves on the simulated vessel: significant height m, peak period s, and the
+    /// direction they come from, deg (JONSWAP, long-crested).
+    #[arg(long, value_name = "HS,TP,FROM_DEG", value_parser = parse_waves)]
+    waves: Option<(f64, f64, f64)>,
+    /// Seed of the gusts, wave phases and current wandering.
+    #[arg(long, value_name = "N")]
+    sea_seed: Option<u64>,
     /// Switch off steps 1-5 of the lateral-force generation (beta_nom = 0).
     #[arg(long)]
     no_lateral_force: bool,
@@ -81,22 +97,40 @@ pub struct SimArgs {
     out: Option<PathBuf>,
 }
 
-fn parse_current(text: &str) -> Result<(f64, f64), String> {
-    let (speed, dir) = text
-        .split_once(',')
-        .ok_or("expected SPEED,DIR_DEG, e.g. 0.05,90")?;
-    let speed: f64 = speed
-        .trim()
-        .parse()
-        .map_err(|_| format!("bad speed `{speed}`"))?;
-    let dir: f64 = dir
-        .trim()
-        .parse()
-        .map_err(|_| format!("bad direction `{dir}`"))?;
-    if !(speed.is_finite() && speed >= 0.0 && dir.is_finite()) {
-        return Err("current speed must be >= 0 m/s and the direction finite".into());
+/// `N` comma-separated finite numbers, the first `non_negative` of them >= 0.
+fn parse_numbers<const N: usize>(
+    text: &str,
+    names: [&str; N],
+    non_negative: usize,
+) -> Result<[f64; N], String> {
+    let parts: Vec<&str> = text.split(',').map(str::trim).collect();
+    if parts.len() != N {
+        return Err(format!("expected {}", names.join(",")));
     }
-    Ok((speed, dir))
+    let mut out = [0.0; N];
+    for (i, (part, name)) in parts.iter().zip(names).enumerate() {
+        let value: f64 = part.parse().map_err(|_| format!("bad {name} `{part}`"))?;
+        if !value.is_finite() || (i < non_negative && value < 0.0) {
+            return Err(format!(
+                "{name} must be a finite number{}",
+                if i < non_negative { " >= 0" } else { "" }
+            ));
+        }
+        out[i] = value;
+    }
+    Ok(out)
+}
+
+fn parse_current(text: &str) -> Result<(f64, f64), String> {
+    parse_numbers(text, ["SPEED", "DIR_DEG"], 1).map(|[s, d]| (s, d))
+}
+
+fn parse_wind(text: &str) -> Result<(f64, f64), String> {
+    parse_numbers(text, ["SPEED", "FROM_DEG"], 1).map(|[s, d]| (s, d))
+}
+
+fn parse_waves(text: &str) -> Result<(f64, f64, f64), String> {
+    parse_numbers(text, ["HS", "TP", "FROM_DEG"], 2).map(|[h, t, d]| (h, t, d))
 }
 
 /// A path typed on the command line is relative to the working directory, not to the
@@ -131,12 +165,30 @@ impl SimArgs {
             p.damping = self.damping.unwrap_or(p.damping);
             p.x_g = self.x_g.or(p.x_g);
             p.quadratic_rudder |= self.quadratic_rudder;
-            if let Some((speed, dir)) = self.current {
-                (p.current_speed, p.current_direction_deg) = (speed, dir);
-            }
             p.integration_step = self.plant_step.unwrap_or(p.integration_step);
+            self.edit_environment(&mut m.environment);
         })?;
         Ok(mission)
+    }
+
+    /// The environment options, as edits on the mission's `[environment]`.
+    fn edit_environment(&self, e: &mut EnvironmentSection) {
+        e.sea_state = self.sea_state.unwrap_or(e.sea_state);
+        e.seed = self.sea_seed.unwrap_or(e.seed);
+        if let Some((speed, towards)) = self.current {
+            (e.current_speed, e.current_towards_deg) = (Some(speed), Some(towards));
+            // Asked for by hand: a constant current, unless the mission says otherwise.
+            e.current_speed_sigma = e.current_speed_sigma.or(Some(0.0));
+            e.current_direction_sigma_deg = e.current_direction_sigma_deg.or(Some(0.0));
+        }
+        if let Some((speed, from)) = self.wind {
+            (e.wind_speed, e.wind_from_deg) = (Some(speed), Some(from));
+        }
+        if let Some((height, period, from)) = self.waves {
+            e.wave_height = Some(height);
+            e.wave_period = Some(period);
+            e.waves_from_deg = Some(from);
+        }
     }
 
     fn name(&self, mission: &MissionConfig) -> String {

@@ -32,6 +32,9 @@ fn run(cli: Cli) -> Result<()> {
         .trajectory_config()
         .context("reference configuration")?;
     let mut node = ReferenceNode::new(Trajectory::new(&config)?);
+    mission
+        .warn_if_infeasible()
+        .context("path feasibility check")?;
     let mut ports = ReferencePorts::open(&setup)?;
     info!(
         "reference-proc up: namespace {}, {:?}",

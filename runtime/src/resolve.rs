@@ -194,6 +194,36 @@ impl MissionConfig {
         Ok(c)
     }
 
+    /// The stretches of the mission's path the simulated vessel cannot follow in the
+    /// mission's mean current (docs/controller.md C20).
+    pub fn path_feasibility(&self) -> Result<Vec<crate::feasibility::Infeasible>, ConfigError> {
+        let trajectory = trajectory::Trajectory::new(&self.trajectory_config()?)?;
+        let c = self.environment_config()?.current;
+        let current = [c.speed * c.direction.cos(), c.speed * c.direction.sin()];
+        let vessel = self.vessel_params()?;
+        Ok(crate::feasibility::check_path(
+            &trajectory,
+            self.duration,
+            &vessel,
+            current,
+        ))
+    }
+
+    /// Warns, naming each stretch, where the path asks more than the vessel can turn.
+    pub fn warn_if_infeasible(&self) -> Result<(), ConfigError> {
+        let stretches = self.path_feasibility()?;
+        if let Some(first) = stretches.first() {
+            tracing::warn!(
+                "the path asks more than the vessel can turn in {} stretch(es); the first: {first}",
+                stretches.len()
+            );
+            for s in &stretches[1..] {
+                tracing::warn!("  also {s}");
+            }
+        }
+        Ok(())
+    }
+
     /// The default start from rest (docs/controller.md C14): the shortest C2 speed ramp
     /// along which the nominal surge force (the controller's own model: inertia and
     /// damping in a straight line) stays within [`START_THRUST_SHARE`] of the largest

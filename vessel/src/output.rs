@@ -31,7 +31,7 @@ pub fn write_metrics(dir: &Path, metrics: &Metrics) -> Result<()> {
         .with_context(|| format!("cannot write {}", path.display()))
 }
 
-/// Draws the four figures. A plot that cannot be drawn (no font on the machine, say) is
+/// Draws the four figures, and a fifth of the disturbances when there are any. A plot that cannot be drawn (no font on the machine, say) is
 /// reported, not fatal: the numbers are already on disk.
 pub fn write_plots(
     dir: &Path,
@@ -41,7 +41,7 @@ pub fn write_plots(
     rudder_limit: f64,
 ) -> Vec<String> {
     type Draw<'a> = Box<dyn Fn(&Path) -> Result<(), Box<dyn std::error::Error>> + 'a>;
-    let plots: [(&str, Draw); 4] = [
+    let mut plots: Vec<(&str, Draw)> = vec![
         (
             "trajectory.png",
             Box::new(|p| plots::trajectory(p, &format!("{label}: track"), rows)),
@@ -65,6 +65,15 @@ pub fn write_plots(
             }),
         ),
     ];
+    if plots::has_environment(rows) {
+        plots.push((
+            "environment.png",
+            Box::new(|p| {
+                let title = format!("{label}: disturbances, rudder and the current estimate");
+                plots::environment(p, &title, rows, rudder_limit)
+            }),
+        ));
+    }
     let mut failures = Vec::new();
     for (name, draw) in plots {
         if let Err(e) = write_whole(&dir.join(name), |p| draw(p)) {

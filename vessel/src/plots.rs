@@ -317,3 +317,59 @@ pub fn actuators(
         ],
     )
 }
+
+/// Whether a trace has anything for [`environment`] to show.
+pub fn has_environment(rows: &[TraceRow]) -> bool {
+    rows.iter().any(|r| {
+        r.env_x != 0.0
+            || r.env_y != 0.0
+            || r.true_current_north != 0.0
+            || r.true_current_east != 0.0
+    })
+}
+
+/// The disturbances beside the actuators that answer them, and the controller's current
+/// estimate against the truth.
+pub fn environment(
+    path: &Path,
+    title: &str,
+    rows: &[TraceRow],
+    rudder_limit: f64,
+) -> Result<(), Box<dyn std::error::Error>> {
+    stacked(
+        path,
+        title,
+        &[
+            Panel {
+                y_label: "wind + wave drift [N]",
+                series: vec![
+                    series(rows, "surge X", VESSEL, |r| r.env_x),
+                    series(rows, "sway Y", COMMAND, |r| r.env_y),
+                ],
+                limits: vec![],
+            },
+            Panel {
+                y_label: "yaw moment N [N m]",
+                series: vec![series(rows, "wind", VESSEL, |r| r.env_n)],
+                limits: vec![],
+            },
+            Panel {
+                y_label: "rudder angle [deg]",
+                series: vec![series(rows, "actual", VESSEL, |r| {
+                    r.rudder_angle.to_degrees()
+                })],
+                limits: vec![rudder_limit.to_degrees(), -rudder_limit.to_degrees()],
+            },
+            Panel {
+                y_label: "current [m/s]",
+                series: vec![
+                    series(rows, "north, true", VESSEL, |r| r.true_current_north),
+                    series(rows, "north, estimated", COMMAND, |r| r.current_north),
+                    series(rows, "east, true", THIRD, |r| r.true_current_east),
+                    series(rows, "east, estimated", REFERENCE, |r| r.current_east),
+                ],
+                limits: vec![],
+            },
+        ],
+    )
+}

@@ -135,7 +135,16 @@ impl InProcess {
             Guarded::Tracking(out) => {
                 // Every command answers the state just published: never refused.
                 let _ = self.plant.offer_command(&out.command);
-                Ok(TraceRow::from(&out.telemetry))
+                let [env_x, env_y, env_n] = self.plant.vessel().environment_force();
+                let current = self.plant.surroundings().current_ned;
+                Ok(TraceRow {
+                    env_x,
+                    env_y,
+                    env_n,
+                    true_current_north: current[0],
+                    true_current_east: current[1],
+                    ..TraceRow::from(&out.telemetry)
+                })
             }
             Guarded::Degraded(_) => Err(SimError::Degraded {
                 t: tick.t,

@@ -45,6 +45,13 @@ pub struct TraceRow {
     pub current_east: f64,
     pub rudder_saturated: bool,
     pub shaft_saturated: bool,
+    /// `vessel sim` only (the plant's truth; zero from a recording): wind and wave drift
+    /// force and moment on the hull, body frame, N and N m, and the true current, NED, m/s.
+    pub env_x: f64,
+    pub env_y: f64,
+    pub env_n: f64,
+    pub true_current_north: f64,
+    pub true_current_east: f64,
 }
 
 impl From<&ControllerTelemetry> for TraceRow {
@@ -82,6 +89,7 @@ impl From<&ControllerTelemetry> for TraceRow {
             current_east: c.current_east,
             rudder_saturated: c.flags & telemetry_flags::RUDDER_SATURATED != 0,
             shaft_saturated: c.flags & telemetry_flags::SHAFT_SATURATED != 0,
+            ..Default::default()
         }
     }
 }

@@ -206,6 +206,7 @@ pub fn run(args: SimArgs) -> Result<()> {
         return run_table2(&args, &mission);
     }
     let name = args.name(&mission);
+    mission.warn_if_infeasible()?;
     let mut config = SimConfig::from_mission(&mission)?;
     config.scenario = name.clone();
     let dir = args

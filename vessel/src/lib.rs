@@ -12,5 +12,6 @@ pub mod recorder;
 pub mod report;
 pub mod scenario;
 pub mod sim;
+pub mod sweep;
 pub mod table2;
 pub mod trace;

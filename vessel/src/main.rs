@@ -3,7 +3,7 @@
 mod commands;
 
 use clap::{Parser, Subcommand};
-use commands::{faults, iox2_config, launch, record, report, sim};
+use commands::{faults, iox2_config, launch, record, report, sim, sweep};
 
 #[derive(Parser)]
 #[command(
@@ -31,6 +31,10 @@ enum Command {
     /// Kill campaign: run a mission in realtime and kill (SIGKILL) or hang (SIGSTOP) its
     /// processes at seeded random moments; report what every fault did.
     Faults(faults::FaultsArgs),
+    /// Robustness campaign: seeded draws of model mismatch (mass, I_z, damping set, x_g,
+    /// actuator bandwidth) and sea states, simulated in parallel, reduced to a table,
+    /// histograms and the worst draw as a mission to rerun.
+    Sweep(sweep::SweepArgs),
     /// Print (or write) the iceoryx2 configuration with which iceoryx2's own `iox2` CLI
     /// sees a namespace's set.
     Iox2Config(iox2_config::Iox2ConfigArgs),
@@ -44,6 +48,7 @@ fn main() {
         Command::Report(args) => report::run(args),
         Command::Record(args) => record::run(args),
         Command::Faults(args) => faults::run(args),
+        Command::Sweep(args) => sweep::run(args),
         Command::Iox2Config(args) => iox2_config::run(args),
     };
     if let Err(e) = result {

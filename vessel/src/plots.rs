@@ -373,3 +373,59 @@ pub fn environment(
         ],
     )
 }
+
+/// Bins of [`histograms`] per panel.
+const BINS: usize = 24;
+
+/// One histogram panel per group of values, on a shared axis from 0 to `x_max`; values
+/// beyond it fall in the last bin. `mark` is drawn as a dashed red line (a target).
+pub fn histograms(
+    path: &Path,
+    title: &str,
+    x_label: &str,
+    groups: &[(String, Vec<f64>)],
+    x_max: f64,
+    mark: f64,
+) -> Result<(), Box<dyn std::error::Error>> {
+    font();
+    let height = 200 * groups.len().max(1) as u32 + 40;
+    let root = BitMapBackend::new(path, (900, height)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let root = root.titled(title, ("sans-serif", 22))?;
+    let width = x_max / BINS as f64;
+    for (area, (label, values)) in root
+        .split_evenly((groups.len().max(1), 1))
+        .iter()
+        .zip(groups)
+    {
+        let mut counts = [0usize; BINS];
+        for v in values.iter().filter(|v| v.is_finite()) {
+            counts[((v / width) as usize).min(BINS - 1)] += 1;
+        }
+        let top = *counts.iter().max().unwrap_or(&1) as f64 * 1.15 + 1.0;
+        let mut chart = ChartBuilder::on(area)
+            .margin(8)
+            .caption(label, ("sans-serif", 16))
+            .x_label_area_size(34)
+            .y_label_area_size(50)
+            .build_cartesian_2d(0.0..x_max, 0.0..top)?;
+        chart
+            .configure_mesh()
+            .x_desc(x_label)
+            .y_desc("draws")
+            .label_style(("sans-serif", 13))
+            .draw()?;
+        chart.draw_series(counts.iter().enumerate().map(|(i, &c)| {
+            let x0 = i as f64 * width;
+            Rectangle::new([(x0, 0.0), (x0 + width * 0.92, c as f64)], VESSEL.filled())
+        }))?;
+        chart.draw_series(DashedLineSeries::new(
+            vec![(mark, 0.0), (mark, top)],
+            6,
+            4,
+            LIMIT.stroke_width(2),
+        ))?;
+    }
+    root.present()?;
+    Ok(())
+}

@@ -40,6 +40,8 @@ pub enum SimError {
     #[error(transparent)]
     Config(#[from] runtime::ConfigError),
     #[error(transparent)]
+    Mission(#[from] runtime::mission::MissionError),
+    #[error(transparent)]
     Reference(#[from] trajectory::ReferenceError),
     #[error(transparent)]
     Controller(#[from] mnl_tlc::ConfigError),

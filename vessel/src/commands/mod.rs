@@ -6,6 +6,7 @@ pub mod launch;
 pub mod record;
 pub mod report;
 pub mod sim;
+pub mod sweep;
 
 use indicatif::{ProgressBar, ProgressStyle};
 use vessel::metrics::Metrics;

@@ -1,0 +1,219 @@
+//! `vessel sweep`: the robustness campaign over model mismatch and sea states.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{bail, Context, Result};
+use clap::Args;
+use runtime::mission::{parse_enum, Scenario};
+use tracing::{info, warn};
+use vessel::sweep::{self, Group, Outcome, SweepPlan};
+use vessel::{output, plots};
+use vessel_model::environment::SeaState;
+
+use super::progress_bar;
+
+#[derive(Args)]
+pub struct SweepArgs {
+    /// Number of draws.
+    #[arg(long, default_value_t = 200)]
+    draws: usize,
+    /// Seed of the draws (mismatch, weather, directions).
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Simulated time of each draw, s.
+    #[arg(long, default_value_t = 2000.0, value_name = "SECONDS")]
+    duration: f64,
+    /// Paths, comma-separated: circle, sine, line.
+    #[arg(long, value_delimiter = ',', default_value = "circle,sine", value_parser = parse_enum::<Scenario>)]
+    scenarios: Vec<Scenario>,
+    /// Sea states, comma-separated: calm, moderate, rough.
+    #[arg(long, value_delimiter = ',', default_value = "calm,moderate", value_parser = parse_enum::<SeaState>)]
+    sea_states: Vec<SeaState>,
+    /// Worker threads; default: every core.
+    #[arg(long)]
+    jobs: Option<usize>,
+    /// Output folder.
+    #[arg(long, default_value = "out/sweep")]
+    out: PathBuf,
+}
+
+pub fn run(args: SweepArgs) -> Result<()> {
+    if args.draws == 0 || args.scenarios.is_empty() || args.sea_states.is_empty() {
+        bail!("a sweep needs at least one draw, one path and one sea state");
+    }
+    if !(args.duration.is_finite() && args.duration > 0.0) {
+        bail!("--duration must be a positive number of seconds");
+    }
+    let plan = SweepPlan {
+        draws: args.draws,
+        seed: args.seed,
+        duration: args.duration,
+        scenarios: args.scenarios.clone(),
+        sea_states: args.sea_states.clone(),
+    };
+    let jobs = args
+        .jobs
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(jobs)
+        .build()
+        .context("cannot start the worker threads")?;
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("cannot create {}", args.out.display()))?;
+    let bar = progress_bar(args.draws as u64, &format!("sweep on {jobs} threads"));
+    let started = std::time::Instant::now();
+    let outcomes = sweep::run(&plan, &pool, |done| bar.set_position(done as u64));
+    bar.finish_and_clear();
+    let wall = started.elapsed().as_secs_f64();
+    let groups = sweep::group(&outcomes);
+    let table = table(&groups);
+    println!("{table}");
+    write_outputs(&args.out, &outcomes, &groups, &table)?;
+    report_worst(&args, &outcomes)?;
+    info!(
+        "{} draws of {:.0} s on {jobs} threads in {wall:.1} s wall ({:.0} simulated s per wall s); results in {}",
+        args.draws,
+        args.duration,
+        args.draws as f64 * args.duration / wall,
+        args.out.display()
+    );
+    Ok(())
+}
+
+/// The campaign's table, markdown.
+pub fn table(groups: &[Group]) -> String {
+    let mut s = String::from(
+        "| path | sea state | draws | diverged | y_b rms p50 / p95 / worst [m] | y_b peak p50 / p95 / worst [m] | rudder saturated after 100 s, p95 / worst [s] |\n|---|---|---|---|---|---|---|\n",
+    );
+    let three = |x: Option<sweep::Spread>| {
+        x.map_or("-".into(), |x| {
+            format!("{:.3} / {:.3} / {:.3}", x.p50, x.p95, x.worst)
+        })
+    };
+    for g in groups {
+        let sat = g
+            .rudder_saturated_after_start_s
+            .map_or("-".into(), |x| format!("{:.1} / {:.1}", x.p95, x.worst));
+        s += &format!(
+            "| {:?} | {:?} | {} | {} | {} | {} | {} |\n",
+            g.scenario,
+            g.sea_state,
+            g.draws,
+            g.diverged,
+            three(g.y_b_rms),
+            three(g.y_b_inf),
+            sat
+        )
+        .to_lowercase();
+    }
+    s
+}
+
+fn write_outputs(dir: &Path, outcomes: &[Outcome], groups: &[Group], table: &str) -> Result<()> {
+    let mut csv = csv::Writer::from_path(dir.join("draws.csv"))?;
+    csv.write_record([
+        "index",
+        "scenario",
+        "sea_state",
+        "sea_seed",
+        "mass_scale",
+        "iz_scale",
+        "damping",
+        "x_g",
+        "actuator_bandwidth_scale",
+        "wind_from_deg",
+        "waves_from_deg",
+        "current_towards_deg",
+        "y_b_rms",
+        "y_b_inf",
+        "psi_rms",
+        "rudder_saturated_after_start_s",
+        "diverged",
+        "error",
+    ])?;
+    for o in outcomes {
+        let d = &o.draw;
+        csv.write_record([
+            d.index.to_string(),
+            format!("{:?}", d.scenario).to_lowercase(),
+            format!("{:?}", d.sea_state).to_lowercase(),
+            d.sea_seed.to_string(),
+            d.mass_scale.to_string(),
+            d.iz_scale.to_string(),
+            format!("{:?}", d.damping),
+            d.x_g.to_string(),
+            d.actuator_bandwidth_scale.to_string(),
+            d.wind_from_deg.to_string(),
+            d.waves_from_deg.to_string(),
+            d.current_towards_deg.to_string(),
+            o.y_b_rms.to_string(),
+            o.y_b_inf.to_string(),
+            o.psi_rms.to_string(),
+            o.rudder_saturated_after_start_s.to_string(),
+            o.diverged.to_string(),
+            o.error.clone().unwrap_or_default(),
+        ])?;
+    }
+    csv.flush()?;
+    std::fs::write(dir.join("table.md"), table)?;
+    std::fs::write(
+        dir.join("summary.json"),
+        serde_json::to_string_pretty(groups)? + "\n",
+    )?;
+    let histograms: Vec<(String, Vec<f64>)> = groups
+        .iter()
+        .map(|g| {
+            let label =
+                format!("{:?}, {:?}: {} draws", g.scenario, g.sea_state, g.draws).to_lowercase();
+            let values = outcomes
+                .iter()
+                .filter(|o| o.draw.scenario == g.scenario && o.draw.sea_state == g.sea_state)
+                .map(|o| o.y_b_rms)
+                .collect();
+            (label, values)
+        })
+        .collect();
+    let drawn = output::write_whole(&dir.join("y_b_rms.png"), |p| {
+        plots::histograms(
+            p,
+            "cross-track error RMS per draw (dashed: the 0.5 m target; the last bin holds all beyond)",
+            "y_b rms [m]",
+            &histograms,
+            2.0,
+            0.5,
+        )
+    });
+    if let Err(e) = drawn {
+        warn!("y_b_rms.png not drawn: {e}");
+    }
+    Ok(())
+}
+
+/// Names the worst draw and writes a mission (and vessel file) that reruns it alone.
+fn report_worst(args: &SweepArgs, outcomes: &[Outcome]) -> Result<()> {
+    let Some(worst) = sweep::worst(outcomes) else {
+        return Ok(());
+    };
+    let d = &worst.draw;
+    let config = d.sim_config(args.duration)?;
+    let vessel_file = args.out.join("worst-vessel.toml");
+    std::fs::write(&vessel_file, toml::to_string_pretty(&config.vessel)?)?;
+    let mut mission = d.mission(args.duration)?;
+    // The vessel file holds the drawn vessel whole: no factor on top of it.
+    mission.plant.params_file = Some(PathBuf::from("worst-vessel.toml"));
+    (mission.plant.iz_scale, mission.plant.x_g) = (1.0, None);
+    mission.name = "sweep-worst".into();
+    let mission_file = args.out.join("worst-mission.toml");
+    std::fs::write(&mission_file, toml::to_string_pretty(&mission)?)?;
+    println!(
+        "worst draw: #{} ({:?}, {:?}), y_b rms {:.3} m, peak {:.3} m{}; rerun it alone: vessel sim {}",
+        d.index,
+        d.scenario,
+        d.sea_state,
+        worst.y_b_rms,
+        worst.y_b_inf,
+        worst.error.as_ref().map_or(String::new(), |e| format!(" ({e})")),
+        mission_file.display()
+    );
+    Ok(())
+}

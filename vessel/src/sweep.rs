@@ -46,6 +46,9 @@ pub struct Outcome {
     pub rudder_saturated_after_start_s: f64,
     /// Lost the path (|y_b| beyond [`DIVERGED_M`]) or the simulation stopped.
     pub diverged: bool,
+    /// Stretches of the path the vessel cannot turn in the draw's mean current
+    /// (docs/controller.md C20); 0: the path is feasible.
+    pub infeasible_stretches: usize,
     pub error: Option<String>,
 }
 
@@ -121,6 +124,11 @@ impl Draw {
     }
 
     fn run(&self, duration: f64) -> Outcome {
+        let infeasible_stretches = self
+            .mission(duration)
+            .ok()
+            .and_then(|m| m.path_feasibility().ok())
+            .map_or(0, |s| s.len());
         let result = self
             .sim_config(duration)
             .and_then(|config| simulate(&config, |_| {}));
@@ -134,6 +142,7 @@ impl Draw {
                     psi_rms: m.errors.psi.rms,
                     rudder_saturated_after_start_s: m.actuators.rudder_saturated_after_transient_s,
                     diverged: m.errors.y_b.inf.is_nan() || m.errors.y_b.inf > DIVERGED_M,
+                    infeasible_stretches,
                     error: None,
                 }
             }
@@ -144,6 +153,7 @@ impl Draw {
                 psi_rms: f64::NAN,
                 rudder_saturated_after_start_s: f64::NAN,
                 diverged: true,
+                infeasible_stretches,
                 error: Some(e.to_string()),
             },
         }
@@ -202,6 +212,12 @@ pub struct Group {
     pub sea_state: SeaState,
     pub draws: usize,
     pub diverged: usize,
+    /// Draws whose path the vessel cannot turn in their mean current (C20).
+    pub infeasible: usize,
+    /// Of the diverged, how many were infeasible.
+    pub diverged_infeasible: usize,
+    /// y_b rms over the feasible draws only.
+    pub y_b_rms_feasible: Option<Spread>,
     pub y_b_rms: Option<Spread>,
     pub y_b_inf: Option<Spread>,
     pub rudder_saturated_after_start_s: Option<Spread>,
@@ -226,6 +242,17 @@ pub fn group(outcomes: &[Outcome]) -> Vec<Group> {
                 sea_state,
                 draws: mine.len(),
                 diverged: mine.iter().filter(|o| o.diverged).count(),
+                infeasible: mine.iter().filter(|o| o.infeasible_stretches > 0).count(),
+                diverged_infeasible: mine
+                    .iter()
+                    .filter(|o| o.diverged && o.infeasible_stretches > 0)
+                    .count(),
+                y_b_rms_feasible: Spread::of(
+                    mine.iter()
+                        .filter(|o| o.infeasible_stretches == 0)
+                        .map(|o| o.y_b_rms)
+                        .collect(),
+                ),
                 y_b_rms: spread(|o| o.y_b_rms),
                 y_b_inf: spread(|o| o.y_b_inf),
                 rudder_saturated_after_start_s: spread(|o| o.rudder_saturated_after_start_s),

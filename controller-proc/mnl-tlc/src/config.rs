@@ -224,7 +224,7 @@ impl Default for ControllerConfig {
             },
             current_estimate: CurrentEstimate {
                 enabled: true,
-                omega: 0.05,
+                omega: 0.02,
             },
             anti_windup: AntiWindup { enabled: true },
             guards: Guards {

@@ -83,7 +83,7 @@ pub fn run(args: SweepArgs) -> Result<()> {
 /// The campaign's table, markdown.
 pub fn table(groups: &[Group]) -> String {
     let mut s = String::from(
-        "| path | sea state | draws | diverged | y_b rms p50 / p95 / worst [m] | y_b peak p50 / p95 / worst [m] | rudder saturated after 100 s, p95 / worst [s] |\n|---|---|---|---|---|---|---|\n",
+        "| path | sea state | draws | diverged | infeasible (C20; of them diverged) | y_b rms p50 / p95 / worst [m] | same, feasible draws [m] | y_b peak p50 / p95 / worst [m] | rudder saturated after 100 s, p95 / worst [s] |\n|---|---|---|---|---|---|---|---|---|\n",
     );
     let three = |x: Option<sweep::Spread>| {
         x.map_or("-".into(), |x| {
@@ -95,12 +95,15 @@ pub fn table(groups: &[Group]) -> String {
             .rudder_saturated_after_start_s
             .map_or("-".into(), |x| format!("{:.1} / {:.1}", x.p95, x.worst));
         s += &format!(
-            "| {:?} | {:?} | {} | {} | {} | {} | {} |\n",
+            "| {:?} | {:?} | {} | {} | {} ({}) | {} | {} | {} | {} |\n",
             g.scenario,
             g.sea_state,
             g.draws,
             g.diverged,
+            g.infeasible,
+            g.diverged_infeasible,
             three(g.y_b_rms),
+            three(g.y_b_rms_feasible),
             three(g.y_b_inf),
             sat
         )
@@ -129,6 +132,7 @@ fn write_outputs(dir: &Path, outcomes: &[Outcome], groups: &[Group], table: &str
         "psi_rms",
         "rudder_saturated_after_start_s",
         "diverged",
+        "infeasible_stretches",
         "error",
     ])?;
     for o in outcomes {
@@ -151,6 +155,7 @@ fn write_outputs(dir: &Path, outcomes: &[Outcome], groups: &[Group], table: &str
             o.psi_rms.to_string(),
             o.rudder_saturated_after_start_s.to_string(),
             o.diverged.to_string(),
+            o.infeasible_stretches.to_string(),
             o.error.clone().unwrap_or_default(),
         ])?;
     }

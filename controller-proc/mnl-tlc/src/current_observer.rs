@@ -21,12 +21,14 @@ use nalgebra::Vector3;
 use crate::config::{ControllerConfig, ControllerModel, CurrentEstimate};
 use crate::Measurement;
 use vessel_model::actuator::control_force;
-use vessel_model::model::{body_acceleration, body_to_ned, ned_to_body};
+use vessel_model::model::{body_acceleration_with, body_to_ned, mass_matrix, ned_to_body};
 
 #[derive(Debug, Clone)]
 pub struct CurrentObserver {
     config: CurrentEstimate,
     model: ControllerModel,
+    /// M^-1 of the controller's model, inverted once.
+    mass_inverse: nalgebra::Matrix3<f64>,
     step: f64,
     /// Predicted surge and sway through the water, m/s.
     relative: [f64; 2],
@@ -39,6 +41,9 @@ impl CurrentObserver {
         Self {
             config: config.current_estimate,
             model: config.model,
+            mass_inverse: mass_matrix(&config.model.rigid_body)
+                .try_inverse()
+                .unwrap_or_else(nalgebra::Matrix3::zeros),
             step: config.step,
             relative: [0.0, 0.0],
             current: [0.0, 0.0],
@@ -71,7 +76,14 @@ impl CurrentObserver {
         let m = &self.model;
         let tau = control_force(&m.propeller_rudder, shaft_speed, rudder_angle);
         let nu_r = Vector3::new(self.relative[0], self.relative[1], measured.r);
-        let nu_r_dot = body_acceleration(&m.rigid_body, &m.damping, &nu_r, [0.0, 0.0], &tau);
+        let nu_r_dot = body_acceleration_with(
+            &self.mass_inverse,
+            &m.rigid_body,
+            &m.damping,
+            &nu_r,
+            [0.0, 0.0],
+            &tau,
+        );
         let residual = body_to_ned(
             measured.psi,
             [measured.u - self.relative[0], measured.v - self.relative[1]],

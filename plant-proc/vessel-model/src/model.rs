@@ -102,6 +102,20 @@ pub fn body_acceleration(
     current_body: [f64; 2],
     tau_control: &Vector3<f64>,
 ) -> Vector3<f64> {
+    let m_inv = mass_matrix(rb).try_inverse().unwrap_or_else(Matrix3::zeros);
+    body_acceleration_with(&m_inv, rb, damping, nu, current_body, tau_control)
+}
+
+/// [`body_acceleration`] with M^-1 given: the plant and the controller's current
+/// estimate evaluate it at every step, and M does not change.
+pub fn body_acceleration_with(
+    m_inv: &Matrix3<f64>,
+    rb: &RigidBody,
+    damping: &Damping,
+    nu: &Vector3<f64>,
+    current_body: [f64; 2],
+    tau_control: &Vector3<f64>,
+) -> Vector3<f64> {
     let r = nu[2];
     let nu_c = Vector3::new(current_body[0], current_body[1], 0.0);
     let nu_r = nu - nu_c;
@@ -112,10 +126,7 @@ pub fn body_acceleration(
     let hydro_inertia = added_mass_force(rb, &nu_r, &(-nu_c_dot));
     let rhs =
         tau_control + damping_force(damping, &nu_r) + hydro_inertia - rigid_body_coriolis(rb, nu);
-    mass_matrix(rb)
-        .lu()
-        .solve(&rhs)
-        .unwrap_or_else(Vector3::zeros)
+    m_inv * rhs
 }
 
 #[cfg(test)]

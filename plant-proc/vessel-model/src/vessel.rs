@@ -101,6 +101,8 @@ pub struct Vessel {
     /// Current, wind and wave drift, held over each step (calm water until set).
     surroundings: EnvironmentSample,
     hull: HullExposure,
+    /// M^-1 of (2), (4): constant, so inverted once.
+    mass_inverse: nalgebra::Matrix3<f64>,
 }
 
 impl Vessel {
@@ -109,8 +111,12 @@ impl Vessel {
         if !initial.is_finite() {
             return Err(ModelError::NonFiniteState);
         }
+        let mass_inverse = model::mass_matrix(&params.rigid_body).try_inverse().ok_or(
+            ModelError::BadParameter("rigid_body", "mass matrix is singular"),
+        )?;
         Ok(Self {
             params,
+            mass_inverse,
             state: initial,
             surroundings: EnvironmentSample::default(),
             hull: HullExposure::default(),
@@ -221,7 +227,14 @@ impl Vessel {
             + Vector3::from(environment);
         let current_body = model::ned_to_body(state.psi, self.surroundings.current_ned);
         let nu = state.nu();
-        let nu_dot = model::body_acceleration(&p.rigid_body, &p.damping, &nu, current_body, &tau);
+        let nu_dot = model::body_acceleration_with(
+            &self.mass_inverse,
+            &p.rigid_body,
+            &p.damping,
+            &nu,
+            current_body,
+            &tau,
+        );
         let position_dot = model::body_to_ned(state.psi, [state.u, state.v]);
         StateVector::from_column_slice(&[
             position_dot[0],

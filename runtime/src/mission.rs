@@ -89,6 +89,9 @@ pub struct ControllerSection {
     pub open_loop: bool,
     #[serde(default = "yes")]
     pub lateral_force: bool,
+    /// Type-II kinematics loops (docs/controller.md C21), over the controller file's.
+    #[serde(default)]
+    pub type2: bool,
     /// Realtime: how each cycle gets its state (see [`Schedule`]).
     #[serde(default)]
     pub schedule: Schedule,

@@ -133,6 +133,7 @@ impl MissionConfig {
         if !section.lateral_force {
             config.lateral_force.enabled = false;
         }
+        config.type2_kinematics |= section.type2;
         config.validate()?;
         Ok(config)
     }

@@ -166,3 +166,27 @@ fn user_path_is_tracked() {
         m.errors
     );
 }
+
+/// Type-II kinematics loops (docs/controller.md C21) on the paper's sine: the steady
+/// cross-track error and the heading error shrink; the start-up is not judged here.
+#[test]
+fn type2_loops_cut_the_steady_errors_on_the_sine() {
+    let steady_rms = |rows: &[TraceRow], f: fn(&TraceRow) -> f64| {
+        let late: Vec<f64> = rows.iter().filter(|r| r.t >= 1000.0).map(f).collect();
+        (late.iter().map(|e| e * e).sum::<f64>() / late.len() as f64).sqrt()
+    };
+    let mut type2 = ControllerConfig::default();
+    type2.type2_kinematics = true;
+    let sine = TrajectoryConfig::paper_sine;
+    let (one, _) = run(
+        sine(),
+        ControllerConfig::default(),
+        VesselParams::default(),
+        2000.0,
+    );
+    let (two, _) = run(sine(), type2, VesselParams::default(), 2000.0);
+    let (y1, y2) = (steady_rms(&one, |r| r.e_yb), steady_rms(&two, |r| r.e_yb));
+    let (p1, p2) = (steady_rms(&one, |r| r.e_psi), steady_rms(&two, |r| r.e_psi));
+    println!("sine, last 1000 s rms: y_b {y1:.4} -> {y2:.4} m, psi {p1:.4} -> {p2:.4} rad");
+    assert!(y2 < 0.85 * y1 && p2 < 0.7 * p1);
+}

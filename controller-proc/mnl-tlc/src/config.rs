@@ -149,6 +149,9 @@ pub struct ControllerConfig {
     /// instead of the paper's m and I_z, so that the realised bandwidths are the
     /// designed ones (docs/controller.md C6). false gives the paper's gains as printed.
     pub gains_use_added_mass: bool,
+    /// Type-II kinematics loops (docs/controller.md C21; the paper's future work): loops 1
+    /// and 3 add a double integral of their error, a third pole at -w_n. false: (42), (45).
+    pub type2_kinematics: bool,
     /// Loop 1, translational kinematics P -> V ("guidance outer loop").
     pub guidance_outer: PairLoop,
     /// Loop 2, translational dynamics V -> F ("guidance inner loop").
@@ -173,6 +176,7 @@ impl Default for ControllerConfig {
             step: 0.01,
             feedback_enabled: true,
             gains_use_added_mass: true,
+            type2_kinematics: false,
             guidance_outer: PairLoop {
                 nominal: PairFilter {
                     zeta: [0.9, 0.9],

@@ -41,6 +41,11 @@ pub struct ControllerSignals {
 #[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]
 pub struct IntegratorState {
     pub loop1: [f64; 2],
+    /// Type-II double integrals of loops 1 and 3 (C21); zero for the paper's loops.
+    #[serde(default)]
+    pub loop1_second: [f64; 2],
+    #[serde(default)]
+    pub loop3_second: f64,
     pub loop2: f64,
     pub loop3: f64,
     pub sideslip_lag: f64,
@@ -113,9 +118,12 @@ impl MnlTlc {
     }
 
     pub fn integrators(&self) -> IntegratorState {
-        let (loop3, sideslip_lag) = self.loop3.integral();
+        let (loop3, sideslip_lag, loop3_second) = self.loop3.integral();
+        let (loop1, loop1_second) = self.loop1.integral();
         IntegratorState {
-            loop1: self.loop1.integral(),
+            loop1,
+            loop1_second,
+            loop3_second,
             loop2: self.loop2.integral(),
             loop3,
             sideslip_lag,
@@ -125,9 +133,10 @@ impl MnlTlc {
     }
 
     fn set_integrators(&mut self, state: IntegratorState) {
-        self.loop1.set_integral(state.loop1);
+        self.loop1.set_integral((state.loop1, state.loop1_second));
         self.loop2.set_integral(state.loop2);
-        self.loop3.set_integral((state.loop3, state.sideslip_lag));
+        self.loop3
+            .set_integral((state.loop3, state.sideslip_lag, state.loop3_second));
         self.loop4.set_integral(state.loop4);
     }
 

@@ -49,6 +49,19 @@ pub fn pi_coefficients(zeta: f64, omega_n: f64, omega_n_dot: f64) -> (f64, f64) 
     )
 }
 
+/// Coefficients of a Type-II channel (docs/controller.md C21), the PI law plus a double
+/// integral, u = -a_1 e - a_2 int e - a_3 int int e, whose error dynamics
+/// s^3 + a_1 s^2 + a_2 s + a_3 have the PI pair of (47)-(48) and a real pole at -w_n:
+/// (s + w_n)(s^2 + 2 zeta w_n s + w_n^2). A bandwidth schedule is taken frozen in time.
+pub fn type2_coefficients(zeta: f64, omega_n: f64) -> (f64, f64, f64) {
+    let w = omega_n;
+    (
+        (1.0 + 2.0 * zeta) * w,
+        (1.0 + 2.0 * zeta) * w * w,
+        w * w * w,
+    )
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

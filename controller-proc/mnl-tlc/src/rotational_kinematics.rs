@@ -4,7 +4,7 @@
 
 use crate::allocation::Saturation;
 use crate::config::{ControllerConfig, Feedback};
-use crate::gains::pi_coefficients;
+use crate::gains::{pi_coefficients, type2_coefficients};
 use crate::lateral_force::low_speed_fade;
 use crate::pseudo_differentiator::{FirstOrderLag, PseudoDifferentiator};
 
@@ -52,7 +52,10 @@ pub struct RotationalKinematics {
     feedback: Feedback,
     feedback_enabled: bool,
     fade_speed: f64,
+    type2: bool,
     integral: f64,
+    /// The double integral of a Type-II loop (C21); zero otherwise.
+    integral2: f64,
     step: f64,
 }
 
@@ -66,7 +69,9 @@ impl RotationalKinematics {
             feedback: config.steering_outer.feedback,
             feedback_enabled: config.feedback_enabled,
             fade_speed: config.guards.fade_speed,
+            type2: config.type2_kinematics,
             integral: 0.0,
+            integral2: 0.0,
             step: config.step,
         }
     }
@@ -75,22 +80,30 @@ impl RotationalKinematics {
         self.differentiator.reset(psi, r);
         self.sideslip_lag.value = 0.0;
         self.integral = 0.0;
+        self.integral2 = 0.0;
     }
 
-    /// PI coefficients (a311, a312) at time t.
-    pub fn coefficients(&self, t: f64) -> (f64, f64) {
+    /// PI coefficients (a311, a312) at time t, and the Type-II a313 (C21; else 0).
+    pub fn coefficients(&self, t: f64) -> (f64, f64, f64) {
         let (w, wd) = self.feedback.omega_n.at(t);
-        pi_coefficients(self.feedback.zeta, w, wd)
+        if self.type2 {
+            type2_coefficients(self.feedback.zeta, w)
+        } else {
+            let (a1, a2) = pi_coefficients(self.feedback.zeta, w, wd);
+            (a1, a2, 0.0)
+        }
     }
 
-    /// The heading-error integral of (45) and the sideslip lag of (44), for checkpoints.
-    pub fn integral(&self) -> (f64, f64) {
-        (self.integral, self.sideslip_lag.value)
+    /// The heading-error integral of (45), the sideslip lag of (44) and the Type-II
+    /// double integral, for checkpoints.
+    pub fn integral(&self) -> (f64, f64, f64) {
+        (self.integral, self.sideslip_lag.value, self.integral2)
     }
 
-    pub fn set_integral(&mut self, value: (f64, f64)) {
+    pub fn set_integral(&mut self, value: (f64, f64, f64)) {
         self.integral = value.0;
         self.sideslip_lag.value = value.1;
+        self.integral2 = value.2;
     }
 
     pub fn update(
@@ -115,10 +128,11 @@ impl RotationalKinematics {
         let psi_error = wrap_angle(psi_sen - psi_com); // (35)
         let mut r_ctrl = 0.0;
         if self.feedback_enabled {
-            let (a1, a2) = self.coefficients(t);
-            r_ctrl = -a1 * psi_error - a2 * self.integral; // (45)
-                                                           // More r_com asks for more yaw moment: a step pushes the moment by -psi_error.
+            let (a1, a2, a3) = self.coefficients(t);
+            r_ctrl = -a1 * psi_error - a2 * self.integral - a3 * self.integral2; // (45), C21
+                                                                                 // More r_com asks for more yaw moment: a step pushes the moment by -psi_error.
             if Saturation::allows(-psi_error, saturation.yaw) {
+                self.integral2 += self.integral * self.step;
                 self.integral += psi_error * self.step;
             }
         }

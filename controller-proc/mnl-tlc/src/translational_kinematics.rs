@@ -2,11 +2,11 @@
 //! velocity from the pseudo-differentiated position command, plus PI feedback on the
 //! position error expressed in the nominal body frame.
 
-use nalgebra::Vector2;
+use nalgebra::{Matrix2, Vector2};
 
 use crate::allocation::Saturation;
 use crate::config::{ControllerConfig, PairFeedback};
-use crate::gains::pi_coefficients;
+use crate::gains::{pi_coefficients, type2_coefficients};
 use crate::pseudo_differentiator::PseudoDifferentiator;
 use vessel_model::model::ned_to_body;
 
@@ -35,7 +35,10 @@ pub struct TranslationalKinematics {
     differentiators: [PseudoDifferentiator; 2],
     feedback: PairFeedback,
     feedback_enabled: bool,
+    type2: bool,
     integral: Vector2<f64>,
+    /// The double integral of a Type-II loop (C21); zero otherwise.
+    integral2: Vector2<f64>,
     step: f64,
 }
 
@@ -53,7 +56,9 @@ impl TranslationalKinematics {
                 .map(|i| PseudoDifferentiator::new(n.zeta[i], n.omega_n[i], config.step)),
             feedback: config.guidance_outer.feedback,
             feedback_enabled: config.feedback_enabled,
+            type2: config.type2_kinematics,
             integral: Vector2::zeros(),
+            integral2: Vector2::zeros(),
             step: config.step,
         }
     }
@@ -64,28 +69,42 @@ impl TranslationalKinematics {
             d.reset(p, v);
         }
         self.integral = Vector2::zeros();
+        self.integral2 = Vector2::zeros();
     }
 
     /// K_P1 and K_I1 of (42) at time t: K_P1 = [[a111, r_nom], [-r_nom, a121]] cancels the
     /// rotation of (38); K_I1 = diag(a112, a122).
     pub fn gains(&self, t: f64, r_nom: f64) -> (nalgebra::Matrix2<f64>, nalgebra::Matrix2<f64>) {
+        let (kp, ki, _) = self.type2_gains(t, r_nom);
+        (kp, ki)
+    }
+
+    /// K_P1, K_I1 and, Type-II (C21), K_II1 = diag(a113, a123), zero otherwise.
+    fn type2_gains(&self, t: f64, r_nom: f64) -> (Matrix2<f64>, Matrix2<f64>, Matrix2<f64>) {
         let c = [0, 1].map(|i| {
             let (w, wd) = self.feedback.omega_n[i].at(t);
-            pi_coefficients(self.feedback.zeta[i], w, wd)
+            if self.type2 {
+                type2_coefficients(self.feedback.zeta[i], w)
+            } else {
+                let (a1, a2) = pi_coefficients(self.feedback.zeta[i], w, wd);
+                (a1, a2, 0.0)
+            }
         });
         (
-            nalgebra::Matrix2::new(c[0].0, r_nom, -r_nom, c[1].0),
-            nalgebra::Matrix2::new(c[0].1, 0.0, 0.0, c[1].1),
+            Matrix2::new(c[0].0, r_nom, -r_nom, c[1].0),
+            Matrix2::new(c[0].1, 0.0, 0.0, c[1].1),
+            Matrix2::new(c[0].2, 0.0, 0.0, c[1].2),
         )
     }
 
-    /// The integral of R_b in (42), for checkpoints.
-    pub fn integral(&self) -> [f64; 2] {
-        [self.integral[0], self.integral[1]]
+    /// The integral of R_b in (42) and the Type-II double integral, for checkpoints.
+    pub fn integral(&self) -> ([f64; 2], [f64; 2]) {
+        (self.integral.into(), self.integral2.into())
     }
 
-    pub fn set_integral(&mut self, value: [f64; 2]) {
-        self.integral = Vector2::from(value);
+    pub fn set_integral(&mut self, value: ([f64; 2], [f64; 2])) {
+        self.integral = Vector2::from(value.0);
+        self.integral2 = Vector2::from(value.1);
     }
 
     /// `current` is the current estimate, NED (docs/controller.md C18): (17) then gives the
@@ -114,17 +133,18 @@ impl TranslationalKinematics {
         let error_body = body_frame_error(psi_nom, p_sen, p_com); // (37)
         let mut v_ctrl = [0.0, 0.0];
         if self.feedback_enabled {
-            let (kp, ki) = self.gains(t, r_nom);
+            let (kp, ki, kii) = self.type2_gains(t, r_nom);
             let e = Vector2::from(error_body);
-            let u = -kp * e - ki * self.integral; // (42)
+            let u = -kp * e - ki * self.integral - kii * self.integral2; // (42), C21
             v_ctrl = [u[0], u[1]];
             // A step of the integral pushes u_com by -e_x (surge force) and v_com by -e_y,
             // which through (44) turns the bow and asks for yaw moment of the same sign.
-            if Saturation::allows(-e[0], saturation.surge) {
-                self.integral[0] += e[0] * self.step;
-            }
-            if Saturation::allows(-e[1], saturation.yaw) {
-                self.integral[1] += e[1] * self.step;
+            let stuck = [saturation.surge, saturation.yaw];
+            for i in 0..2 {
+                if Saturation::allows(-e[i], stuck[i]) {
+                    self.integral2[i] += self.integral[i] * self.step;
+                    self.integral[i] += e[i] * self.step;
+                }
             }
         }
         TranslationalKinematicsOutput {

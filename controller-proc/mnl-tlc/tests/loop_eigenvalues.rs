@@ -231,3 +231,99 @@ fn time_varying_bandwidth_keeps_the_designed_error_dynamics() {
     );
     assert!(wd > 0.0);
 }
+
+/// Gains (kp, ki, kii) of u = -kp e - ki int e - kii int int e from three steps of a
+/// constant unit error: u1 = -kp, u2 = -kp - ki dt, u3 = -kp - 2 ki dt - kii dt^2.
+fn three_gains(u: [f64; 3], dt: f64) -> (f64, f64, f64) {
+    (
+        -u[0],
+        -(u[1] - u[0]) / dt,
+        -(u[2] - 2.0 * u[1] + u[0]) / (dt * dt),
+    )
+}
+
+fn type2_config() -> ControllerConfig {
+    let mut c = config();
+    c.type2_kinematics = true;
+    c
+}
+
+/// The designed Type-II set: the PI pair and a real pole at -w_n (C21).
+fn designed_type2(zeta: f64, w: f64) -> Vec<Complex<f64>> {
+    let mut want = designed(zeta, w).to_vec();
+    want.push(Complex::new(-w, 0.0));
+    want
+}
+
+#[test]
+fn loop1_type2_has_the_pi_pair_and_a_real_pole_per_channel() {
+    let c = type2_config();
+    let (dt, r_nom, psi_nom) = (c.step, 0.0118, 0.7);
+    let mut k = [
+        DMatrix::zeros(2, 2),
+        DMatrix::zeros(2, 2),
+        DMatrix::zeros(2, 2),
+    ];
+    for j in 0..2 {
+        let mut e = [0.0, 0.0];
+        e[j] = 1.0;
+        let p_err = vessel_model::model::body_to_ned(psi_nom, e);
+        let mut l = TranslationalKinematics::new(&c);
+        l.reset([0.0, 0.0], [0.0, 0.0]);
+        let command = LoopOneCommand {
+            p_com: [0.0, 0.0],
+            psi_nom,
+            r_nom,
+        };
+        let u: Vec<[f64; 2]> = (0..3)
+            .map(|_| {
+                l.update(0.0, command, p_err, [0.0, 0.0], &Saturation::default())
+                    .v_ctrl
+            })
+            .collect();
+        for i in 0..2 {
+            let (kp, ki, kii) = three_gains([u[0][i], u[1][i], u[2][i]], dt);
+            k[0][(i, j)] = kp;
+            k[1][(i, j)] = ki;
+            k[2][(i, j)] = kii;
+        }
+    }
+    // State [int int e; int e; e]; edot = S e + V_ctrl (38).
+    let s = DMatrix::from_row_slice(2, 2, &[0.0, r_nom, -r_nom, 0.0]);
+    let mut a = DMatrix::zeros(6, 6);
+    a.view_mut((0, 2), (2, 2))
+        .copy_from(&DMatrix::identity(2, 2));
+    a.view_mut((2, 4), (2, 2))
+        .copy_from(&DMatrix::identity(2, 2));
+    a.view_mut((4, 0), (2, 2)).copy_from(&(-&k[2]));
+    a.view_mut((4, 2), (2, 2)).copy_from(&(-&k[1]));
+    a.view_mut((4, 4), (2, 2)).copy_from(&(s - &k[0]));
+    let f = &c.guidance_outer.feedback;
+    let mut want = designed_type2(f.zeta[0], f.omega_n[0].at(0.0).0);
+    want.extend(designed_type2(f.zeta[1], f.omega_n[1].at(0.0).0));
+    assert_same_set(eigenvalues(a), want, "loop 1, Type II");
+}
+
+#[test]
+fn loop3_type2_has_the_pi_pair_and_a_real_pole() {
+    let c = type2_config();
+    let mut l = RotationalKinematics::new(&c);
+    l.reset(0.0, 0.0);
+    let psi_err = 1e-3;
+    let u: Vec<f64> = (0..3)
+        .map(|_| {
+            l.update(0.0, 0.0, 0.0, 0.13, psi_err, &Saturation::default())
+                .r_ctrl
+                / psi_err
+        })
+        .collect();
+    let (kp, ki, kii) = three_gains([u[0], u[1], u[2]], c.step);
+    // (40): psi_err-dot = r_ctrl; state [int int e, int e, e].
+    let a = DMatrix::from_row_slice(3, 3, &[0.0, 1.0, 0.0, 0.0, 0.0, 1.0, -kii, -ki, -kp]);
+    let f = &c.steering_outer.feedback;
+    assert_same_set(
+        eigenvalues(a),
+        designed_type2(f.zeta, f.omega_n.at(0.0).0),
+        "loop 3, Type II",
+    );
+}

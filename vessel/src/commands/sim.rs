@@ -70,6 +70,10 @@ pub struct SimArgs {
     /// Switch off steps 1-5 of the lateral-force generation (beta_nom = 0).
     #[arg(long)]
     no_lateral_force: bool,
+    /// Type-II kinematics loops: loops 1 and 3 with a double integral (docs/controller.md
+    /// C21).
+    #[arg(long)]
+    type2: bool,
     /// Nominal controller alone, feedback off (the tuning study of Figs. 6-7).
     #[arg(long)]
     open_loop: bool,
@@ -158,6 +162,7 @@ impl SimArgs {
             m.duration = duration.unwrap_or(m.duration);
             c.lateral_force &= !self.no_lateral_force;
             c.open_loop |= self.open_loop;
+            c.type2 |= self.type2;
             if let Some(file) = &self.config {
                 c.config_file = Some(from_cwd(file));
             }

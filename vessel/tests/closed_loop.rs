@@ -175,8 +175,10 @@ fn type2_loops_cut_the_steady_errors_on_the_sine() {
         let late: Vec<f64> = rows.iter().filter(|r| r.t >= 1000.0).map(f).collect();
         (late.iter().map(|e| e * e).sum::<f64>() / late.len() as f64).sqrt()
     };
-    let mut type2 = ControllerConfig::default();
-    type2.type2_kinematics = true;
+    let type2 = ControllerConfig {
+        type2_kinematics: true,
+        ..Default::default()
+    };
     let sine = TrajectoryConfig::paper_sine;
     let (one, _) = run(
         sine(),

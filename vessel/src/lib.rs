@@ -15,3 +15,4 @@ pub mod sim;
 pub mod sweep;
 pub mod table2;
 pub mod trace;
+pub mod tune;

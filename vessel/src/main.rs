@@ -3,7 +3,7 @@
 mod commands;
 
 use clap::{Parser, Subcommand};
-use commands::{faults, iox2_config, launch, record, report, sim, sweep};
+use commands::{faults, iox2_config, launch, record, report, sim, sweep, tune};
 
 #[derive(Parser)]
 #[command(
@@ -35,6 +35,9 @@ enum Command {
     /// actuator bandwidth) and sea states, simulated in parallel, reduced to a table,
     /// histograms and the worst draw as a mission to rerun.
     Sweep(sweep::SweepArgs),
+    /// Tune the controller's bandwidths (Nelder-Mead) on training scenarios, write an
+    /// overlay, and judge it against the default on held-out scenarios.
+    Tune(tune::TuneArgs),
     /// Print (or write) the iceoryx2 configuration with which iceoryx2's own `iox2` CLI
     /// sees a namespace's set.
     Iox2Config(iox2_config::Iox2ConfigArgs),
@@ -49,6 +52,7 @@ fn main() {
         Command::Record(args) => record::run(args),
         Command::Faults(args) => faults::run(args),
         Command::Sweep(args) => sweep::run(args),
+        Command::Tune(args) => tune::run(args),
         Command::Iox2Config(args) => iox2_config::run(args),
     };
     if let Err(e) = result {

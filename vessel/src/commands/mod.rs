@@ -7,6 +7,7 @@ pub mod record;
 pub mod report;
 pub mod sim;
 pub mod sweep;
+pub mod tune;
 
 use indicatif::{ProgressBar, ProgressStyle};
 use vessel::metrics::Metrics;

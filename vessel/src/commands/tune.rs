@@ -1,0 +1,115 @@
+//! `vessel tune`: search the controller's bandwidths, write an overlay, judge it on
+//! held-out scenarios against the default controller.
+
+use std::path::PathBuf;
+
+use anyhow::{bail, Context, Result};
+use clap::Args;
+use mnl_tlc::ControllerConfig;
+use rayon::prelude::*;
+use tracing::info;
+use vessel::tune::{self, Scenario, Score, KNOBS};
+
+use super::progress_bar;
+
+#[derive(Args)]
+pub struct TuneArgs {
+    /// Where to write the tuned controller overlay (TOML on Table I).
+    #[arg(long, default_value = "out/tune/tuned.toml")]
+    out: PathBuf,
+    /// Nelder-Mead iterations at most.
+    #[arg(long, default_value_t = 120)]
+    iterations: u64,
+    /// Simulated time of each training scenario, s.
+    #[arg(long, default_value_t = 600.0, value_name = "SECONDS")]
+    train_duration: f64,
+    /// Simulated time of each held-out scenario, s.
+    #[arg(long, default_value_t = 2000.0, value_name = "SECONDS")]
+    test_duration: f64,
+}
+
+pub fn run(args: TuneArgs) -> Result<()> {
+    if args.iterations == 0 || !(args.train_duration > 0.0 && args.test_duration > 0.0) {
+        bail!("--iterations and both durations must be positive");
+    }
+    if let Some(dir) = args.out.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    }
+    let base = ControllerConfig::default();
+    let training = tune::training(args.train_duration);
+    // Each iteration evaluates one to two points, a shrink one per knob.
+    let bar = progress_bar(
+        2 * args.iterations + KNOBS.len() as u64 + 1,
+        "tuning (evaluations)",
+    );
+    let started = std::time::Instant::now();
+    let tuned = tune::tune(&base, &training, args.iterations, &|n| {
+        bar.set_position(n as u64)
+    })
+    .map_err(|e| anyhow::anyhow!("the search failed: {e}"))?;
+    bar.finish_and_clear();
+    info!(
+        "{} evaluations in {:.0} s: training cost {:.3} (default controller) -> {:.3}",
+        tuned.evaluations,
+        started.elapsed().as_secs_f64(),
+        tuned.initial_cost,
+        tuned.cost
+    );
+    for (knob, f) in KNOBS.iter().zip(&tuned.factors) {
+        println!("  {knob:<38} x{f:.3}");
+    }
+    let note = format!(
+        "{} Nelder-Mead iterations on {} training scenarios of {:.0} s; training cost {:.3} -> {:.3}",
+        args.iterations,
+        training.len(),
+        args.train_duration,
+        tuned.initial_cost,
+        tuned.cost
+    );
+    std::fs::write(&args.out, tune::overlay(&tuned.controller, &note))
+        .with_context(|| format!("cannot write {}", args.out.display()))?;
+    let report = judge(
+        &base,
+        &tuned.controller,
+        &tune::held_out(args.test_duration),
+    );
+    println!("{report}");
+    let report_file = args.out.with_extension("md");
+    std::fs::write(&report_file, &report)?;
+    info!(
+        "tuned overlay in {}; held-out report in {}; run it: vessel sim --config {}",
+        args.out.display(),
+        report_file.display(),
+        args.out.display()
+    );
+    Ok(())
+}
+
+/// The held-out table: default against tuned on each scenario.
+fn judge(base: &ControllerConfig, tuned: &ControllerConfig, scenarios: &[Scenario]) -> String {
+    let scores: Vec<(Score, Score)> = scenarios
+        .par_iter()
+        .map(|s| (tune::score(base, s), tune::score(tuned, s)))
+        .collect();
+    let mut table = String::from(
+        "| held-out scenario | y_b rms [m], default -> tuned | ratio | y_b peak [m] | rudder rate rms [deg/s] | rudder saturated after 100 s [s] |\n|---|---|---|---|---|---|\n",
+    );
+    for (s, (a, b)) in scenarios.iter().zip(&scores) {
+        let fail = |x: &Score| if x.failed { " (lost)" } else { "" };
+        table += &format!(
+            "| {} | {:.3} -> {:.3}{} | {:.2}x | {:.3} -> {:.3} | {:.3} -> {:.3} | {:.1} -> {:.1} |\n",
+            s.name,
+            a.y_b_rms,
+            b.y_b_rms,
+            fail(b),
+            a.y_b_rms / b.y_b_rms,
+            a.y_b_inf,
+            b.y_b_inf,
+            a.rudder_rate_rms_deg_s,
+            b.rudder_rate_rms_deg_s,
+            a.rudder_saturated_after_start_s,
+            b.rudder_saturated_after_start_s
+        );
+    }
+    table
+}

@@ -1,0 +1,319 @@
+//! Controller tuning (the paper's future work; docs/controller.md C22): a derivative-free
+//! search (argmin's Nelder-Mead) over the loops' bandwidths, as factors on the default
+//! controller's, minimising the tracking error on a set of training scenarios with a
+//! price on rudder activity and saturation; judged on held-out scenarios it never saw.
+
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use argmin::core::{CostFunction, Error, Executor, State};
+use argmin::solver::neldermead::NelderMead;
+use mnl_tlc::gains::Bandwidth;
+use mnl_tlc::ControllerConfig;
+use rayon::prelude::*;
+use serde::Serialize;
+use trajectory::TrajectoryConfig;
+use vessel_model::environment::{EnvironmentConfig, SeaState};
+use vessel_model::{DampingSet, VesselParams};
+
+use crate::metrics::compute;
+use crate::sim::{simulate, SimConfig};
+use crate::trace::TraceRow;
+
+/// The bandwidths searched, each as a factor on the default controller's value.
+pub const KNOBS: [&str; 9] = [
+    "guidance_outer.feedback.omega_n",
+    "guidance_inner.feedback.omega_n[0]",
+    "steering_outer.feedback.omega_n",
+    "steering_inner.feedback.omega_n",
+    "sideslip_feedback.lag_omega",
+    "lateral_force.omega_b",
+    "guidance_inner.nominal.omega_n",
+    "steering_outer.nominal.omega_n",
+    "steering_inner.nominal.omega_n",
+];
+
+/// No knob moves further than this factor from the default, either way.
+pub const MAX_FACTOR: f64 = 20.0;
+
+fn constant(b: Bandwidth) -> f64 {
+    b.at(0.0).0
+}
+
+/// The controller with `factors` (one per [`KNOBS`]) applied to `base`.
+pub fn apply(base: &ControllerConfig, factors: &[f64]) -> ControllerConfig {
+    let mut c = *base;
+    let k = |i: usize| factors[i];
+    let c1 = Bandwidth::Constant;
+    let f = &mut c.guidance_outer.feedback.omega_n;
+    *f = [c1(constant(f[0]) * k(0)), c1(constant(f[1]) * k(0))];
+    let f = &mut c.guidance_inner.feedback.omega_n[0];
+    *f = c1(constant(*f) * k(1));
+    let f = &mut c.steering_outer.feedback.omega_n;
+    *f = c1(constant(*f) * k(2));
+    let f = &mut c.steering_inner.feedback.omega_n;
+    *f = c1(constant(*f) * k(3));
+    c.sideslip_feedback.lag_omega *= k(4);
+    c.lateral_force.omega_b *= k(5);
+    for w in &mut c.guidance_inner.nominal.omega_n {
+        *w *= k(6);
+    }
+    c.steering_outer.nominal.omega_n *= k(7);
+    c.steering_inner.nominal.omega_n *= k(8);
+    c
+}
+
+/// The controller overlay (TOML, on Table I) that gives `c`'s searched bandwidths.
+pub fn overlay(c: &ControllerConfig, note: &str) -> String {
+    let w = |b: Bandwidth| constant(b);
+    format!(
+        "# vessel tune: {note}\n# An overlay on Table I (config/controller/table1.toml); docs/controller.md C22.\n\n\
+[guidance_outer.feedback]\nomega_n = [{}, {}]\n\n\
+[guidance_inner.nominal]\nomega_n = [{}, {}]\n\n\
+[guidance_inner.feedback]\nomega_n = [{}, {}]\n\n\
+[steering_outer.nominal]\nomega_n = {}\n\n\
+[steering_outer.feedback]\nomega_n = {}\n\n\
+[steering_inner.nominal]\nomega_n = {}\n\n\
+[steering_inner.feedback]\nomega_n = {}\n\n\
+[lateral_force]\nomega_b = {}\n\n\
+[sideslip_feedback]\nlag_omega = {}\n",
+        w(c.guidance_outer.feedback.omega_n[0]),
+        w(c.guidance_outer.feedback.omega_n[1]),
+        c.guidance_inner.nominal.omega_n[0],
+        c.guidance_inner.nominal.omega_n[1],
+        w(c.guidance_inner.feedback.omega_n[0]),
+        w(c.guidance_inner.feedback.omega_n[1]),
+        c.steering_outer.nominal.omega_n,
+        w(c.steering_outer.feedback.omega_n),
+        c.steering_inner.nominal.omega_n,
+        w(c.steering_inner.feedback.omega_n),
+        c.lateral_force.omega_b,
+        c.sideslip_feedback.lag_omega,
+    )
+}
+
+/// One scenario the controller is trained or judged on.
+#[derive(Debug, Clone)]
+pub struct Scenario {
+    pub name: String,
+    pub trajectory: TrajectoryConfig,
+    pub vessel: VesselParams,
+    pub environment: EnvironmentConfig,
+    pub duration: f64,
+}
+
+impl Scenario {
+    fn new(name: &str, trajectory: TrajectoryConfig, duration: f64) -> Self {
+        Self {
+            name: name.into(),
+            trajectory,
+            vessel: VesselParams::default(),
+            environment: EnvironmentConfig::default(),
+            duration,
+        }
+    }
+
+    fn in_current(mut self, speed: f64, towards_deg: f64) -> Self {
+        self.environment.current.speed = speed;
+        self.environment.current.direction = towards_deg.to_radians();
+        self
+    }
+}
+
+/// The training set: calm water on both paths, a current, a mismatched hull, and a sea
+/// (so that the tuner pays for answering waves with the rudder).
+pub fn training(duration: f64) -> Vec<Scenario> {
+    let (circle, sine) = (TrajectoryConfig::paper_circle, TrajectoryConfig::paper_sine);
+    let mut mismatched = Scenario::new("sine, damping set A", sine(), duration);
+    mismatched.vessel = VesselParams::cybership2(DampingSet::A);
+    let mut sea = Scenario::new("sine, moderate, weather from the east", sine(), duration);
+    sea.environment = SeaState::Moderate.environment(1);
+    sea.environment.wind.from = std::f64::consts::FRAC_PI_2;
+    sea.environment.waves.from = std::f64::consts::FRAC_PI_2;
+    sea.environment.current.direction = std::f64::consts::PI;
+    vec![
+        Scenario::new("circle, calm", circle(), duration),
+        Scenario::new("sine, calm", sine(), duration),
+        Scenario::new("circle, 0.03 m/s towards 45 deg", circle(), duration).in_current(0.03, 45.0),
+        mismatched,
+        sea,
+    ]
+}
+
+/// Held-out scenarios the tuner never sees: other mismatch, other currents, a sea state.
+pub fn held_out(duration: f64) -> Vec<Scenario> {
+    let (circle, sine) = (TrajectoryConfig::paper_circle, TrajectoryConfig::paper_sine);
+    let mut heavy = Scenario::new("circle, calm, I_z x6", circle(), duration);
+    heavy.vessel.rigid_body.I_z *= 6.0;
+    let mut sine_heavy = Scenario::new("sine, calm, I_z x5", sine(), duration);
+    sine_heavy.vessel.rigid_body.I_z *= 5.0;
+    let mut off_centre = Scenario::new("circle, calm, set A, x_g 0.046 m", circle(), duration);
+    off_centre.vessel = VesselParams::cybership2(DampingSet::A);
+    off_centre.vessel.rigid_body.x_g = 0.046;
+    let mut sea = Scenario::new("sine, moderate sea state", sine(), duration);
+    sea.environment = SeaState::Moderate.environment(7);
+    vec![
+        heavy,
+        sine_heavy,
+        off_centre,
+        Scenario::new("circle, 0.05 m/s towards 135 deg", circle(), duration)
+            .in_current(0.05, 135.0),
+        Scenario::new("sine, 0.05 m/s towards 270 deg", sine(), duration).in_current(0.05, 270.0),
+        sea,
+    ]
+}
+
+/// What a controller did on one scenario.
+#[derive(Debug, Clone, Copy, Serialize, PartialEq)]
+pub struct Score {
+    pub y_b_rms: f64,
+    pub y_b_inf: f64,
+    pub x_b_rms: f64,
+    /// RMS of the actual rudder's rate, deg/s.
+    pub rudder_rate_rms_deg_s: f64,
+    pub rudder_saturated_after_start_s: f64,
+    pub failed: bool,
+}
+
+fn rudder_rate_rms(rows: &[TraceRow]) -> f64 {
+    let rates: Vec<f64> = rows
+        .windows(2)
+        .map(|w| (w[1].rudder_angle - w[0].rudder_angle) / (w[1].t - w[0].t))
+        .collect();
+    (rates.iter().map(|r| r * r).sum::<f64>() / rates.len().max(1) as f64)
+        .sqrt()
+        .to_degrees()
+}
+
+pub fn score(controller: &ControllerConfig, s: &Scenario) -> Score {
+    let mut config = SimConfig::with(
+        &s.name,
+        s.trajectory.clone(),
+        *controller,
+        s.vessel,
+        s.duration,
+    );
+    config.environment = s.environment;
+    match simulate(&config, |_| {}) {
+        Ok(rows) => {
+            let m = compute(&s.name, &rows, 100.0);
+            Score {
+                y_b_rms: m.errors.y_b.rms,
+                y_b_inf: m.errors.y_b.inf,
+                x_b_rms: m.errors.x_b.rms,
+                rudder_rate_rms_deg_s: rudder_rate_rms(&rows),
+                rudder_saturated_after_start_s: m.actuators.rudder_saturated_after_transient_s,
+                failed: m.errors.y_b.inf.is_nan() || m.errors.y_b.inf >= crate::sweep::DIVERGED_M,
+            }
+        }
+        Err(_) => Score {
+            y_b_rms: f64::NAN,
+            y_b_inf: f64::NAN,
+            x_b_rms: f64::NAN,
+            rudder_rate_rms_deg_s: f64::NAN,
+            rudder_saturated_after_start_s: f64::NAN,
+            failed: true,
+        },
+    }
+}
+
+/// The price of one score against the default controller's on the same scenario:
+/// cross-track error, a quarter of along-track, half of rudder activity, and saturation.
+fn price(s: &Score, reference: &Score, duration: f64) -> f64 {
+    if s.failed {
+        return 1e3;
+    }
+    s.y_b_rms / reference.y_b_rms
+        + 0.25 * s.x_b_rms / reference.x_b_rms
+        + 0.5 * s.rudder_rate_rms_deg_s / reference.rudder_rate_rms_deg_s
+        + 20.0 * s.rudder_saturated_after_start_s / duration
+}
+
+struct Problem<'a> {
+    base: ControllerConfig,
+    scenarios: &'a [Scenario],
+    reference: Vec<Score>,
+    evaluations: AtomicUsize,
+    progress: &'a (dyn Fn(usize) + Sync),
+}
+
+impl CostFunction for Problem<'_> {
+    type Param = Vec<f64>;
+    type Output = f64;
+
+    /// Parameters are natural logs of the factors, so the simplex moves in ratios.
+    fn cost(&self, p: &Vec<f64>) -> Result<f64, Error> {
+        if p.iter().any(|x| x.abs() > MAX_FACTOR.ln()) {
+            return Ok(1e6);
+        }
+        let factors: Vec<f64> = p.iter().map(|x| x.exp()).collect();
+        let controller = apply(&self.base, &factors);
+        if controller.validate().is_err() {
+            return Ok(1e6);
+        }
+        let total: f64 = self
+            .scenarios
+            .par_iter()
+            .zip(&self.reference)
+            .map(|(s, r)| price(&score(&controller, s), r, s.duration))
+            .sum();
+        (self.progress)(self.evaluations.fetch_add(1, Ordering::Relaxed) + 1);
+        Ok(total / self.scenarios.len() as f64)
+    }
+}
+
+/// The result of a search.
+#[derive(Debug, Clone)]
+pub struct Tuned {
+    pub factors: Vec<f64>,
+    pub controller: ControllerConfig,
+    /// Cost of the default controller (1.75 plus its saturation term) and of the tuned one.
+    pub initial_cost: f64,
+    pub cost: f64,
+    pub evaluations: usize,
+}
+
+/// Searches from the default controller for at most `iterations` Nelder-Mead steps.
+pub fn tune(
+    base: &ControllerConfig,
+    scenarios: &[Scenario],
+    iterations: u64,
+    progress: &(dyn Fn(usize) + Sync),
+) -> Result<Tuned, Error> {
+    let reference: Vec<Score> = scenarios.par_iter().map(|s| score(base, s)).collect();
+    let problem = Problem {
+        base: *base,
+        scenarios,
+        reference,
+        evaluations: AtomicUsize::new(0),
+        progress,
+    };
+    let initial_cost = problem.cost(&vec![0.0; KNOBS.len()])?;
+    // The simplex: the default and each knob doubled.
+    let mut simplex = vec![vec![0.0; KNOBS.len()]];
+    for i in 0..KNOBS.len() {
+        let mut v = vec![0.0; KNOBS.len()];
+        v[i] = 2f64.ln();
+        simplex.push(v);
+    }
+    let solver = NelderMead::new(simplex).with_sd_tolerance(1e-3)?;
+    let result = Executor::new(problem, solver)
+        .configure(|state| state.max_iters(iterations))
+        .run()?;
+    let state = result.state();
+    let best = state
+        .get_best_param()
+        .cloned()
+        .unwrap_or_else(|| vec![0.0; KNOBS.len()]);
+    let factors: Vec<f64> = best.iter().map(|x| x.exp()).collect();
+    Ok(Tuned {
+        controller: apply(base, &factors),
+        factors,
+        initial_cost,
+        cost: state.get_best_cost(),
+        evaluations: result
+            .problem
+            .problem
+            .as_ref()
+            .map_or(0, |p| p.evaluations.load(Ordering::Relaxed)),
+    })
+}

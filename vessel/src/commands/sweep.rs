@@ -113,7 +113,19 @@ pub fn table(groups: &[Group]) -> String {
 }
 
 fn write_outputs(dir: &Path, outcomes: &[Outcome], groups: &[Group], table: &str) -> Result<()> {
-    let mut csv = csv::Writer::from_path(dir.join("draws.csv"))?;
+    write_draws(&dir.join("draws.csv"), outcomes)?;
+    std::fs::write(dir.join("table.md"), table)?;
+    std::fs::write(
+        dir.join("summary.json"),
+        serde_json::to_string_pretty(groups)? + "\n",
+    )?;
+    draw_histograms(dir, outcomes, groups);
+    Ok(())
+}
+
+/// One row per draw: what was drawn and what it did.
+fn write_draws(path: &Path, outcomes: &[Outcome]) -> Result<()> {
+    let mut csv = csv::Writer::from_path(path)?;
     csv.write_record([
         "index",
         "scenario",
@@ -160,11 +172,12 @@ fn write_outputs(dir: &Path, outcomes: &[Outcome], groups: &[Group], table: &str
         ])?;
     }
     csv.flush()?;
-    std::fs::write(dir.join("table.md"), table)?;
-    std::fs::write(
-        dir.join("summary.json"),
-        serde_json::to_string_pretty(groups)? + "\n",
-    )?;
+    Ok(())
+}
+
+/// The histogram of y_b rms per path and sea state; a plot that cannot be drawn is
+/// reported, the numbers are on disk already.
+fn draw_histograms(dir: &Path, outcomes: &[Outcome], groups: &[Group]) {
     let histograms: Vec<(String, Vec<f64>)> = groups
         .iter()
         .map(|g| {
@@ -191,7 +204,6 @@ fn write_outputs(dir: &Path, outcomes: &[Outcome], groups: &[Group], table: &str
     if let Err(e) = drawn {
         warn!("y_b_rms.png not drawn: {e}");
     }
-    Ok(())
 }
 
 /// Names the worst draw and writes a mission (and vessel file) that reruns it alone.

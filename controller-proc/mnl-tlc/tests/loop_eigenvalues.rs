@@ -43,6 +43,33 @@ fn config() -> ControllerConfig {
     c
 }
 
+/// Loop 1's V_ctrl over `steps` steps of a constant unit position error along body axis
+/// `axis`, seen from the nominal heading `psi_nom` turning at `r_nom`.
+fn loop1_outputs(
+    c: &ControllerConfig,
+    axis: usize,
+    steps: usize,
+    psi_nom: f64,
+    r_nom: f64,
+) -> Vec<[f64; 2]> {
+    let mut e = [0.0, 0.0];
+    e[axis] = 1.0;
+    let p_err = vessel_model::model::body_to_ned(psi_nom, e);
+    let mut l = TranslationalKinematics::new(c);
+    l.reset([0.0, 0.0], [0.0, 0.0]);
+    let command = LoopOneCommand {
+        p_com: [0.0, 0.0],
+        psi_nom,
+        r_nom,
+    };
+    (0..steps)
+        .map(|_| {
+            l.update(0.0, command, p_err, [0.0, 0.0], &Saturation::default())
+                .v_ctrl
+        })
+        .collect()
+}
+
 #[test]
 fn loop1_translational_kinematics() {
     let c = config();
@@ -53,21 +80,10 @@ fn loop1_translational_kinematics() {
     let mut kp = DMatrix::zeros(2, 2);
     let mut ki = DMatrix::zeros(2, 2);
     for j in 0..2 {
-        let mut e = [0.0, 0.0];
-        e[j] = 1.0;
-        let p_err = vessel_model::model::body_to_ned(psi_nom, e);
-        let mut l = TranslationalKinematics::new(&c);
-        l.reset([0.0, 0.0], [0.0, 0.0]);
-        let command = LoopOneCommand {
-            p_com: [0.0, 0.0],
-            psi_nom,
-            r_nom,
-        };
-        let first = l.update(0.0, command, p_err, [0.0, 0.0], &Saturation::default());
-        let second = l.update(0.0, command, p_err, [0.0, 0.0], &Saturation::default());
+        let u = loop1_outputs(&c, j, 2, psi_nom, r_nom);
         for i in 0..2 {
-            kp[(i, j)] = -first.v_ctrl[i];
-            ki[(i, j)] = -(second.v_ctrl[i] - first.v_ctrl[i]) / dt;
+            kp[(i, j)] = -u[0][i];
+            ki[(i, j)] = -(u[1][i] - u[0][i]) / dt;
         }
     }
     // State [int e; e]: d/dt int e = e, edot = S e + V_ctrl, S = [[0, r], [-r, 0]] (38).
@@ -265,22 +281,7 @@ fn loop1_type2_has_the_pi_pair_and_a_real_pole_per_channel() {
         DMatrix::zeros(2, 2),
     ];
     for j in 0..2 {
-        let mut e = [0.0, 0.0];
-        e[j] = 1.0;
-        let p_err = vessel_model::model::body_to_ned(psi_nom, e);
-        let mut l = TranslationalKinematics::new(&c);
-        l.reset([0.0, 0.0], [0.0, 0.0]);
-        let command = LoopOneCommand {
-            p_com: [0.0, 0.0],
-            psi_nom,
-            r_nom,
-        };
-        let u: Vec<[f64; 2]> = (0..3)
-            .map(|_| {
-                l.update(0.0, command, p_err, [0.0, 0.0], &Saturation::default())
-                    .v_ctrl
-            })
-            .collect();
+        let u = loop1_outputs(&c, j, 3, psi_nom, r_nom);
         for i in 0..2 {
             let (kp, ki, kii) = three_gains([u[0][i], u[1][i], u[2][i]], dt);
             k[0][(i, j)] = kp;

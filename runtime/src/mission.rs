@@ -128,6 +128,16 @@ pub struct PlantSection {
     pub x_g: Option<f64>,
     #[serde(default)]
     pub quadratic_rudder: bool,
+    /// What the controller reads (docs/observer.md): "truth" (the exact state, the
+    /// default), or the sensors of a profile ("lab", "rtk", "gnss") through the observer.
+    /// In-process (`vessel sim`) for now.
+    #[serde(default)]
+    pub sensors: vessel_model::sensors::SensorSet,
+    #[serde(default)]
+    pub sensor_seed: u64,
+    /// No GNSS fix in these [from, to] windows, s of mission time.
+    #[serde(default)]
+    pub gnss_dropouts: Vec<[f64; 2]>,
     /// Largest RK4 step, s.
     #[serde(default = "default_step")]
     pub integration_step: f64,
@@ -595,6 +605,15 @@ impl MissionConfig {
             return Err(("plant.x_g", "must be finite".into()));
         }
         positive("plant.failsafe_shaft_ramp", p.failsafe_shaft_ramp)?;
+        if p.gnss_dropouts
+            .iter()
+            .any(|w| !(w[0].is_finite() && w[1] >= w[0]))
+        {
+            return Err((
+                "plant.gnss_dropouts",
+                "each must be [from, to] with to >= from".into(),
+            ));
+        }
         if let Some(t) = p.watchdog_timeout {
             positive("plant.watchdog_timeout", t)?;
         }

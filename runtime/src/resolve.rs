@@ -195,6 +195,13 @@ impl MissionConfig {
         Ok(c)
     }
 
+    /// The sensor profile of `[plant] sensors`, with the mission's dropouts; None: truth.
+    pub fn sensor_profile(&self) -> Option<vessel_model::sensors::SensorProfile> {
+        let mut profile = self.plant.sensors.profile()?;
+        profile.gnss_dropouts = self.plant.gnss_dropouts.clone();
+        Some(profile)
+    }
+
     /// The stretches of the mission's path the simulated vessel cannot follow in the
     /// mission's mean current (docs/controller.md C20).
     pub fn path_feasibility(&self) -> Result<Vec<crate::feasibility::Infeasible>, ConfigError> {

@@ -126,7 +126,9 @@ pub mod state_flags {
     pub const RUDDER_SATURATED: u32 = 1 << 2;
     /// The plant was restarted and resumed a saved state.
     pub const RESUMED: u32 = 1 << 3;
-    pub const ALL: u32 = FAILSAFE | SHAFT_SATURATED | RUDDER_SATURATED | RESUMED;
+    /// An estimate (docs/observer.md) predicted from the model alone: no fix for a while.
+    pub const DEAD_RECKONING: u32 = 1 << 4;
+    pub const ALL: u32 = FAILSAFE | SHAFT_SATURATED | RUDDER_SATURATED | RESUMED | DEAD_RECKONING;
 }
 
 /// The measured vessel state: pose eta = (x, y, psi) in NED and body velocities nu = (u, v, r).

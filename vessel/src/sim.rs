@@ -5,13 +5,17 @@
 
 use controller_proc::{ControllerNode, Guarded};
 use mnl_tlc::{ControllerConfig, MnlTlc};
+use observer::{Observer, ObserverModel, ObserverTuning};
 use plant_proc::watchdog::WatchdogConfig;
 use plant_proc::PlantNode;
 use reference_proc::ReferenceNode;
 use runtime::driver::{Node, Tick};
 use runtime::MissionConfig;
+use services::{state_flags, VesselState};
 use trajectory::{Trajectory, TrajectoryConfig};
 use vessel_model::environment::EnvironmentConfig;
+use vessel_model::model::ned_to_body;
+use vessel_model::sensors::{SensorProfile, Sensors};
 use vessel_model::{PlantState, VesselParams};
 
 use crate::trace::TraceRow;
@@ -26,6 +30,10 @@ pub struct SimConfig {
     pub vessel: VesselParams,
     /// Current, wind and waves on the simulated vessel (the controller knows none of it).
     pub environment: EnvironmentConfig,
+    /// Sensors and the observer between plant and controller (docs/observer.md); None:
+    /// the controller reads the exact state (the paper's Assumption 3).
+    pub sensors: Option<SensorProfile>,
+    pub sensor_seed: u64,
     /// Simulated time, s.
     pub duration: f64,
     /// Largest RK4 step of the plant, s; the plant sub-steps each controller period.
@@ -68,6 +76,8 @@ impl SimConfig {
             controller: mission.controller_config()?,
             vessel: mission.vessel_params()?,
             environment: mission.environment_config()?,
+            sensors: mission.sensor_profile(),
+            sensor_seed: mission.plant.sensor_seed,
             duration: mission.steps() as f64 * mission.controller_step(),
             plant_step: mission.plant.integration_step,
             stale_after: mission.stale_after(),
@@ -90,6 +100,8 @@ impl SimConfig {
             controller,
             vessel,
             environment: EnvironmentConfig::default(),
+            sensors: None,
+            sensor_seed: 0,
             duration,
             plant_step: mission.plant.integration_step,
             stale_after: mission.stale_after(),
@@ -103,6 +115,95 @@ struct InProcess {
     reference: ReferenceNode,
     controller: ControllerNode,
     plant: PlantNode,
+    estimator: Option<Estimator>,
+}
+
+/// The sensors on the simulated boat and the observer that reads them.
+struct Estimator {
+    sensors: Sensors,
+    observer: Observer,
+}
+
+impl Estimator {
+    fn new(config: &SimConfig, profile: &SensorProfile, start: &PlantState) -> Self {
+        let m = &config.controller.model;
+        let model = ObserverModel {
+            rigid_body: m.rigid_body,
+            damping: m.damping,
+            propeller_rudder: m.propeller_rudder,
+        };
+        let s = start;
+        let observer = Observer::new(
+            model,
+            ObserverTuning::default(),
+            profile.clone(),
+            [s.x, s.y, s.psi, s.u, s.v, s.r],
+            0.0,
+        );
+        Self {
+            sensors: Sensors::new(profile.clone(), config.sensor_seed),
+            observer,
+        }
+    }
+
+    /// The state the controller gets: the estimate from what the sensors read of `truth`.
+    fn observe(&mut self, t: f64, truth: &VesselState) -> VesselState {
+        let plant = PlantState {
+            x: truth.x,
+            y: truth.y,
+            psi: truth.psi,
+            u: truth.u,
+            v: truth.v,
+            r: truth.r,
+            ..Default::default()
+        };
+        let readings = self.sensors.read(t, &plant);
+        let e = self
+            .observer
+            .step(t, &readings, truth.shaft_speed, truth.rudder_angle);
+        let flag = if e.dead_reckoning {
+            state_flags::DEAD_RECKONING
+        } else {
+            0
+        };
+        VesselState {
+            x: e.x,
+            y: e.y,
+            psi: e.psi,
+            u: e.u,
+            v: e.v,
+            r: e.r,
+            flags: truth.flags | flag,
+            ..*truth
+        }
+    }
+}
+
+/// A row of the run with sensors: the true boat's pose, velocities and errors, and the
+/// estimate's own error.
+fn with_truth(row: TraceRow, truth: &VesselState, seen: &VesselState) -> TraceRow {
+    let e = ned_to_body(row.psi_nom, [truth.x - row.x_nom, truth.y - row.y_nom]);
+    let wrap = mnl_tlc::rotational_kinematics::wrap_angle;
+    TraceRow {
+        x: truth.x,
+        y: truth.y,
+        psi: truth.psi,
+        u: truth.u,
+        v: truth.v,
+        r: truth.r,
+        e_xb: e[0],
+        e_yb: e[1],
+        e_psi: wrap(truth.psi - row.psi_com),
+        e_psi_nom: wrap(truth.psi - row.psi_nom),
+        est_err_x: seen.x - truth.x,
+        est_err_y: seen.y - truth.y,
+        est_err_psi: wrap(seen.psi - truth.psi),
+        est_err_u: seen.u - truth.u,
+        est_err_v: seen.v - truth.v,
+        est_err_r: seen.r - truth.r,
+        dead_reckoning: seen.flags & state_flags::DEAD_RECKONING != 0,
+        ..row
+    }
 }
 
 impl InProcess {
@@ -117,16 +218,25 @@ impl InProcess {
             config.plant_step,
         )?;
         let controller = MnlTlc::new(config.controller)?;
+        let at_rest = PlantState::at_rest(start.position, start.course);
         Ok(Self {
             reference: ReferenceNode::new(trajectory),
             controller: ControllerNode::new(controller, config.stale_after),
             plant,
+            estimator: config
+                .sensors
+                .as_ref()
+                .map(|p| Estimator::new(config, p, &at_rest)),
         })
     }
 
     /// One step in lockstep order: the plant's state k, the reference k, command k.
     fn step(&mut self, tick: &Tick) -> Result<TraceRow, SimError> {
-        let state = self.plant.step(tick)?;
+        let truth = self.plant.step(tick)?;
+        let state = match &mut self.estimator {
+            Some(e) => e.observe(tick.t, &truth),
+            None => truth,
+        };
         self.reference.offer_state(&state);
         let reference = self.reference.step(tick);
         let rejected = self.controller.offer_state(&state).err();
@@ -139,13 +249,17 @@ impl InProcess {
                 let _ = self.plant.offer_command(&out.command);
                 let [env_x, env_y, env_n] = self.plant.vessel().environment_force();
                 let current = self.plant.surroundings().current_ned;
-                Ok(TraceRow {
+                let row = TraceRow {
                     env_x,
                     env_y,
                     env_n,
                     true_current_north: current[0],
                     true_current_east: current[1],
                     ..TraceRow::from(&out.telemetry)
+                };
+                Ok(match self.estimator {
+                    Some(_) => with_truth(row, &truth, &state),
+                    None => row,
                 })
             }
             Guarded::Degraded(_) => Err(SimError::Degraded {

@@ -52,6 +52,17 @@ pub struct TraceRow {
     pub env_n: f64,
     pub true_current_north: f64,
     pub true_current_east: f64,
+    /// `vessel sim --sensors` only: the observer's estimate less the truth (docs/observer.md)
+    /// in x, y (m), psi (rad), u, v (m/s), r (rad/s); and whether it was dead reckoning.
+    /// The pose, velocities and the position and heading errors of such a row are the
+    /// true boat's, not the estimate the controller tracked on.
+    pub est_err_x: f64,
+    pub est_err_y: f64,
+    pub est_err_psi: f64,
+    pub est_err_u: f64,
+    pub est_err_v: f64,
+    pub est_err_r: f64,
+    pub dead_reckoning: bool,
 }
 
 impl From<&ControllerTelemetry> for TraceRow {

@@ -9,6 +9,7 @@ pub mod environment;
 pub mod model;
 pub mod params;
 pub mod rng;
+pub mod sensors;
 pub mod steady_turn;
 pub mod vessel;
 

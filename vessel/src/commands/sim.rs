@@ -13,6 +13,7 @@ use vessel::sim::{simulate, SimConfig};
 use vessel::trace::TraceRow;
 use vessel::{output, scenario, table2};
 use vessel_model::environment::SeaState;
+use vessel_model::sensors::SensorSet;
 use vessel_model::DampingSet;
 
 use super::{print_metrics, progress_bar};
@@ -64,6 +65,13 @@ pub struct SimArgs {
     /// direction they come from, deg (JONSWAP, long-crested).
     #[arg(long, value_name = "HS,TP,FROM_DEG", value_parser = parse_waves)]
     waves: Option<(f64, f64, f64)>,
+    /// What the controller reads: truth (the exact state), or the sensors of lab, rtk or
+    /// gnss through the observer (docs/observer.md).
+    #[arg(long, value_parser = parse_enum::<SensorSet>, value_name = "NAME")]
+    sensors: Option<SensorSet>,
+    /// A GNSS dropout: no fix from FROM to TO s of mission time (repeatable).
+    #[arg(long, value_name = "FROM,TO", value_parser = parse_dropout)]
+    gnss_dropout: Vec<[f64; 2]>,
     /// Seed of the gusts, wave phases and current wandering.
     #[arg(long, value_name = "N")]
     sea_seed: Option<u64>,
@@ -125,6 +133,14 @@ fn parse_numbers<const N: usize>(
     Ok(out)
 }
 
+fn parse_dropout(text: &str) -> Result<[f64; 2], String> {
+    let [from, to] = parse_numbers(text, ["FROM", "TO"], 2)?;
+    if to < from {
+        return Err("a dropout must end after it starts".into());
+    }
+    Ok([from, to])
+}
+
 fn parse_current(text: &str) -> Result<(f64, f64), String> {
     parse_numbers(text, ["SPEED", "DIR_DEG"], 1).map(|[s, d]| (s, d))
 }
@@ -172,6 +188,8 @@ impl SimArgs {
             p.quadratic_rudder |= self.quadratic_rudder;
             p.integration_step = self.plant_step.unwrap_or(p.integration_step);
             self.edit_environment(&mut m.environment);
+            p.sensors = self.sensors.unwrap_or(p.sensors);
+            p.gnss_dropouts.extend(self.gnss_dropout.iter().copied());
         })?;
         Ok(mission)
     }

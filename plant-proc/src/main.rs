@@ -41,6 +41,13 @@ fn run(cli: Cli) -> Result<()> {
     let (setup, shutdown) = cli.common.start(ProcessId::Plant)?;
     let mission = &setup.mission;
     let (position, course) = mission.start_pose()?;
+    if mission.sensor_profile().is_some() {
+        warn!(
+            "[plant] sensors = {:?} is simulated by `vessel sim` only so far (docs/observer.md); \
+             this process set publishes the exact state",
+            mission.plant.sensors
+        );
+    }
     let mut node = PlantNode::new(
         mission.vessel_params().context("plant configuration")?,
         mission.environment_config().context("environment")?,

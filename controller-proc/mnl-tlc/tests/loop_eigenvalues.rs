@@ -110,25 +110,12 @@ fn loop2_translational_dynamics_surge() {
         let mut l = TranslationalDynamics::new(&c);
         l.reset([0.0, 0.0]);
         let v_sen = [u_err, v_err];
-        let a = l.update(
-            0.0,
-            &c.model,
-            [0.0, 0.0],
-            0.0,
-            r_nom,
-            v_sen,
-            &Saturation::default(),
-        );
-        let b = l.update(
-            0.0,
-            &c.model,
-            [0.0, 0.0],
-            0.0,
-            r_nom,
-            v_sen,
-            &Saturation::default(),
-        );
-        (a.force_ctrl, b.force_ctrl)
+        let free = Saturation::default();
+        let [a, b] = [(); 2].map(|_| {
+            l.update(0.0, &c.model, [0.0, 0.0], 0.0, r_nom, v_sen, &free)
+                .force_ctrl
+        });
+        (a, b)
     };
     let (f1, f2) = probe(1.0, 0.0);
     let (kp, ki) = (-f1 / m, -(f2 - f1) / (m * dt));
@@ -174,24 +161,9 @@ fn loop4_rotational_dynamics() {
     let probe = |r_err: f64| {
         let mut l = RotationalDynamics::new(&c);
         l.reset(0.0);
-        let a = l.update(
-            0.0,
-            &c.model,
-            [0.0, 0.0],
-            [0.0, 0.0],
-            0.0,
-            r_err,
-            &Saturation::default(),
-        );
-        let b = l.update(
-            0.0,
-            &c.model,
-            [0.0, 0.0],
-            [0.0, 0.0],
-            0.0,
-            r_err,
-            &Saturation::default(),
-        );
+        let free = Saturation::default();
+        let [a, b] =
+            [(); 2].map(|_| l.update(0.0, &c.model, [0.0, 0.0], [0.0, 0.0], 0.0, r_err, &free));
         (a.moment_ctrl, b.moment_ctrl)
     };
     let (n1, n2) = probe(1.0);

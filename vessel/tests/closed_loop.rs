@@ -192,3 +192,29 @@ fn type2_loops_cut_the_steady_errors_on_the_sine() {
     println!("sine, last 1000 s rms: y_b {y1:.4} -> {y2:.4} m, psi {p1:.4} -> {p2:.4} rad");
     assert!(y2 < 0.85 * y1 && p2 < 0.7 * p1);
 }
+
+/// Step 2 from the model's steady turn (docs/controller.md C23) more than halves the
+/// steady sway offset that (28) leaves on the circle.
+#[test]
+fn the_steady_turn_sway_model_shrinks_the_circle_s_sway_offset() {
+    let steady_v = |rows: &[TraceRow]| {
+        let late: Vec<f64> = rows
+            .iter()
+            .filter(|r| r.t >= 300.0)
+            .map(|r| r.e_v)
+            .collect();
+        late.iter().sum::<f64>() / late.len() as f64
+    };
+    let mut full = ControllerConfig::default();
+    full.lateral_force.sway_model = mnl_tlc::config::SwayModel::SteadyTurn;
+    let (paper, _) = circle(600.0);
+    let (model, _) = run(
+        TrajectoryConfig::paper_circle(),
+        full,
+        VesselParams::default(),
+        600.0,
+    );
+    let (a, b) = (steady_v(&paper), steady_v(&model));
+    println!("circle, mean e_v after 300 s: (28) {a:.5}, steady turn {b:.5} m/s");
+    assert!(a < -0.003 && b.abs() < 0.5 * a.abs());
+}

@@ -62,6 +62,17 @@ pub struct SingleLoop {
     pub feedback: Feedback,
 }
 
+/// How step 2 finds the sway a turn needs (docs/controller.md C16, C23).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SwayModel {
+    /// (28): the sway damping alone balances F_y,req of (27). The paper.
+    Damping,
+    /// The controller's own model's steady turn at the reference's speed and turn rate
+    /// through the water: every term of the sway and yaw balance, the rudder's too.
+    SteadyTurn,
+}
+
 /// Lateral-force generation, steps 1-5 (25)-(32).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -75,6 +86,8 @@ pub struct LateralForce {
     /// (psi_req - psi_nom). Not in the paper (false reproduces (32) as printed); with it,
     /// omega_B shapes only the start-up and psi_nom has no steady lag r / omega_B in turns.
     pub course_rate_feedforward: bool,
+    /// Step 2's sway: the paper's (28), or the full steady turn (C23).
+    pub sway_model: SwayModel,
 }
 
 /// The sideslip-error path (44): beta_ctrl = atan(v_err / u_nom), through a first-order
@@ -221,6 +234,7 @@ impl Default for ControllerConfig {
                 enabled: true,
                 omega_b: 1.0,
                 course_rate_feedforward: false,
+                sway_model: SwayModel::Damping,
             },
             sideslip_feedback: SideslipFeedback {
                 enabled: true,

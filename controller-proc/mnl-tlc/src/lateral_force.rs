@@ -2,9 +2,12 @@
 //! hull's own lift supply the force a turn needs, turned into the nominal heading psi_nom.
 #![allow(non_snake_case)]
 
-use crate::config::{ControllerConfig, LateralForce};
+use crate::config::{ControllerConfig, LateralForce, SwayModel};
 use crate::pseudo_differentiator::FirstOrderLag;
 use crate::Reference;
+use vessel_model::params::ActuatorDynamics;
+use vessel_model::steady_turn::{solve_steady_turn_from, SteadyTurn};
+use vessel_model::VesselParams;
 
 /// Nominal heading psi_nom and its rate r_nom, with the sideslip that produced them.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -33,6 +36,10 @@ pub struct LateralForceGeneration {
     fade_speed: f64,
     step: f64,
     heading: FirstOrderLag,
+    /// The controller's model as the steady-turn solver takes it (C23).
+    model: VesselParams,
+    /// The previous step's steady turn, the solver's start.
+    last_turn: Option<SteadyTurn>,
 }
 
 /// Linear fade to zero below `fade_speed`: the sideslip terms divide by u_nom (docs/controller.md C3).
@@ -98,6 +105,34 @@ impl LateralForceGeneration {
             fade_speed: config.guards.fade_speed,
             step: config.step,
             heading: FirstOrderLag::new(config.lateral_force.omega_b, config.step),
+            model: VesselParams {
+                rigid_body: config.model.rigid_body,
+                damping: config.model.damping,
+                propeller_rudder: config.model.propeller_rudder,
+                shaft: ActuatorDynamics::shaft(),
+                rudder: ActuatorDynamics::rudder(),
+            },
+            last_turn: None,
+        }
+    }
+
+    /// Step 2's sway (28), or with `sway_model = "steady_turn"` the sway of the model's
+    /// steady turn at this speed and turn rate (C23); (28) where that has no solution.
+    fn sway_required(&mut self, speed: f64, course_rate: f64, lateral_force: f64) -> f64 {
+        let by_damping = required_sway(self.Y_v, self.Y_absv_v, lateral_force); // (28)-(29)
+        if self.config.sway_model == SwayModel::Damping || speed < self.fade_speed {
+            self.last_turn = None;
+            return by_damping;
+        }
+        match solve_steady_turn_from(&self.model, speed, course_rate, self.last_turn.as_ref()) {
+            Ok(turn) => {
+                self.last_turn = Some(turn);
+                turn.v
+            }
+            Err(_) => {
+                self.last_turn = None;
+                by_damping
+            }
         }
     }
 
@@ -120,7 +155,7 @@ impl LateralForceGeneration {
             };
         }
         let force = required_force(self.m, speed, speed_rate, course_rate); // (25)-(27)
-        let v_req = required_sway(self.Y_v, self.Y_absv_v, force[1]); // (28)-(29)
+        let v_req = self.sway_required(speed, course_rate, force[1]); // (28)-(29), C23
         let beta_req = v_req.atan2(u_nom.max(1e-9)) * low_speed_fade(u_nom, self.fade_speed); // (30)
         let psi_req = chi - beta_req; // (31)
         let feedforward = if self.config.course_rate_feedforward {

@@ -24,6 +24,17 @@ pub fn solve_steady_turn(
     speed: f64,
     yaw_rate: f64,
 ) -> Result<SteadyTurn, ModelError> {
+    solve_steady_turn_from(params, speed, yaw_rate, None)
+}
+
+/// [`solve_steady_turn`] started from a nearby turn (a controller solving it every step
+/// starts from the previous step's, and converges in a step or two).
+pub fn solve_steady_turn_from(
+    params: &VesselParams,
+    speed: f64,
+    yaw_rate: f64,
+    start: Option<&SteadyTurn>,
+) -> Result<SteadyTurn, ModelError> {
     let residual = |x: &Vector3<f64>| -> Vector3<f64> {
         let (beta, w, delta) = (x[0], x[1], x[2]);
         let nu = Vector3::new(speed * beta.cos(), speed * beta.sin(), yaw_rate);
@@ -33,7 +44,10 @@ pub fn solve_steady_turn(
         // Scale yaw so the three residuals are of like size.
         Vector3::new(nu_dot[0], nu_dot[1], nu_dot[2] * 0.5)
     };
-    let mut x = Vector3::new(-0.1 * yaw_rate.signum(), 6.0, -0.04 * yaw_rate.signum());
+    let mut x = match start {
+        Some(t) => Vector3::new(t.sideslip, t.shaft_speed, t.rudder_angle),
+        None => Vector3::new(-0.1 * yaw_rate.signum(), 6.0, -0.04 * yaw_rate.signum()),
+    };
     for _ in 0..100 {
         let f = residual(&x);
         if f.norm() < 1e-13 {

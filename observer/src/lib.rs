@@ -8,7 +8,9 @@
 use nalgebra::{SMatrix, SVector, Vector3};
 use serde::{Deserialize, Serialize};
 use vessel_model::actuator::control_force;
-use vessel_model::model::{body_acceleration_with, body_to_ned, mass_matrix, ned_to_body};
+use vessel_model::model::{
+    body_acceleration_with, body_to_ned, mass_matrix, ned_to_body, wrap_angle,
+};
 use vessel_model::params::{Damping, PropellerRudder, RigidBody};
 use vessel_model::sensors::{GnssFix, HeadingReading, Readings, SensorProfile};
 
@@ -210,7 +212,7 @@ impl Observer {
     fn fuse_heading(&mut self, h: &HeadingReading) {
         let mut row = SMatrix::<f64, 1, N>::zeros();
         row[2] = 1.0;
-        let innovation = wrap(h.psi - self.state[2]);
+        let innovation = wrap_angle(h.psi - self.state[2]);
         self.fuse(innovation, row, self.profile.heading_sigma_rad.powi(2));
         let mut row = SMatrix::<f64, 1, N>::zeros();
         row[5] = 1.0;
@@ -257,11 +259,6 @@ impl Observer {
             dead_reckoning: self.time - self.last_fix > self.tuning.dead_reckoning_after_s,
         }
     }
-}
-
-fn wrap(a: f64) -> f64 {
-    use std::f64::consts::{PI, TAU};
-    (a + PI).rem_euclid(TAU) - PI
 }
 
 #[cfg(test)]

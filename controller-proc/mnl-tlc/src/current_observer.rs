@@ -30,6 +30,8 @@ pub struct CurrentObserver {
     /// M^-1 of the controller's model, inverted once.
     mass_inverse: nalgebra::Matrix3<f64>,
     step: f64,
+    /// The low-pass's factor per step, 1 - exp(-omega step).
+    alpha: f64,
     /// Predicted surge and sway through the water, m/s.
     relative: [f64; 2],
     /// Estimated current, NED, m/s.
@@ -45,6 +47,7 @@ impl CurrentObserver {
                 .try_inverse()
                 .unwrap_or_else(nalgebra::Matrix3::zeros),
             step: config.step,
+            alpha: 1.0 - (-config.current_estimate.omega * config.step).exp(),
             relative: [0.0, 0.0],
             current: [0.0, 0.0],
         }
@@ -88,10 +91,9 @@ impl CurrentObserver {
             measured.psi,
             [measured.u - self.relative[0], measured.v - self.relative[1]],
         );
-        let alpha = 1.0 - (-self.config.omega * self.step).exp();
         for i in 0..2 {
             self.relative[i] += nu_r_dot[i] * self.step;
-            self.current[i] += alpha * (residual[i] - self.current[i]);
+            self.current[i] += self.alpha * (residual[i] - self.current[i]);
         }
     }
 }

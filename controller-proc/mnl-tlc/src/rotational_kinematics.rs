@@ -24,16 +24,7 @@ pub struct RotationalKinematicsOutput {
     pub psi_error: f64,
 }
 
-/// Wraps an angle to (-pi, pi].
-pub fn wrap_angle(a: f64) -> f64 {
-    use std::f64::consts::{PI, TAU};
-    let w = (a + PI).rem_euclid(TAU) - PI;
-    if w <= -PI {
-        w + TAU
-    } else {
-        w
-    }
-}
+pub use vessel_model::model::wrap_angle;
 
 /// Sideslip-error correction (44), docs/controller.md C10: beta_ctrl = atan(v_err / u_nom),
 /// faded out at low speed. Printed, (44) only defines beta_ctrl; how it enters the

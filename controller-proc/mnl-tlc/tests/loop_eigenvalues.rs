@@ -191,24 +191,8 @@ fn time_varying_bandwidth_keeps_the_designed_error_dynamics() {
     let t = 50.0;
     let mut l = RotationalDynamics::new(&c);
     l.reset(0.0);
-    let a = l.update(
-        t,
-        &c.model,
-        [0.0, 0.0],
-        [0.0, 0.0],
-        0.0,
-        1.0,
-        &Saturation::default(),
-    );
-    let b = l.update(
-        t,
-        &c.model,
-        [0.0, 0.0],
-        [0.0, 0.0],
-        0.0,
-        1.0,
-        &Saturation::default(),
-    );
+    let free = Saturation::default();
+    let [a, b] = [(); 2].map(|_| l.update(t, &c.model, [0.0, 0.0], [0.0, 0.0], 0.0, 1.0, &free));
     let inertia = c.yaw_gain_inertia();
     let ki = -(b.moment_ctrl - a.moment_ctrl) / (inertia * c.step);
     let (w, wd) = c.steering_inner.feedback.omega_n.at(t);

@@ -326,6 +326,9 @@ pub struct Environment {
     current_direction: GaussMarkov,
     gusts: Vec<Harmonic>,
     waves: Vec<Harmonic>,
+    /// Per wave harmonic: the deep-water wave number k = w^2 / g, rad/m, and the
+    /// reflection R = sqrt(1 - exp(-2 k T)) of the hull's draft (M11).
+    wave_numbers: Vec<(f64, f64)>,
 }
 
 impl Environment {
@@ -359,12 +362,21 @@ impl Environment {
         } else {
             Vec::new()
         };
+        let draft = config.hull.draft;
+        let wave_numbers = waves
+            .iter()
+            .map(|w| {
+                let k = w.omega * w.omega / GRAVITY;
+                (k, (1.0 - (-2.0 * k * draft).exp()).sqrt())
+            })
+            .collect();
         Ok(Self {
             config,
             current_speed,
             current_direction,
             gusts,
             waves,
+            wave_numbers,
         })
     }
 
@@ -410,14 +422,12 @@ impl Environment {
         let across = h.length * relative.sin().abs() + h.beam * relative.cos().abs();
         let distance = position[0] * e[0] + position[1] * e[1];
         let (mut xi, mut xi_dot, mut re, mut im) = (0.0, 0.0, 0.0, 0.0);
-        for w in &self.waves {
-            let k = w.omega * w.omega / GRAVITY;
+        for (w, &(k, reflection)) in self.waves.iter().zip(&self.wave_numbers) {
             let theta = w.omega * t - k * distance + w.phase;
             let half = 0.5 * k * along;
             let averaging = if half > 1e-9 { half.sin() / half } else { 1.0 };
             xi += w.amplitude * averaging * theta.sin();
             xi_dot += w.amplitude * averaging * w.omega * theta.cos();
-            let reflection = (1.0 - (-2.0 * k * h.draft).exp()).sqrt();
             re += w.amplitude * reflection * theta.cos();
             im += w.amplitude * reflection * theta.sin();
         }

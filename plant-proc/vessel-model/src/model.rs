@@ -91,6 +91,17 @@ pub fn straight_line_surge_force(rb: &RigidBody, d: &Damping, u: f64, u_dot: f64
     (rb.m - rb.X_udot) * u_dot - damping_force(d, &Vector3::new(u, 0.0, 0.0))[0]
 }
 
+/// Wraps an angle to (-pi, pi].
+pub fn wrap_angle(a: f64) -> f64 {
+    use std::f64::consts::{PI, TAU};
+    let w = (a + PI).rem_euclid(TAU) - PI;
+    if w <= -PI {
+        w + TAU
+    } else {
+        w
+    }
+}
+
 /// Body-frame acceleration nudot from M nudot = tau_C + F_D(nu_r) - C_RB(nu) nu -
 /// C_A(nu_r) nu_r + M_A nudot_c, with nu_r = nu - nu_c the velocity relative to a
 /// constant irrotational current nu_c (body frame) and nudot_c its rate of change as

@@ -210,19 +210,20 @@ impl Observer {
     }
 
     fn fuse_heading(&mut self, h: &HeadingReading) {
-        let mut row = SMatrix::<f64, 1, N>::zeros();
-        row[2] = 1.0;
-        let innovation = wrap_angle(h.psi - self.state[2]);
-        self.fuse(innovation, row, self.profile.heading_sigma_rad.powi(2));
-        let mut row = SMatrix::<f64, 1, N>::zeros();
-        row[5] = 1.0;
-        row[6] = 1.0;
-        let innovation = h.r - (self.state[5] + self.state[6]);
-        self.fuse(
-            innovation,
-            row,
-            self.profile.gyro_sigma_rad_s.powi(2).max(1e-12),
-        );
+        if let Some(psi) = h.psi {
+            let mut row = SMatrix::<f64, 1, N>::zeros();
+            row[2] = 1.0;
+            let innovation = wrap_angle(psi - self.state[2]);
+            self.fuse(innovation, row, self.profile.heading_sigma_rad.powi(2));
+        }
+        if let Some(r) = h.r {
+            let mut row = SMatrix::<f64, 1, N>::zeros();
+            row[5] = 1.0;
+            row[6] = 1.0;
+            let innovation = r - (self.state[5] + self.state[6]);
+            let variance = self.profile.gyro_sigma_rad_s.powi(2).max(1e-12);
+            self.fuse(innovation, row, variance);
+        }
     }
 
     /// One tick: predict to `t` on the measured actuators, fuse what arrived.
@@ -237,7 +238,7 @@ impl Observer {
         for fix in &readings.gnss {
             self.fuse_fix(fix);
         }
-        if let Some(h) = &readings.heading {
+        for h in &readings.heading {
             self.fuse_heading(h);
         }
         self.estimate()

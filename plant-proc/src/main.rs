@@ -8,14 +8,16 @@
 
 use anyhow::{Context, Result};
 use clap::Parser;
-use plant_proc::node::{PlantCheckpoint, PlantNode};
+use plant_proc::node::{Instruments, PlantCheckpoint, PlantNode};
 use plant_proc::ports::PlantPorts;
 use plant_proc::watchdog::WatchdogConfig;
 use runtime::driver;
+use runtime::estimation::Estimation;
 use runtime::process::CommonArgs;
-use runtime::Mode;
+use runtime::{MissionConfig, Mode};
 use services::ProcessId;
 use tracing::{info, warn};
+use vessel_model::sensors::Sensors;
 use vessel_model::PlantState;
 
 /// The vessel (simulated CyberShip II) of the process set.
@@ -37,24 +39,34 @@ fn main() {
     runtime::process::run_process(ProcessId::Plant, || run(Cli::parse()));
 }
 
+/// The mission's simulated sensors and the observer on them, started where the boat is.
+fn instruments(mission: &MissionConfig, start: &PlantState) -> Result<Option<Instruments>> {
+    let Some(profile) = mission.sensor_profile() else {
+        return Ok(None);
+    };
+    let model = mission.observer_model().context("observer model")?;
+    let s = start;
+    let known = ([s.x, s.y, s.psi, s.u, s.v, s.r], 0.0);
+    let estimation = Estimation::new(model, profile.clone(), Some(known));
+    let sensors = Sensors::new(profile, mission.plant.sensor_seed);
+    Ok(Some(Instruments::new(sensors, Some(estimation))))
+}
+
 fn run(cli: Cli) -> Result<()> {
     let (setup, shutdown) = cli.common.start(ProcessId::Plant)?;
     let mission = &setup.mission;
     let (position, course) = mission.start_pose()?;
-    if mission.sensor_profile().is_some() {
-        warn!(
-            "[plant] sensors = {:?} is simulated by `vessel sim` only so far (docs/observer.md); \
-             this process set publishes the exact state",
-            mission.plant.sensors
-        );
-    }
+    let start = PlantState::at_rest(position, course);
     let mut node = PlantNode::new(
         mission.vessel_params().context("plant configuration")?,
         mission.environment_config().context("environment")?,
-        PlantState::at_rest(position, course),
+        start,
         WatchdogConfig::of(mission),
         mission.plant.integration_step,
     )?;
+    if let Some(instruments) = instruments(mission, &start)? {
+        node = node.with_instruments(instruments);
+    }
     let mut ports = PlantPorts::open(&setup, cli.timing_warmup)?;
     let resumed = ports.checkpoint_file().load_or_warn::<PlantCheckpoint>();
     if let Some((t, checkpoint)) = &resumed {

@@ -4,11 +4,15 @@
 //! plant's ports, the lockstep and realtime drivers and `vessel sim` all step this.
 
 use runtime::driver::{Node, Tick};
+use runtime::estimation::{gnss_sample, heading_sample, Estimation};
 use serde::{Deserialize, Serialize};
-use services::{state_flags, ActuatorCommand, Header, PlantStatus, VesselState};
+use services::{
+    state_flags, ActuatorCommand, GnssSample, Header, HeadingSample, PlantStatus, VesselState,
+};
 use vessel_model::environment::{
     with_wave_motion, Environment, EnvironmentConfig, EnvironmentSample,
 };
+use vessel_model::sensors::Sensors;
 use vessel_model::{ModelError, PlantState, Vessel, VesselParams};
 
 use crate::watchdog::{Rejection, Watchdog, WatchdogConfig};
@@ -23,6 +27,40 @@ pub struct PlantCheckpoint {
 
 /// A resumed plant flags its states `RESUMED` for this long, mission s.
 const RESUMED_FLAG_S: f64 = 1.0;
+
+/// The simulated sensors, and the observer that reads them when this process is the
+/// one the controller gets its state from (docs/observer.md O6); in hardware-in-the-loop
+/// the bridge observes instead.
+#[derive(Debug, Clone)]
+pub struct Instruments {
+    pub sensors: Sensors,
+    pub estimation: Option<Estimation>,
+    fixes: u64,
+    headings: u64,
+}
+
+impl Instruments {
+    pub fn new(sensors: Sensors, estimation: Option<Estimation>) -> Self {
+        Self {
+            sensors,
+            estimation,
+            fixes: 0,
+            headings: 0,
+        }
+    }
+}
+
+/// One step of the plant.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct PlantOutput {
+    /// What the controller reads: the estimate when the plant observes, else the boat.
+    pub state: VesselState,
+    /// The boat itself, when `state` is an estimate or sensors are simulated.
+    pub truth: Option<VesselState>,
+    /// What the sensors reported during the step.
+    pub gnss: Vec<GnssSample>,
+    pub heading: Vec<HeadingSample>,
+}
 
 #[derive(Debug, Clone)]
 pub struct PlantNode {
@@ -39,6 +77,7 @@ pub struct PlantNode {
     /// Lockstep: the first step (0, or the checkpoint's).
     first_step: u64,
     resumed_until: f64,
+    instruments: Option<Instruments>,
 }
 
 impl PlantNode {
@@ -58,13 +97,32 @@ impl PlantNode {
             last_emitted: None,
             first_step: 0,
             resumed_until: f64::NEG_INFINITY,
+            instruments: None,
         })
+    }
+
+    /// Simulated sensors (and the observer, if given) instead of the exact state.
+    pub fn with_instruments(mut self, instruments: Instruments) -> Self {
+        self.instruments = Some(instruments);
+        self
+    }
+
+    pub fn instruments(&self) -> Option<&Instruments> {
+        self.instruments.as_ref()
     }
 
     /// Resumes the boat from a checkpoint taken at `mission_time`.
     pub fn resume(&mut self, mission_time: f64, c: &PlantCheckpoint) -> Result<(), ModelError> {
         self.vessel.set_state(c.state)?;
         self.sense(mission_time);
+        let estimation = self
+            .instruments
+            .as_mut()
+            .and_then(|i| i.estimation.as_mut());
+        if let Some(estimation) = estimation {
+            let s = c.state;
+            estimation.restart_at([s.x, s.y, s.psi, s.u, s.v, s.r], mission_time);
+        }
         self.first_step = c.step;
         self.resumed_until = mission_time + RESUMED_FLAG_S;
         Ok(())
@@ -165,7 +223,7 @@ pub fn state_sample(state: &PlantState, header: Header, flags: u32) -> VesselSta
 }
 
 impl Node for PlantNode {
-    type Output = Result<VesselState, ModelError>;
+    type Output = Result<PlantOutput, ModelError>;
     const CLOCK: bool = true;
 
     /// The plant is the clock: its first state at once, each next one when the newest
@@ -185,6 +243,49 @@ impl Node for PlantNode {
         self.last_emitted = Some((tick.sequence, tick.t));
         let header = Header::new(tick.sequence, tick.t);
         let sensed = self.sense(tick.t);
-        Ok(state_sample(&sensed, header, self.flags(tick.t)))
+        let truth = state_sample(&sensed, header, self.flags(tick.t));
+        Ok(match &mut self.instruments {
+            None => PlantOutput {
+                state: truth,
+                ..Default::default()
+            },
+            Some(instruments) => instruments.read(&sensed, truth),
+        })
+    }
+}
+
+impl Instruments {
+    /// The sensors' readings of the boat at `truth`'s time, and the estimate from them.
+    fn read(&mut self, sensed: &PlantState, truth: VesselState) -> PlantOutput {
+        let t = truth.header.mission_time_s;
+        let readings = self.sensors.read(t, sensed);
+        let mut out = PlantOutput {
+            state: truth,
+            truth: Some(truth),
+            ..Default::default()
+        };
+        for fix in &readings.gnss {
+            out.gnss.push(gnss_sample(fix, Header::new(self.fixes, t)));
+            self.fixes += 1;
+        }
+        for h in &readings.heading {
+            out.heading
+                .push(heading_sample(h, Header::new(self.headings, t)));
+            self.headings += 1;
+        }
+        if let Some(estimation) = &mut self.estimation {
+            for fix in &out.gnss {
+                // Simulated samples are valid by construction; a refusal is counted.
+                let _ = estimation.offer_gnss(fix);
+            }
+            for h in &out.heading {
+                let _ = estimation.offer_heading(h);
+            }
+            let (w, d) = (truth.shaft_speed, truth.rudder_angle);
+            if let Some(estimate) = estimation.estimate(truth.header, w, d, truth.flags) {
+                out.state = estimate;
+            }
+        }
+        out
     }
 }

@@ -11,11 +11,13 @@ use runtime::plant_timing::PlantTiming;
 use runtime::process::Setup;
 use runtime::schedule::{AdaptiveLead, TimeTriggered, WaitHooks};
 use runtime::Mode;
-use services::{ActuatorCommand, Header, PlantStatus, ProcessId, VesselState};
+use services::{
+    ActuatorCommand, GnssSample, Header, HeadingSample, PlantStatus, ProcessId, VesselState,
+};
 use tracing::warn;
 use vessel_model::ModelError;
 
-use crate::node::PlantNode;
+use crate::node::{PlantNode, PlantOutput};
 
 #[derive(Debug, thiserror::Error)]
 pub enum PlantError {
@@ -25,8 +27,32 @@ pub enum PlantError {
     Model(#[from] ModelError),
 }
 
+/// With simulated sensors: the boat itself and what its sensors reported, for the
+/// recording (the controller reads only the estimate).
+struct SensorOutlets {
+    truth: Outlet<VesselState>,
+    gnss: Outlet<GnssSample>,
+    heading: Outlet<HeadingSample>,
+}
+
+impl SensorOutlets {
+    fn publish(&self, out: &PlantOutput) -> Result<(), IpcError> {
+        if let Some(truth) = out.truth {
+            self.truth.publish(truth)?;
+        }
+        for fix in &out.gnss {
+            self.gnss.publish(*fix)?;
+        }
+        for h in &out.heading {
+            self.heading.publish(*h)?;
+        }
+        Ok(())
+    }
+}
+
 pub struct PlantPorts {
     states: Outlet<VesselState>,
+    sensors: Option<SensorOutlets>,
     status: Outlet<PlantStatus>,
     commands: Inlet<ActuatorCommand>,
     wake_reference: Wakeup,
@@ -59,8 +85,17 @@ impl PlantPorts {
             Mode::Realtime => ((0.1 * mission.plant.rate_hz).round() as u64).max(1),
         };
         let period = 1.0 / mission.plant.rate_hz;
+        let sensors = match mission.sensor_profile() {
+            Some(_) => Some(SensorOutlets {
+                truth: Outlet::new(&node, &names.plant_truth())?,
+                gnss: Outlet::new(&node, &names.gnss())?,
+                heading: Outlet::new(&node, &names.heading())?,
+            }),
+            None => None,
+        };
         Ok(Self {
             states: Outlet::new(&node, &names.vessel_state())?,
+            sensors,
             status: Outlet::new(&node, &names.plant_status())?,
             commands: Inlet::new(&node, &names.actuator_command())?,
             wake_reference: Wakeup::new(&node, &names.wakeup(ProcessId::Reference))?,
@@ -179,10 +214,10 @@ impl Ports<PlantNode> for PlantPorts {
         &mut self,
         _node: &mut PlantNode,
         _tick: &Tick,
-        state: &Result<VesselState, ModelError>,
+        out: &Result<PlantOutput, ModelError>,
     ) -> Result<(), PlantError> {
-        let state = state.as_ref().map_err(|e| e.clone())?;
-        self.states.publish(*state)?;
+        let out = out.as_ref().map_err(|e| e.clone())?;
+        self.states.publish(out.state)?;
         self.wake_controller.notify();
         // In realtime the reference runs on its own clock; only lockstep wakes it.
         if self.lockstep {
@@ -196,8 +231,11 @@ impl Ports<PlantNode> for PlantPorts {
         node: &mut PlantNode,
         tick: &Tick,
         times: &StepTimes,
-        _state: &Result<VesselState, ModelError>,
+        out: &Result<PlantOutput, ModelError>,
     ) -> Result<(), PlantError> {
+        if let (Some(sensors), Ok(out)) = (&self.sensors, out) {
+            sensors.publish(out)?;
+        }
         if self.lockstep {
             return Ok(self.housekeeping(node, tick)?);
         }

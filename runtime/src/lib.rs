@@ -9,6 +9,7 @@
 pub mod checkpoint;
 pub mod clock;
 pub mod driver;
+pub mod estimation;
 pub mod feasibility;
 pub mod histogram;
 pub mod ipc;

@@ -202,6 +202,16 @@ impl MissionConfig {
         Some(profile)
     }
 
+    /// The model the observer predicts with: the controller's own (docs/observer.md).
+    pub fn observer_model(&self) -> Result<observer::ObserverModel, ConfigError> {
+        let m = self.controller_config()?.model;
+        Ok(observer::ObserverModel {
+            rigid_body: m.rigid_body,
+            damping: m.damping,
+            propeller_rudder: m.propeller_rudder,
+        })
+    }
+
     /// The stretches of the mission's path the simulated vessel cannot follow in the
     /// mission's mean current (docs/controller.md C20).
     pub fn path_feasibility(&self) -> Result<Vec<crate::feasibility::Infeasible>, ConfigError> {

@@ -8,10 +8,12 @@
 pub mod error;
 pub mod process_id;
 pub mod samples;
+pub mod sensor_samples;
 pub mod sequence;
 pub mod service_names;
 
 pub use error::{NamespaceError, ValidationError};
 pub use process_id::ProcessId;
 pub use samples::*;
+pub use sensor_samples::{GnssSample, HeadingSample, SpeedLogSample};
 pub use service_names::ServiceNames;

@@ -16,7 +16,7 @@ use serde::{Deserialize, Serialize};
 use crate::error::ValidationError;
 
 /// Version of every layout in this file. Part of each iceoryx2 type name.
-pub const SAMPLE_LAYOUT_VERSION: u32 = 4;
+pub const SAMPLE_LAYOUT_VERSION: u32 = 5;
 
 /// Largest position magnitude accepted in any sample, m. A vessel mission that leaves a
 /// 1000 km box around its origin is a corrupted sample, not a mission.
@@ -41,7 +41,7 @@ pub const RUDDER_ANGLE_LIMIT_RAD: f64 = 30.0 * std::f64::consts::PI / 180.0;
 /// Sequence number and time stamp carried by every sample.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, Deserialize)]
-#[type_name("vessel.Header.v4")]
+#[type_name("vessel.Header.v5")]
 pub struct Header {
     /// Increases by one per sample of a publisher; restarts at 0 when it restarts.
     pub sequence: u64,
@@ -79,7 +79,7 @@ pub mod reference_flags {
 /// The nominal trajectory at one instant: P_nom(t) and its analytic time derivatives.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, Deserialize)]
-#[type_name("vessel.ReferenceSample.v4")]
+#[type_name("vessel.ReferenceSample.v5")]
 pub struct ReferenceSample {
     pub header: Header,
     /// Nominal north position x_nom, m.
@@ -134,7 +134,7 @@ pub mod state_flags {
 /// The measured vessel state: pose eta = (x, y, psi) in NED and body velocities nu = (u, v, r).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, Deserialize)]
-#[type_name("vessel.VesselState.v4")]
+#[type_name("vessel.VesselState.v5")]
 pub struct VesselState {
     pub header: Header,
     /// North position, m.
@@ -205,7 +205,7 @@ impl ControllerMode {
 /// The controller's answer to one state: commanded shaft speed and rudder angle.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, Deserialize)]
-#[type_name("vessel.ActuatorCommand.v4")]
+#[type_name("vessel.ActuatorCommand.v5")]
 pub struct ActuatorCommand {
     pub header: Header,
     /// Sequence number of the [`VesselState`] this command answers.
@@ -242,7 +242,7 @@ impl ActuatorCommand {
 /// Percentiles of one loop-timing figure, ns.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ZeroCopySend, Serialize, Deserialize)]
-#[type_name("vessel.TimingFigures.v4")]
+#[type_name("vessel.TimingFigures.v5")]
 pub struct TimingFigures {
     pub p50_ns: u64,
     pub p99_ns: u64,
@@ -253,7 +253,7 @@ pub struct TimingFigures {
 /// What the controller reports about itself: mode, counters and loop timing.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, Deserialize)]
-#[type_name("vessel.ControllerStatus.v4")]
+#[type_name("vessel.ControllerStatus.v5")]
 pub struct ControllerStatus {
     pub header: Header,
     /// [`ControllerMode`] as u32.
@@ -310,7 +310,7 @@ impl ControllerStatus {
 /// What the plant reports about itself: the watchdog's view of the command stream.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, Deserialize)]
-#[type_name("vessel.PlantStatus.v4")]
+#[type_name("vessel.PlantStatus.v5")]
 pub struct PlantStatus {
     pub header: Header,
     /// Commands applied to the actuators.
@@ -351,7 +351,7 @@ pub mod telemetry_flags {
 /// run by, exactly as `vessel sim` judges its own.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, Deserialize)]
-#[type_name("vessel.ControllerTelemetry.v4")]
+#[type_name("vessel.ControllerTelemetry.v5")]
 pub struct ControllerTelemetry {
     pub header: Header,
     pub state_sequence: u64,
@@ -409,7 +409,12 @@ impl ControllerTelemetry {
     }
 }
 
-fn check(field: &'static str, value: f64, min: f64, max: f64) -> Result<(), ValidationError> {
+pub(crate) fn check(
+    field: &'static str,
+    value: f64,
+    min: f64,
+    max: f64,
+) -> Result<(), ValidationError> {
     if !value.is_finite() {
         return Err(ValidationError::NonFinite { field, value });
     }
@@ -424,7 +429,11 @@ fn check(field: &'static str, value: f64, min: f64, max: f64) -> Result<(), Vali
     Ok(())
 }
 
-fn check_flags(field: &'static str, flags: u32, known: u32) -> Result<(), ValidationError> {
+pub(crate) fn check_flags(
+    field: &'static str,
+    flags: u32,
+    known: u32,
+) -> Result<(), ValidationError> {
     if flags & !known != 0 {
         return Err(ValidationError::UnknownFlags { field, flags });
     }
@@ -454,6 +463,9 @@ mod tests {
             type_name::<ControllerStatus>(),
             type_name::<ControllerTelemetry>(),
             type_name::<PlantStatus>(),
+            type_name::<crate::GnssSample>(),
+            type_name::<crate::HeadingSample>(),
+            type_name::<crate::SpeedLogSample>(),
         ] {
             assert!(name.ends_with(&suffix), "{name} lacks {suffix}");
             assert!(name.starts_with("vessel."), "{name}");

@@ -68,6 +68,27 @@ impl ServiceNames {
         self.name("plant_status")
     }
 
+    /// The vessel's true state, published by the simulated plant beside its estimate
+    /// (with sensors simulated), so a recording can judge the estimation error.
+    pub fn plant_truth(&self) -> String {
+        self.name("plant_truth")
+    }
+
+    /// GNSS fixes, published by the plant (simulated) or the bridge.
+    pub fn gnss(&self) -> String {
+        self.name("sensors/gnss")
+    }
+
+    /// Heading and yaw rate, published by the plant (simulated) or the bridge.
+    pub fn heading(&self) -> String {
+        self.name("sensors/heading")
+    }
+
+    /// Speed through the water, published by the bridge when a log is connected.
+    pub fn speed_log(&self) -> String {
+        self.name("sensors/speed_log")
+    }
+
     /// Event service that wakes a process when one of its inputs has new data.
     pub fn wakeup(&self, process: crate::ProcessId) -> String {
         self.event(process.name())

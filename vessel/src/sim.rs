@@ -5,11 +5,13 @@
 
 use controller_proc::{ControllerNode, Guarded};
 use mnl_tlc::{ControllerConfig, MnlTlc};
-use observer::{Observer, ObserverModel, ObserverTuning};
+use observer::ObserverModel;
+use plant_proc::node::Instruments;
 use plant_proc::watchdog::WatchdogConfig;
 use plant_proc::PlantNode;
 use reference_proc::ReferenceNode;
 use runtime::driver::{Node, Tick};
+use runtime::estimation::Estimation;
 use runtime::MissionConfig;
 use services::{state_flags, VesselState};
 use trajectory::{Trajectory, TrajectoryConfig};
@@ -115,68 +117,23 @@ struct InProcess {
     reference: ReferenceNode,
     controller: ControllerNode,
     plant: PlantNode,
-    estimator: Option<Estimator>,
 }
 
-/// The sensors on the simulated boat and the observer that reads them.
-struct Estimator {
-    sensors: Sensors,
-    observer: Observer,
-}
-
-impl Estimator {
-    fn new(config: &SimConfig, profile: &SensorProfile, start: &PlantState) -> Self {
-        let m = &config.controller.model;
-        let model = ObserverModel {
-            rigid_body: m.rigid_body,
-            damping: m.damping,
-            propeller_rudder: m.propeller_rudder,
-        };
-        let s = start;
-        let observer = Observer::new(
-            model,
-            ObserverTuning::default(),
-            profile.clone(),
-            [s.x, s.y, s.psi, s.u, s.v, s.r],
-            0.0,
-        );
-        Self {
-            sensors: Sensors::new(profile.clone(), config.sensor_seed),
-            observer,
-        }
-    }
-
-    /// The state the controller gets: the estimate from what the sensors read of `truth`.
-    fn observe(&mut self, t: f64, truth: &VesselState) -> VesselState {
-        let plant = PlantState {
-            x: truth.x,
-            y: truth.y,
-            psi: truth.psi,
-            u: truth.u,
-            v: truth.v,
-            r: truth.r,
-            ..Default::default()
-        };
-        let readings = self.sensors.read(t, &plant);
-        let e = self
-            .observer
-            .step(t, &readings, truth.shaft_speed, truth.rudder_angle);
-        let flag = if e.dead_reckoning {
-            state_flags::DEAD_RECKONING
-        } else {
-            0
-        };
-        VesselState {
-            x: e.x,
-            y: e.y,
-            psi: e.psi,
-            u: e.u,
-            v: e.v,
-            r: e.r,
-            flags: truth.flags | flag,
-            ..*truth
-        }
-    }
+/// The simulated sensors and the observer on them, as the plant process builds them.
+fn instruments(config: &SimConfig, profile: &SensorProfile, start: &PlantState) -> Instruments {
+    let m = &config.controller.model;
+    let model = ObserverModel {
+        rigid_body: m.rigid_body,
+        damping: m.damping,
+        propeller_rudder: m.propeller_rudder,
+    };
+    let s = start;
+    let known = ([s.x, s.y, s.psi, s.u, s.v, s.r], 0.0);
+    let estimation = Estimation::new(model, profile.clone(), Some(known));
+    Instruments::new(
+        Sensors::new(profile.clone(), config.sensor_seed),
+        Some(estimation),
+    )
 }
 
 /// A row of the run with sensors: the true boat's pose, velocities and errors, and the
@@ -210,33 +167,29 @@ impl InProcess {
     fn new(config: &SimConfig) -> Result<Self, SimError> {
         let trajectory = Trajectory::new(&config.trajectory)?;
         let start = trajectory.at(0.0);
-        let plant = PlantNode::new(
+        let at_rest = PlantState::at_rest(start.position, start.course);
+        let mut plant = PlantNode::new(
             config.vessel,
             config.environment,
-            PlantState::at_rest(start.position, start.course),
+            at_rest,
             config.watchdog,
             config.plant_step,
         )?;
+        if let Some(profile) = &config.sensors {
+            plant = plant.with_instruments(instruments(config, profile, &at_rest));
+        }
         let controller = MnlTlc::new(config.controller)?;
-        let at_rest = PlantState::at_rest(start.position, start.course);
         Ok(Self {
             reference: ReferenceNode::new(trajectory),
             controller: ControllerNode::new(controller, config.stale_after),
             plant,
-            estimator: config
-                .sensors
-                .as_ref()
-                .map(|p| Estimator::new(config, p, &at_rest)),
         })
     }
 
     /// One step in lockstep order: the plant's state k, the reference k, command k.
     fn step(&mut self, tick: &Tick) -> Result<TraceRow, SimError> {
-        let truth = self.plant.step(tick)?;
-        let state = match &mut self.estimator {
-            Some(e) => e.observe(tick.t, &truth),
-            None => truth,
-        };
+        let plant = self.plant.step(tick)?;
+        let state = plant.state;
         self.reference.offer_state(&state);
         let reference = self.reference.step(tick);
         let rejected = self.controller.offer_state(&state).err();
@@ -257,8 +210,8 @@ impl InProcess {
                     true_current_east: current[1],
                     ..TraceRow::from(&out.telemetry)
                 };
-                Ok(match self.estimator {
-                    Some(_) => with_truth(row, &truth, &state),
+                Ok(match plant.truth {
+                    Some(truth) => with_truth(row, &truth, &state),
                     None => row,
                 })
             }

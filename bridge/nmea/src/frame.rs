@@ -53,9 +53,54 @@ impl LocalFrame {
     }
 }
 
+impl LocalFrame {
+    /// Latitude, longitude (degrees) and height of a point given in the frame: the
+    /// inverse of [`Self::ned`], for a simulator that must speak NMEA.
+    pub fn geodetic(&self, ned: [f64; 3]) -> (f64, f64, f64) {
+        let (lat, lon) = (self.lat0.to_radians(), self.lon0.to_radians());
+        let (sl, cl, so, co) = (lat.sin(), lat.cos(), lon.sin(), lon.cos());
+        let [n, e, d] = ned;
+        let p = [
+            self.origin[0] - sl * co * n - so * e - cl * co * d,
+            self.origin[1] - sl * so * n + co * e - cl * so * d,
+            self.origin[2] + cl * n - sl * d,
+        ];
+        ecef_to_geodetic(p)
+    }
+}
+
+/// Earth-centred, earth-fixed to latitude, longitude (degrees) and height, by fixed-point
+/// iteration on the latitude (converges to below 1e-12 rad in a few steps near the
+/// surface).
+fn ecef_to_geodetic(p: [f64; 3]) -> (f64, f64, f64) {
+    let e2 = WGS84_F * (2.0 - WGS84_F);
+    let rho = p[0].hypot(p[1]);
+    let lon = p[1].atan2(p[0]);
+    let mut lat = p[2].atan2(rho * (1.0 - e2));
+    let mut h = 0.0;
+    for _ in 0..10 {
+        let n = WGS84_A / (1.0 - e2 * lat.sin().powi(2)).sqrt();
+        h = rho / lat.cos() - n;
+        lat = p[2].atan2(rho * (1.0 - e2 * n / (n + h)));
+    }
+    (lat.to_degrees(), lon.to_degrees(), h)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn geodetic_inverts_ned_to_a_tenth_of_a_millimetre() {
+        let frame = LocalFrame::new(63.43, 10.39, 12.0);
+        for ned in [[0.0, 0.0, 0.0], [25.3, -11.7, 0.0], [-1300.0, 2400.0, -3.0]] {
+            let (lat, lon, h) = frame.geodetic(ned);
+            let back = frame.ned(lat, lon, h);
+            for i in 0..3 {
+                assert!((back[i] - ned[i]).abs() < 1e-4, "{ned:?} -> {back:?}");
+            }
+        }
+    }
 
     /// Against the textbook radii of curvature at 45 deg: M = a (1 - e^2) / W^3 and
     /// N = a / W, W = sqrt(1 - e^2 sin^2 lat): one minute of arc of each.

@@ -9,6 +9,7 @@
 use thiserror::Error;
 
 mod frame;
+pub mod write;
 
 pub use frame::{LocalFrame, WGS84_A, WGS84_F};
 

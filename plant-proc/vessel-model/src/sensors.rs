@@ -78,19 +78,20 @@ pub struct GnssFix {
     pub position: [f64; 2],
 }
 
-/// Heading (rad) and yaw rate (rad/s, with the gyro's bias), measured at `time`.
+/// Heading (rad) and yaw rate (rad/s, with the gyro's bias), measured at `time`; a
+/// compass and a rate sensor may report apart (NMEA HDT and ROT), so each is optional.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct HeadingReading {
     pub time: f64,
-    pub psi: f64,
-    pub r: f64,
+    pub psi: Option<f64>,
+    pub r: Option<f64>,
 }
 
 /// What arrived during one tick.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct Readings {
     pub gnss: Vec<GnssFix>,
-    pub heading: Option<HeadingReading>,
+    pub heading: Vec<HeadingReading>,
 }
 
 /// The sensors of one run.
@@ -148,10 +149,10 @@ impl Sensors {
         }
         if t + 1e-9 >= self.next_heading {
             self.next_heading += 1.0 / p.heading_rate_hz;
-            readings.heading = Some(HeadingReading {
+            readings.heading.push(HeadingReading {
                 time: t,
-                psi: truth.psi + p.heading_sigma_rad * self.rng.next_gaussian(),
-                r: truth.r + self.bias + p.gyro_sigma_rad_s * self.rng.next_gaussian(),
+                psi: Some(truth.psi + p.heading_sigma_rad * self.rng.next_gaussian()),
+                r: Some(truth.r + self.bias + p.gyro_sigma_rad_s * self.rng.next_gaussian()),
             });
         }
         readings

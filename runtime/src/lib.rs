@@ -15,6 +15,7 @@ pub mod histogram;
 pub mod ipc;
 pub mod loop_timing;
 pub mod mission;
+pub mod mission_bridge;
 pub mod notify;
 pub mod plant_timing;
 pub mod process;

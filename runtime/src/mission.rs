@@ -138,6 +138,10 @@ pub struct PlantSection {
     /// No GNSS fix in these [from, to] windows, s of mission time.
     #[serde(default)]
     pub gnss_dropouts: Vec<[f64; 2]>,
+    /// Hardware in the loop: the simulated boat sends its sensors as NMEA 0183 and
+    /// obeys MAVLink like an autopilot board, to the `[bridge]` (docs/bridge.md).
+    #[serde(default)]
+    pub hil: bool,
     /// Largest RK4 step, s.
     #[serde(default = "default_step")]
     pub integration_step: f64,
@@ -252,6 +256,9 @@ pub struct MissionConfig {
     /// own `--fifo`, `--cpus`, `--mlockall` override it.
     #[serde(default)]
     pub scheduling: SchedulingSection,
+    /// The boat's sensors and autopilot board (docs/bridge.md): `bridge-proc` takes the
+    /// plant's place, or (with `[plant] hil = true`) talks to the simulated one.
+    pub bridge: Option<crate::mission_bridge::BridgeSection>,
     /// Folder of the mission file, for relative paths; not part of the file.
     #[serde(skip)]
     pub base_dir: PathBuf,
@@ -526,11 +533,51 @@ impl MissionConfig {
             })
             .and_then(|_| self.check_scheduling())
             .and_then(|_| self.check_supervisor())
+            .and_then(|_| self.check_bridge())
             .map_err(|(field, problem)| MissionError::Invalid {
                 path: path.to_owned(),
                 field,
                 problem,
             })
+    }
+
+    /// The bridge's table, and the hardware-in-the-loop plant that needs one.
+    fn check_bridge(&self) -> Checked {
+        if let Some(bridge) = &self.bridge {
+            bridge.check()?;
+            if self.mode == Mode::Lockstep {
+                return Err((
+                    "bridge",
+                    "needs mode = \"realtime\": real sensors keep their own time".into(),
+                ));
+            }
+        }
+        if self.plant.hil {
+            match &self.bridge {
+                None => return Err(("plant.hil", "needs a [bridge] table to talk to".into())),
+                Some(b) if b.nmea_udp().is_none() || b.mavlink.is_none() => {
+                    return Err((
+                        "plant.hil",
+                        "needs bridge.nmea_udp and bridge.mavlink (UDP) to talk over".into(),
+                    ))
+                }
+                Some(_) if self.plant.sensors == vessel_model::sensors::SensorSet::Truth => {
+                    return Err((
+                        "plant.sensors",
+                        "must name a sensor profile in hardware-in-the-loop (the NMEA it sends)"
+                            .into(),
+                    ))
+                }
+                Some(_) if self.time_scale != 1.0 => {
+                    return Err((
+                        "time_scale",
+                        "must be 1 in hardware-in-the-loop: NMEA carries UTC".into(),
+                    ))
+                }
+                Some(_) => {}
+            }
+        }
+        Ok(())
     }
 
     /// Name, namespace, duration, time scale and rates.

@@ -8,6 +8,7 @@
 
 use anyhow::{Context, Result};
 use clap::Parser;
+use plant_proc::hil::HilPorts;
 use plant_proc::node::{Instruments, PlantCheckpoint, PlantNode};
 use plant_proc::ports::PlantPorts;
 use plant_proc::watchdog::WatchdogConfig;
@@ -47,9 +48,11 @@ fn instruments(mission: &MissionConfig, start: &PlantState) -> Result<Option<Ins
     let model = mission.observer_model().context("observer model")?;
     let s = start;
     let known = ([s.x, s.y, s.psi, s.u, s.v, s.r], 0.0);
-    let estimation = Estimation::new(model, profile.clone(), Some(known));
+    // In hardware in the loop the bridge observes, from the NMEA this plant sends.
+    let estimation =
+        (!mission.plant.hil).then(|| Estimation::new(model, profile.clone(), Some(known)));
     let sensors = Sensors::new(profile, mission.plant.sensor_seed);
-    Ok(Some(Instruments::new(sensors, Some(estimation))))
+    Ok(Some(Instruments::new(sensors, estimation)))
 }
 
 fn run(cli: Cli) -> Result<()> {
@@ -57,15 +60,29 @@ fn run(cli: Cli) -> Result<()> {
     let mission = &setup.mission;
     let (position, course) = mission.start_pose()?;
     let start = PlantState::at_rest(position, course);
+    let mut watchdog = WatchdogConfig::of(mission);
+    if mission.plant.hil {
+        watchdog.timeout = plant_proc::hil::BOARD_OVERRIDE_TIMEOUT_S;
+    }
     let mut node = PlantNode::new(
         mission.vessel_params().context("plant configuration")?,
         mission.environment_config().context("environment")?,
         start,
-        WatchdogConfig::of(mission),
+        watchdog,
         mission.plant.integration_step,
     )?;
     if let Some(instruments) = instruments(mission, &start)? {
         node = node.with_instruments(instruments);
+    }
+    if let (true, Some(bridge)) = (mission.plant.hil, &mission.bridge) {
+        let mut ports = HilPorts::open(&setup, bridge)?;
+        info!(
+            "plant-proc up in hardware in the loop: namespace {}",
+            setup.names.namespace()
+        );
+        driver::run(&mut node, &mut ports, &setup, ProcessId::Plant, &shutdown)?;
+        ports.finish(&node);
+        return Ok(());
     }
     let mut ports = PlantPorts::open(&setup, cli.timing_warmup)?;
     let resumed = ports.checkpoint_file().load_or_warn::<PlantCheckpoint>();

@@ -25,6 +25,8 @@ pub enum PlantError {
     Ipc(#[from] IpcError),
     #[error("vessel: {0}")]
     Model(#[from] ModelError),
+    #[error("hardware in the loop: {0}")]
+    Hil(String),
 }
 
 /// With simulated sensors: the boat itself and what its sensors reported, for the

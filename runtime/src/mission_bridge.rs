@@ -202,6 +202,26 @@ impl BridgeSection {
     }
 }
 
+impl crate::MissionConfig {
+    /// The binary in `process`'s place: the bridge takes the plant's on a boat.
+    pub fn binary_of(&self, process: services::ProcessId) -> &'static str {
+        match (process, &self.bridge) {
+            (services::ProcessId::Plant, Some(_)) => "bridge-proc",
+            _ => process.binary(),
+        }
+    }
+
+    /// Every binary the mission runs, in start-up order: the set's three, and the
+    /// simulated boat behind the bridge in hardware in the loop.
+    pub fn binaries(&self) -> Vec<&'static str> {
+        let mut all: Vec<_> = services::ProcessId::ALL.map(|p| self.binary_of(p)).into();
+        if self.plant.hil {
+            all.push(services::ProcessId::Plant.binary());
+        }
+        all
+    }
+}
+
 /// Where a MAVLink link goes.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub enum Endpoint {

@@ -518,6 +518,7 @@ mod tests {
             last_status: None,
             last_plant_status: None,
             truncated: false,
+            with_truth: false,
             messages: 0,
             mission: None,
         }

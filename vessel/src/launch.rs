@@ -183,6 +183,13 @@ fn cpu_seconds(pid: u32) -> Option<f64> {
 }
 
 impl Supervised {
+    fn binary_name(&self) -> String {
+        self.binary.file_name().map_or_else(
+            || self.process.binary().into(),
+            |n| n.to_string_lossy().into_owned(),
+        )
+    }
+
     fn new(process: ProcessId, binary: PathBuf, args: Vec<String>) -> Self {
         Self {
             process,
@@ -462,7 +469,7 @@ impl Supervisor<'_> {
             .map(|c| {
                 let cpu_s = c.cpu_past + c.cpu_now;
                 ProcessReport {
-                    name: c.process.binary().to_owned(),
+                    name: c.binary_name(),
                     restarts: c.restarts,
                     exit_ok: c.done,
                     cpu_s,
@@ -474,13 +481,13 @@ impl Supervisor<'_> {
 }
 
 /// The binaries of the set in `bin_dir`, each checked to exist.
-fn binaries(options: &LaunchOptions) -> Result<PathBuf> {
+fn binaries(options: &LaunchOptions, mission: &MissionConfig) -> Result<PathBuf> {
     let bin_dir = match &options.bin_dir {
         Some(dir) => dir.clone(),
         None => default_bin_dir()?,
     };
-    for process in ProcessId::ALL {
-        let binary = bin_dir.join(process.binary());
+    for name in mission.binaries() {
+        let binary = bin_dir.join(name);
         if !binary.exists() {
             bail!(
                 "process binary {} not found; build the workspace first (cargo build --release --workspace) or set VESSEL_BIN_DIR",
@@ -554,8 +561,18 @@ impl<'a> Supervisor<'a> {
                     .map(|t| t.args(p))
                     .unwrap_or_default(),
             );
-            Supervised::new(p, bin_dir.join(p.binary()), args)
+            Supervised::new(p, bin_dir.join(mission.binary_of(p)), args)
         };
+        let mut children: Vec<_> = ProcessId::ALL.map(child).into();
+        if mission.plant.hil {
+            // The simulated boat behind the bridge: supervised as the plant's role.
+            let plant = ProcessId::Plant;
+            children.push(Supervised::new(
+                plant,
+                bin_dir.join(plant.binary()),
+                args.clone(),
+            ));
+        }
         Ok(Self {
             mission,
             options,
@@ -563,7 +580,7 @@ impl<'a> Supervisor<'a> {
                 epoch_ns,
                 time_scale: mission.time_scale,
             },
-            children: ProcessId::ALL.map(child).into(),
+            children,
             pending_faults,
             injected: Vec::new(),
             hangs_detected: 0,
@@ -578,7 +595,7 @@ pub fn launch(options: &LaunchOptions, shutdown: &Shutdown) -> Result<LaunchOutc
     let mission = load_mission(options)?;
     let names = ServiceNames::new(&mission.namespace)?;
     let _lock = NamespaceLock::acquire(&mission.namespace)?;
-    let bin_dir = binaries(options)?;
+    let bin_dir = binaries(options, &mission)?;
     let record_path = options
         .record
         .clone()

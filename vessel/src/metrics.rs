@@ -67,6 +67,40 @@ pub struct Metrics {
     /// The window the steady sideslip is averaged over, s.
     pub steady_window_s: f64,
     pub actuators: ActuatorMetrics,
+    /// With sensors and the observer: the estimate's error against the truth.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub estimation: Option<EstimationMetrics>,
+}
+
+/// RMS of the estimate's error against the true boat (docs/observer.md), and the time
+/// the observer dead-reckoned.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+pub struct EstimationMetrics {
+    pub x_m: f64,
+    pub y_m: f64,
+    pub psi_rad: f64,
+    pub u_m_s: f64,
+    pub v_m_s: f64,
+    pub r_rad_s: f64,
+    pub dead_reckoning_s: f64,
+}
+
+/// The estimation figures of rows that carry the truth beside the estimate.
+pub fn estimation(rows: &[TraceRow]) -> EstimationMetrics {
+    let rms = |f: fn(&TraceRow) -> f64| Norms::of(rows.iter().map(f)).rms;
+    let dt = match rows {
+        [a, b, ..] => b.t - a.t,
+        _ => 0.0,
+    };
+    EstimationMetrics {
+        x_m: rms(|r| r.est_err_x),
+        y_m: rms(|r| r.est_err_y),
+        psi_rad: rms(|r| r.est_err_psi),
+        u_m_s: rms(|r| r.est_err_u),
+        v_m_s: rms(|r| r.est_err_v),
+        r_rad_s: rms(|r| r.est_err_r),
+        dead_reckoning_s: rows.iter().filter(|r| r.dead_reckoning).count() as f64 * dt,
+    }
 }
 
 /// Start-up transient excluded from the "after transient" actuator figures, s.
@@ -129,6 +163,7 @@ pub fn compute(scenario: &str, rows: &[TraceRow], steady_window_s: f64) -> Metri
         steady_sideslip_deg: steady_sideslip.to_degrees(),
         steady_window_s: window,
         actuators,
+        estimation: None,
     }
 }
 

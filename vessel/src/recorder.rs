@@ -22,8 +22,8 @@ use iceoryx2::prelude::ZeroCopySend;
 use runtime::ipc::{create_node, Inlet};
 use serde::Serialize;
 use services::{
-    ActuatorCommand, ControllerStatus, ControllerTelemetry, Header, PlantStatus, ProcessId,
-    ReferenceSample, ServiceNames, VesselState,
+    ActuatorCommand, ControllerStatus, ControllerTelemetry, GnssSample, Header, HeadingSample,
+    PlantStatus, ProcessId, ReferenceSample, ServiceNames, VesselState,
 };
 
 /// A chunk closes at this size (uncompressed) or at the next flush.
@@ -45,6 +45,10 @@ pub struct MissionInfo {
     pub duration_s: f64,
     /// Window of the steady-sideslip mean: the last lap or period, s.
     pub steady_window_s: f64,
+    /// The controller reads an estimate from sensors (simulated, or a bridge's): the
+    /// recording then holds the sensor samples and, when simulated, the truth.
+    #[serde(default)]
+    pub estimated: bool,
 }
 
 impl MissionInfo {
@@ -56,6 +60,7 @@ impl MissionInfo {
             mode: format!("{:?}", mission.mode).to_lowercase(),
             duration_s: mission.duration,
             steady_window_s: crate::scenario::steady_window(&sim.trajectory, mission.duration),
+            estimated: mission.sensor_profile().is_some() || mission.bridge.is_some(),
         })
     }
 }
@@ -174,6 +179,8 @@ macro_rules! recorded {
     })*};
 }
 recorded!(
+    GnssSample,
+    HeadingSample,
     ActuatorCommand,
     ControllerStatus,
     ControllerTelemetry,
@@ -324,6 +331,9 @@ struct Channel<T: Recorded> {
     last_sequence: Option<u64>,
     /// The process whose liveness this channel shows.
     heartbeat: Option<ProcessId>,
+    /// Its samples drive the 3D panel (the truth's do not: the boat shown is the one
+    /// the controller sees).
+    visual: bool,
 }
 
 type Writer = mcap::Writer<BufWriter<File>>;
@@ -338,6 +348,7 @@ trait Pump {
         visuals: &mut Visuals,
     ) -> Result<usize>;
     fn heartbeat(&self) -> Option<ProcessId>;
+    fn set_visual(&mut self, visual: bool);
 }
 
 impl<T: Recorded> Channel<T> {
@@ -361,7 +372,19 @@ impl<T: Recorded> Channel<T> {
             topic,
             last_sequence: None,
             heartbeat,
+            visual: true,
         }))
+    }
+
+    /// A channel recorded whole but not drawn.
+    fn open_plain(
+        node: &iceoryx2::prelude::Node<iceoryx2::prelude::ipc::Service>,
+        writer: &mut Writer,
+        service: String,
+    ) -> Result<Box<dyn Pump>> {
+        let mut channel = Self::open(node, writer, service, None)?;
+        channel.set_visual(false);
+        Ok(channel)
     }
 
     /// Counts what the sequence numbers say was lost or restarted.
@@ -380,6 +403,10 @@ impl<T: Recorded> Channel<T> {
 impl<T: Recorded> Pump for Channel<T> {
     fn heartbeat(&self) -> Option<ProcessId> {
         self.heartbeat
+    }
+
+    fn set_visual(&mut self, visual: bool) {
+        self.visual = visual;
     }
 
     fn pump(
@@ -401,7 +428,9 @@ impl<T: Recorded> Pump for Channel<T> {
                 publish_time: mission_ns(header.mission_time_s),
             };
             writer.write_to_known_channel(&message, &serde_json::to_vec(sample)?)?;
-            sample.visualise(visuals, writer, log_time)?;
+            if self.visual {
+                sample.visualise(visuals, writer, log_time)?;
+            }
             *summary.messages.entry(self.topic.clone()).or_default() += 1;
         }
         Ok(batch.len())
@@ -413,8 +442,9 @@ fn open_channels(
     node: &iceoryx2::prelude::Node<iceoryx2::prelude::ipc::Service>,
     writer: &mut Writer,
     names: &ServiceNames,
-    mission_json: &[u8],
+    mission: &MissionInfo,
 ) -> Result<Vec<Box<dyn Pump>>> {
+    let mission_json = serde_json::to_vec(mission)?;
     let schema = writer.add_schema(
         "vessel.MissionInfo",
         "jsonschema",
@@ -427,13 +457,13 @@ fn open_channels(
         log_time: wall_ns(),
         publish_time: 0,
     };
-    writer.write_to_known_channel(&header, mission_json)?;
+    writer.write_to_known_channel(&header, &mission_json)?;
     let (reference, controller, plant) = (
         Some(ProcessId::Reference),
         Some(ProcessId::Controller),
         Some(ProcessId::Plant),
     );
-    let channels = vec![
+    let mut channels = vec![
         Channel::<VesselState>::open(node, writer, names.vessel_state(), plant)?,
         Channel::<ReferenceSample>::open(node, writer, names.reference(), reference)?,
         Channel::<ActuatorCommand>::open(node, writer, names.actuator_command(), controller)?,
@@ -441,6 +471,13 @@ fn open_channels(
         Channel::<ControllerTelemetry>::open(node, writer, names.controller_telemetry(), None)?,
         Channel::<PlantStatus>::open(node, writer, names.plant_status(), None)?,
     ];
+    if mission.estimated {
+        channels.extend([
+            Channel::<VesselState>::open_plain(node, writer, names.plant_truth())?,
+            Channel::<GnssSample>::open_plain(node, writer, names.gnss())?,
+            Channel::<HeadingSample>::open_plain(node, writer, names.heading())?,
+        ]);
+    }
     writer.flush()?;
     Ok(channels)
 }
@@ -509,7 +546,7 @@ impl Recorder {
         let heartbeats = Arc::new(Heartbeats::new());
         let (ready_tx, ready_rx) = mpsc::channel::<Result<()>>();
         let (names, path) = (names.clone(), path.to_owned());
-        let mission_json = serde_json::to_vec(mission)?;
+        let mission = mission.clone();
         let (stop_flag, beats) = (Arc::clone(&stop), Arc::clone(&heartbeats));
         let thread = move || -> Result<RecordSummary> {
             for w in runtime::rt::background_thread(cpus.as_deref()) {
@@ -522,7 +559,7 @@ impl Recorder {
                     .chunk_size(Some(CHUNK_BYTES))
                     .library("vessel-tlc recorder");
                 let mut writer = options.create(BufWriter::new(file))?;
-                let channels = open_channels(&node, &mut writer, &names, &mission_json)?;
+                let channels = open_channels(&node, &mut writer, &names, &mission)?;
                 let visuals = Visuals::open(&mut writer, &names, &planned_path)?;
                 Ok((node, writer, channels, visuals))
             };

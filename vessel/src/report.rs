@@ -24,6 +24,9 @@ pub struct Recording {
     pub truncated: bool,
     pub messages: u64,
     pub mission: Option<MissionInfo>,
+    /// The rows carry the true boat beside the estimate (a recording with sensors
+    /// simulated holds `plant_truth`).
+    pub with_truth: bool,
 }
 
 /// The first bytes of every MCAP file.
@@ -50,6 +53,7 @@ pub fn read(path: &Path) -> Result<Recording> {
     let mut truncated = false;
     let mut messages = 0;
     let mut mission = None;
+    let mut truth = Vec::new();
     for message in stream {
         let message = match message {
             Ok(m) => m,
@@ -64,6 +68,10 @@ pub fn read(path: &Path) -> Result<Recording> {
             let telemetry: ControllerTelemetry = serde_json::from_slice(&message.data)
                 .with_context(|| format!("bad telemetry message in {}", path.display()))?;
             rows.push(TraceRow::from(&telemetry));
+        } else if topic.ends_with("/plant_truth") {
+            if let Ok(s) = serde_json::from_slice::<services::VesselState>(&message.data) {
+                truth.push(s);
+            }
         } else if topic.ends_with("/vessel_state") {
             if let Ok(s) = serde_json::from_slice::<services::VesselState>(&message.data) {
                 states.push((s.header.mission_time_s, s.header.sequence, s.flags));
@@ -87,7 +95,12 @@ pub fn read(path: &Path) -> Result<Recording> {
     if rows.is_empty() {
         bail!("{} holds no controller telemetry", path.display());
     }
+    let with_truth = !truth.is_empty();
+    if with_truth {
+        rows = judged_on_truth(rows, truth, &states);
+    }
     Ok(Recording {
+        with_truth,
         rows,
         states,
         commands,
@@ -98,4 +111,46 @@ pub fn read(path: &Path) -> Result<Recording> {
         messages,
         mission,
     })
+}
+
+/// Rows of what the controller saw, re-judged on the true boat nearest in mission time,
+/// with the estimate's error beside, as `vessel sim --sensors` reports them.
+fn judged_on_truth(
+    rows: Vec<TraceRow>,
+    mut truth: Vec<services::VesselState>,
+    states: &[(f64, u64, u32)],
+) -> Vec<TraceRow> {
+    truth.sort_by(|a, b| a.header.mission_time_s.total_cmp(&b.header.mission_time_s));
+    let truth_times: Vec<f64> = truth.iter().map(|s| s.header.mission_time_s).collect();
+    let mut state_times: Vec<(f64, u32)> = states.iter().map(|&(t, _, f)| (t, f)).collect();
+    state_times.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let flag_times: Vec<f64> = state_times.iter().map(|s| s.0).collect();
+    rows.into_iter()
+        .map(|row| {
+            let flags = nearest(&flag_times, row.t).map_or(0, |i| state_times[i].1);
+            let seen = services::VesselState {
+                x: row.x,
+                y: row.y,
+                psi: row.psi,
+                u: row.u,
+                v: row.v,
+                r: row.r,
+                flags,
+                ..Default::default()
+            };
+            let i = nearest(&truth_times, row.t).unwrap_or(0);
+            crate::sim::with_truth(row, &truth[i], &seen)
+        })
+        .collect()
+}
+
+/// Index of the time in sorted `times` nearest to `t`.
+fn nearest(times: &[f64], t: f64) -> Option<usize> {
+    let i = times.partition_point(|&x| x < t);
+    match (i.checked_sub(1), times.get(i)) {
+        (Some(a), Some(&b)) => Some(if t - times[a] <= b - t { a } else { i }),
+        (Some(a), None) => Some(a),
+        (None, Some(_)) => Some(i),
+        (None, None) => None,
+    }
 }

@@ -138,7 +138,7 @@ fn instruments(config: &SimConfig, profile: &SensorProfile, start: &PlantState) 
 
 /// A row of the run with sensors: the true boat's pose, velocities and errors, and the
 /// estimate's own error.
-fn with_truth(row: TraceRow, truth: &VesselState, seen: &VesselState) -> TraceRow {
+pub fn with_truth(row: TraceRow, truth: &VesselState, seen: &VesselState) -> TraceRow {
     let e = ned_to_body(row.psi_nom, [truth.x - row.x_nom, truth.y - row.y_nom]);
     let wrap = mnl_tlc::rotational_kinematics::wrap_angle;
     TraceRow {

@@ -13,7 +13,7 @@ use crate::translational_kinematics::{
     LoopOneCommand, TranslationalKinematics, TranslationalKinematicsOutput,
 };
 use crate::{Measurement, Reference};
-use vessel_model::model::body_to_ned;
+use vessel_model::model::{body_to_ned, wrap_angle};
 
 /// Every internal signal of one step, for traces and tests.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -103,13 +103,16 @@ impl MnlTlc {
     ) {
         self.current.reset(measured, current);
         let through_water = relative_velocity(measured, self.current.current());
-        self.lateral_force.reset(measured.psi);
+        // A compass reads in [0, 2 pi) while psi_nom is integrated on from the heading it
+        // starts at: start on the branch of the path's course (docs/controller.md C24).
+        let psi = reference.course + wrap_angle(measured.psi - reference.course);
+        self.lateral_force.reset(psi);
         self.loop1.reset(
             reference.position,
             body_to_ned(measured.psi, [measured.u, measured.v]),
         );
         self.loop2.reset(through_water);
-        self.loop3.reset(measured.psi, measured.r);
+        self.loop3.reset(psi, measured.r);
         self.loop4.reset(measured.r);
         self.previous = ControllerSignals::default();
         self.previous.loop1.v_nom = through_water;

@@ -25,6 +25,9 @@ pub struct LaunchArgs {
     /// Mission seconds per wall second in realtime (overrides the mission's).
     #[arg(long, value_name = "X", allow_negative_numbers = true)]
     time_scale: Option<f64>,
+    /// Mission length, s of mission time (overrides the mission's).
+    #[arg(long, value_name = "S", allow_negative_numbers = true)]
+    duration: Option<f64>,
     /// Recording path (default: out/<mission>/run.mcap).
     #[arg(long, value_name = "FILE")]
     record: Option<PathBuf>,
@@ -56,7 +59,7 @@ pub fn run(args: LaunchArgs) -> Result<()> {
         namespace: args.namespace.clone(),
         mode: args.mode,
         time_scale: args.time_scale,
-        duration: None,
+        duration: args.duration,
         max_restarts: None,
         bin_dir: args.bin_dir.clone(),
         record: args.record.clone(),

@@ -51,4 +51,10 @@ pub fn print_metrics(m: &Metrics) {
         a.rudder_saturated_after_transient_s,
         a.transient_s
     );
+    if let Some(e) = &m.estimation {
+        println!(
+            "  estimate error rms: x {:.4} m, y {:.4} m, psi {:.5} rad, u {:.5} m/s, v {:.5} m/s, r {:.5} rad/s; dead reckoning {:.1} s",
+            e.x_m, e.y_m, e.psi_rad, e.u_m_s, e.v_m_s, e.r_rad_s, e.dead_reckoning_s
+        );
+    }
 }

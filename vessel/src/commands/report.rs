@@ -39,7 +39,10 @@ pub fn judge_recording(recording: &Path, dir: &Path, plots: bool) -> Result<Metr
             ("recording".to_owned(), 0.1 * span)
         }
     };
-    let metrics = metrics::compute(&name, &run.rows, window);
+    let mut metrics = metrics::compute(&name, &run.rows, window);
+    if run.with_truth {
+        metrics.estimation = Some(metrics::estimation(&run.rows));
+    }
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     output::write_metrics(dir, &metrics)?;
     output::write_trace(dir, &run.rows, 10)?;

@@ -261,7 +261,10 @@ fn run_case(
     })
     .with_context(|| format!("simulating {}", config.scenario))?;
     let window = scenario::steady_window(&config.trajectory, config.duration);
-    let metrics = metrics::compute(&config.scenario, &rows, window);
+    let mut metrics = metrics::compute(&config.scenario, &rows, window);
+    if config.sensors.is_some() {
+        metrics.estimation = Some(metrics::estimation(&rows));
+    }
     Ok((rows, metrics))
 }
 

@@ -304,3 +304,55 @@ mod tests {
         }
     }
 }
+
+#[cfg(test)]
+mod mission_tests {
+    use crate::MissionConfig;
+    use std::path::Path;
+
+    const BASE: &str =
+        "name = \"t\"\nmode = \"realtime\"\nduration = 10.0\n[reference]\n[controller]\n";
+    const BRIDGE: &str = "[bridge]\norigin_lat_deg = 63.4\norigin_lon_deg = 10.4\nmavlink = \"udpin:127.0.0.1:14551\"\n";
+
+    fn parse(text: &str) -> Result<MissionConfig, String> {
+        MissionConfig::parse(text, Path::new("t.toml")).map_err(|e| e.to_string())
+    }
+
+    #[test]
+    fn shipped_boat_and_hil_missions_parse_and_name_their_binaries() {
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../config/missions");
+        let boat = MissionConfig::load(&dir.join("boat.toml")).unwrap();
+        assert_eq!(
+            boat.binaries(),
+            ["reference-proc", "controller-proc", "bridge-proc"]
+        );
+        let hil = MissionConfig::load(&dir.join("hil-circle.toml")).unwrap();
+        assert_eq!(
+            hil.binaries(),
+            [
+                "reference-proc",
+                "controller-proc",
+                "bridge-proc",
+                "plant-proc"
+            ]
+        );
+    }
+
+    #[test]
+    fn a_bridge_or_hil_that_cannot_run_is_refused_with_the_field_named() {
+        let ok = format!("{BASE}[plant]\n{BRIDGE}");
+        assert!(parse(&ok).is_ok(), "{:?}", parse(&ok).err());
+        let cases = [
+            (ok.replace("realtime", "lockstep"), "needs mode = \"realtime\""),
+            (format!("{BASE}[plant]\nhil = true\n"), "plant.hil"),
+            (format!("{BASE}[plant]\nhil = true\n{BRIDGE}"), "plant.sensors"),
+            (ok.replace("63.4", "95.0"), "bridge.origin_lat_deg"),
+            (ok.replace("udpin:127.0.0.1:14551", "udp:x"), "bridge.mavlink"),
+            (format!("{ok}[bridge.rudder]\nchannel = 3\nmin_us = 1100\ntrim_us = 1500\nmax_us = 1900\nfull_throw = 0.5\n"), "another channel"),
+        ];
+        for (text, want) in cases {
+            let e = parse(&text).expect_err(want);
+            assert!(e.contains(want), "{want}: {e}");
+        }
+    }
+}

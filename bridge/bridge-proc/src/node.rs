@@ -226,3 +226,131 @@ impl Node for BridgeNode {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use runtime::estimation::{gnss_sample, heading_sample};
+    use services::ControllerMode;
+    use vessel_model::sensors::{GnssFix, HeadingReading, SensorSet};
+    use vessel_model::VesselParams;
+
+    fn node(board_timeout_s: Option<f64>) -> BridgeNode {
+        let p = VesselParams::default();
+        let model = observer::ObserverModel {
+            rigid_body: p.rigid_body,
+            damping: p.damping,
+            propeller_rudder: p.propeller_rudder,
+        };
+        let estimation = Estimation::new(model, SensorSet::Rtk.profile().unwrap(), None);
+        let map = |channel, full_throw| ServoMap {
+            channel,
+            min_us: 1100,
+            trim_us: 1500,
+            max_us: 1900,
+            reversed: false,
+            full_throw,
+        };
+        let watchdog = WatchdogConfig {
+            timeout: 0.1,
+            shaft_ramp_rate: 1e3,
+        };
+        BridgeNode::new(
+            estimation,
+            watchdog,
+            (p.shaft, p.rudder),
+            (map(1, 0.5), map(3, 16.0)),
+            board_timeout_s,
+        )
+    }
+
+    fn tick(k: u64) -> Tick {
+        Tick {
+            k,
+            t: k as f64 * 0.01,
+            period: 0.01,
+            since_last: (k > 0).then_some(0.01),
+            sequence: k,
+        }
+    }
+
+    fn sense(n: &mut BridgeNode, t: f64) {
+        let fix = GnssFix {
+            time: t,
+            position: [1.0, 2.0],
+        };
+        let h = HeadingReading {
+            time: t,
+            psi: Some(0.3),
+            r: Some(0.0),
+        };
+        n.offer_reading(SensorReading::Gnss(gnss_sample(&fix, Header::new(0, t))))
+            .unwrap();
+        n.offer_reading(SensorReading::Heading(heading_sample(
+            &h,
+            Header::new(0, t),
+        )))
+        .unwrap();
+    }
+
+    fn command(k: u64, t: f64) -> ActuatorCommand {
+        ActuatorCommand {
+            header: Header::new(k, t),
+            state_sequence: k,
+            shaft_speed: 8.0,
+            rudder_angle: 0.25,
+            mode: ControllerMode::Tracking as u32,
+            _reserved: 0,
+        }
+    }
+
+    #[test]
+    fn no_state_before_a_fix_then_commands_go_out_as_pwm() {
+        let mut n = node(None);
+        assert_eq!(
+            n.step(&tick(0)).state,
+            None,
+            "a blind start waits for a fix"
+        );
+        sense(&mut n, 0.01);
+        let out = n.step(&tick(1));
+        let s = out.state.expect("a state once a fix and a heading came");
+        assert!((s.x - 1.0).abs() < 1e-9 && (s.psi - 0.3).abs() < 1e-9);
+        assert_eq!((out.gnss.len(), out.heading.len()), (1, 1));
+        n.offer_command(&command(1, 0.01)).unwrap();
+        let out = n.step(&tick(2));
+        assert_eq!(out.outputs, [(1, 1700), (3, 1700)]);
+        assert_eq!(n.flags(), 0);
+    }
+
+    #[test]
+    fn a_silent_board_is_a_failsafe_with_neutral_outputs_until_it_is_heard() {
+        let mut n = node(Some(3.0));
+        sense(&mut n, 0.0);
+        n.board_heartbeat(0.0);
+        let mut k = 0;
+        while k * 10 < 3100 {
+            let t = k as f64 * 0.01;
+            if k > 0 {
+                n.offer_command(&command(k - 1, t)).ok();
+            }
+            let out = n.step(&tick(k));
+            if k > 0 && t < 3.0 {
+                assert_eq!(out.outputs[0].1, 1700, "t {t}");
+            }
+            k += 1;
+        }
+        let out = n.step(&tick(k));
+        assert_eq!(out.outputs, [(1, 1500), (3, 1500)], "neutral once silent");
+        assert_eq!(n.flags() & state_flags::FAILSAFE, state_flags::FAILSAFE);
+        assert_eq!(
+            out.state.map(|s| s.flags & state_flags::FAILSAFE),
+            Some(state_flags::FAILSAFE)
+        );
+        assert_eq!(n.board.losses, 1);
+        n.board_heartbeat(k as f64 * 0.01);
+        n.offer_command(&command(k, k as f64 * 0.01 + 0.001)).ok();
+        let out = n.step(&tick(k + 1));
+        assert_eq!(out.outputs[0].1, 1700, "back when heard");
+    }
+}

@@ -248,6 +248,35 @@ impl Run<'_> {
         Ok(row)
     }
 
+    /// NMEA datagram in to VesselState out through bridge-proc, beside the UDP rows.
+    fn nmea_rows(&mut self, bin_dir: &std::path::Path) -> Result<Vec<Row>> {
+        let seconds = self.args.nmea_seconds;
+        self.progress(format_args!(
+            "bridge-proc: NMEA over UDP to VesselState ({:.1} s)",
+            seconds + 1.5
+        ));
+        let namespace = format!("lb{}nmea", std::process::id());
+        let work_dir = self.tmp.join("nmea");
+        let result = crate::nmea_in::run(bin_dir, &work_dir, &namespace, seconds, 1.0);
+        self.leaked.extend(release_namespace(&namespace));
+        let r = result?;
+        let label = format!("bridge-proc at {:.0} Hz: NMEA sent to state", r.tick_hz);
+        let what = "datagram sent to state received";
+        let mut row = Row::new(
+            &label,
+            "GGA -> VesselState",
+            what,
+            r.fix_rate_hz,
+            &r.latency,
+        );
+        row.sent = r.sent;
+        row.lost = r.lost;
+        let label = "bridge-proc: fix drained to state";
+        let what = "bridge drained the fix to state received";
+        let inside = Row::new(label, "GGA -> VesselState", what, r.fix_rate_hz, &r.inside);
+        Ok(vec![row, inside])
+    }
+
     /// Every closed loop: rows, the bare loops' figures and the launched ones'.
     fn closed_loops(
         &mut self,
@@ -480,7 +509,7 @@ pub(crate) fn bench(args: BenchArgs) -> Result<()> {
         .copied()
         .filter(|r| *r > 0.0)
         .collect();
-    let bin_dir = match closed_rates.is_empty() {
+    let bin_dir = match closed_rates.is_empty() && args.nmea_seconds <= 0.0 {
         true => None,
         false => Some(closed_loop::process_binaries(args.bin_dir.as_deref())?),
     };
@@ -500,10 +529,14 @@ pub(crate) fn bench(args: BenchArgs) -> Result<()> {
         tmp: tmp.clone(),
         done: 0,
         total: mechanisms.len() * args.payload.len()
-            + (if args.no_launched { 2 } else { 3 }) * closed_rates.len(),
+            + (if args.no_launched { 2 } else { 3 }) * closed_rates.len()
+            + usize::from(args.nmea_seconds > 0.0),
         leaked: Vec::new(),
     };
     let mut rows = run.one_way_rows(&mechanisms)?;
+    if args.nmea_seconds > 0.0 {
+        rows.extend(run.nmea_rows(bin_dir.as_deref().context("bridge-proc")?)?);
+    }
     let (loop_rows, loops, launched) = run.closed_loops(&closed_rates, bin_dir.as_deref())?;
     rows.extend(loop_rows);
     let _ = std::fs::remove_dir_all(&tmp);

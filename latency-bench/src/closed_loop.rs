@@ -18,6 +18,8 @@ use services::ProcessId;
 const PROCESSES: [&str; 3] = ProcessId::ALL_BINARIES;
 /// The launcher, for the closed loop through `vessel launch`.
 const LAUNCHER: &str = "vessel";
+/// The bridge, for NMEA in to the state out.
+const BRIDGE: &str = "bridge-proc";
 
 /// Where the process binaries are: beside this one, built on demand when run by cargo.
 pub fn process_binaries(bin_dir: Option<&Path>) -> Result<PathBuf> {
@@ -46,7 +48,7 @@ pub fn process_binaries(bin_dir: Option<&Path>) -> Result<PathBuf> {
             // With latency-bench itself in the set, features unify exactly as for the
             // build that is running, so nothing shared is rebuilt.
             build.args(["-p", "latency-bench"]);
-            for p in PROCESSES.iter().chain([&LAUNCHER]) {
+            for p in PROCESSES.iter().chain([&LAUNCHER, &BRIDGE]) {
                 build.args(["-p", p]);
             }
             let status = build.status().context("running cargo build")?;
@@ -55,7 +57,7 @@ pub fn process_binaries(bin_dir: Option<&Path>) -> Result<PathBuf> {
             }
         }
     }
-    for p in PROCESSES.iter().chain([&LAUNCHER]) {
+    for p in PROCESSES.iter().chain([&LAUNCHER, &BRIDGE]) {
         if !dir.join(p).is_file() {
             bail!(
                 "{} not found in {}: build the workspace (`cargo build --release --workspace`) \

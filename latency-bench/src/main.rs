@@ -8,6 +8,7 @@
 mod bench;
 mod closed_loop;
 mod mechanisms;
+mod nmea_in;
 mod targets;
 
 use std::path::PathBuf;
@@ -74,6 +75,10 @@ pub(crate) struct BenchArgs {
     /// Seconds of each closed-loop run left out of the figures.
     #[arg(long, default_value_t = 1.0)]
     closed_loop_warmup: f64,
+    /// Seconds of NMEA fixes sent through bridge-proc (datagram in to VesselState out);
+    /// 0 skips it.
+    #[arg(long, default_value_t = 10.0)]
+    nmea_seconds: f64,
     /// Skip the closed loops through `vessel launch` itself (recorder on, processes placed
     /// by the mission), run after each bare closed loop.
     #[arg(long)]

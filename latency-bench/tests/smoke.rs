@@ -13,7 +13,13 @@ fn bin_dir() -> PathBuf {
         .parent()
         .unwrap()
         .to_path_buf();
-    for name in ["plant-proc", "controller-proc", "reference-proc", "vessel"] {
+    for name in [
+        "plant-proc",
+        "controller-proc",
+        "reference-proc",
+        "vessel",
+        "bridge-proc",
+    ] {
         assert!(
             dir.join(name).exists(),
             "{} missing: run the workspace's tests (cargo test --workspace), which build it",
@@ -42,6 +48,8 @@ fn every_mechanism_delivers_and_every_closed_loop_answers() {
             "1",
             "--closed-loop-warmup",
             "0.5",
+            "--nmea-seconds",
+            "2",
             "--bin-dir",
         ])
         .arg(bin_dir())
@@ -101,6 +109,20 @@ fn every_mechanism_delivers_and_every_closed_loop_answers() {
                 "{name}: {row}"
             );
         }
+    }
+    // NMEA over UDP through bridge-proc to the state it publishes.
+    for name in [
+        "bridge-proc at 100 Hz: NMEA sent to state",
+        "bridge-proc: fix drained to state",
+    ] {
+        let row = rows
+            .iter()
+            .find(|r| r["mechanism"] == name)
+            .unwrap_or_else(|| panic!("no row for {name}"));
+        assert!(
+            row["latency"]["count"].as_u64().unwrap() > 0,
+            "{name}: {row}"
+        );
     }
     assert!(!result["targets"].as_array().unwrap().is_empty());
     assert_eq!(result["launched"].as_array().unwrap().len(), 2);

@@ -150,6 +150,31 @@ fn lockstep_reproduces_vessel_sim_bit_for_bit() {
     independent_reader_accepts(&record, &mission.namespace);
 }
 
+/// With simulated sensors the plant process runs the observer and the controller reads
+/// the estimate: still the same bits as `vessel sim --sensors`, truth and estimate both.
+#[test]
+fn lockstep_with_sensors_reproduces_vessel_sim_bit_for_bit() {
+    let _turn = serial();
+    let (mission_path, record) = write_mission(
+        "lockstep-rtk",
+        "mode = \"lockstep\"\nduration = 20.0\n[reference]\nscenario = \"sine\"\n[controller]\n[plant]\nsensors = \"rtk\"\nsensor_seed = 4\n",
+    );
+    let outcome = run(&mission_path);
+    assert!(outcome.success, "{}", outcome.reason);
+    let recorded = vessel::report::read(&record).unwrap();
+    assert!(recorded.with_truth);
+    let mission = runtime::MissionConfig::load(&mission_path).unwrap();
+    let simulated = simulate(&SimConfig::from_mission(&mission).unwrap(), |_| {}).unwrap();
+    assert_eq!(recorded.rows.len(), simulated.len());
+    for (i, (a, b)) in recorded.rows.iter().zip(&simulated).enumerate() {
+        assert_eq!(a, b, "row {i} differs");
+    }
+    assert!(
+        simulated.iter().any(|r| r.est_err_x != 0.0),
+        "an estimate, not the truth"
+    );
+}
+
 #[test]
 fn realtime_at_high_time_scale_tracks_the_circle() {
     let _turn = serial();

@@ -567,11 +567,16 @@ pub(crate) fn bench(args: BenchArgs) -> Result<()> {
             leftover_ipc_files: leaked,
             wall_s,
         };
-        std::fs::write(path, serde_json::to_string_pretty(&result)?)
-            .with_context(|| format!("writing {}", path.display()))?;
-        eprintln!("wrote {}", path.display());
+        write_json(path, &result)?;
     }
     eprintln!("finished in {wall_s:.1} s");
+    Ok(())
+}
+
+fn write_json(path: &std::path::Path, result: &BenchResult) -> Result<()> {
+    std::fs::write(path, serde_json::to_string_pretty(result)?)
+        .with_context(|| format!("writing {}", path.display()))?;
+    eprintln!("wrote {}", path.display());
     Ok(())
 }
 

@@ -310,7 +310,8 @@ impl Supervisor<'_> {
             if c.child.is_none() || c.resume_at.is_some() {
                 warn!(
                     "fault at {:.1} s skipped: {} is not running",
-                    fault.at, c.process
+                    fault.at,
+                    c.binary_name()
                 );
                 continue;
             }
@@ -365,7 +366,7 @@ impl Supervisor<'_> {
             {
                 warn!(
                     "{} silent for over {hang_timeout:?}: hung; killing it for a restart",
-                    c.process
+                    c.binary_name()
                 );
                 c.signal(libc::SIGKILL);
                 self.hangs_detected += 1;
@@ -408,7 +409,7 @@ impl Supervisor<'_> {
             c.cpu_past += cpu;
             c.cpu_now = 0.0;
             if status.success() {
-                info!("{} finished", c.process);
+                info!("{} finished", c.binary_name());
                 c.done = true;
             } else if c.restarts < supervisor.max_restarts {
                 if c.spawned_at.elapsed() > STABLE_RUN {
@@ -420,7 +421,7 @@ impl Supervisor<'_> {
                 c.restarts += 1;
                 warn!(
                     "{} died ({}); restart {} of {} in {backoff:.2} s",
-                    c.process,
+                    c.binary_name(),
                     describe(status),
                     c.restarts,
                     supervisor.max_restarts
@@ -429,7 +430,7 @@ impl Supervisor<'_> {
             } else {
                 let why = format!(
                     "{} died ({}) after {} restarts",
-                    c.process,
+                    c.binary_name(),
                     describe(status),
                     c.restarts
                 );
@@ -655,6 +656,7 @@ fn stop_all(children: &mut [Supervised]) {
     }
     let deadline = Instant::now() + Duration::from_secs(3);
     for c in children.iter_mut() {
+        let name = c.binary_name();
         let Some(child) = c.child.as_mut() else {
             continue;
         };
@@ -665,7 +667,7 @@ fn stop_all(children: &mut [Supervised]) {
                     std::thread::sleep(Duration::from_millis(10))
                 }
                 Ok(None) => {
-                    warn!("{} ignored SIGTERM; killing it", c.process);
+                    warn!("{name} ignored SIGTERM; killing it");
                     let _ = child.kill();
                     let _ = child.wait();
                     break;

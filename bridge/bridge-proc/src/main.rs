@@ -21,7 +21,7 @@ struct Cli {
 }
 
 fn main() {
-    runtime::process::run_process(ProcessId::Plant, || run(Cli::parse()));
+    runtime::process::run_process("bridge-proc", || run(Cli::parse()));
 }
 
 fn run(cli: Cli) -> Result<()> {

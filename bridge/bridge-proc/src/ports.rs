@@ -25,17 +25,13 @@ use crate::node::{BridgeNode, BridgeOutput};
 pub enum BridgeError {
     #[error(transparent)]
     Ipc(#[from] IpcError),
-    #[error("{what}: {source}")]
-    Link {
-        what: String,
-        #[source]
-        source: std::io::Error,
-    },
+    #[error("{what}: {error}")]
+    Link { what: String, error: std::io::Error },
 }
 
 fn link_error(what: impl Into<String>) -> impl FnOnce(std::io::Error) -> BridgeError {
     let what = what.into();
-    move |source| BridgeError::Link { what, source }
+    move |error| BridgeError::Link { what, error }
 }
 
 /// The NMEA sources and what reads them.

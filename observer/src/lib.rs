@@ -62,8 +62,11 @@ pub struct Estimate {
     pub r: f64,
     pub gyro_bias: f64,
     pub current: [f64; 2],
-    /// 1-sigma of the position (the larger axis), m.
+    /// 1-sigma of the position (the larger axis), m; of the heading, rad; of the speed
+    /// (the larger of u and v), m/s.
     pub position_sigma: f64,
+    pub heading_sigma: f64,
+    pub speed_sigma: f64,
     /// No GNSS fix for longer than the tuning allows: predicted from the model alone.
     pub dead_reckoning: bool,
 }
@@ -256,7 +259,9 @@ impl Observer {
             r: s[5],
             gyro_bias: s[6],
             current: [s[7], s[8]],
-            position_sigma: p[(0, 0)].max(p[(1, 1)]).sqrt(),
+            position_sigma: p[(0, 0)].max(p[(1, 1)]).max(0.0).sqrt(),
+            heading_sigma: p[(2, 2)].max(0.0).sqrt(),
+            speed_sigma: p[(3, 3)].max(p[(4, 4)]).max(0.0).sqrt(),
             dead_reckoning: self.time - self.last_fix > self.tuning.dead_reckoning_after_s,
         }
     }

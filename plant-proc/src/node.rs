@@ -217,6 +217,9 @@ pub fn state_sample(state: &PlantState, header: Header, flags: u32) -> VesselSta
         r: state.r,
         shaft_speed: state.shaft.position,
         rudder_angle: state.rudder.position,
+        position_sigma: 0.0,
+        heading_sigma: 0.0,
+        speed_sigma: 0.0,
         flags,
         _reserved: 0,
     }

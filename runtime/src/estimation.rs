@@ -131,6 +131,9 @@ impl Estimation {
             let start = [x, y, psi, 0.0, 0.0, 0.0];
             let (model, tuning) = (self.model, self.tuning);
             self.observer = Some(Observer::new(model, tuning, self.profile.clone(), start, t));
+            // What it started from is not fused again: that would count it twice.
+            self.pending.gnss.clear();
+            self.pending.heading.clear();
         }
         let observer = self.observer.as_mut()?;
         let e = observer.step(t, &self.pending, shaft_speed, rudder_angle);
@@ -151,6 +154,9 @@ impl Estimation {
             r: e.r,
             shaft_speed,
             rudder_angle,
+            position_sigma: e.position_sigma,
+            heading_sigma: e.heading_sigma,
+            speed_sigma: e.speed_sigma,
             flags: flags | dead_reckoning,
             _reserved: 0,
         })
@@ -238,6 +244,12 @@ mod tests {
         );
         assert!((s.psi - 1.0).abs() < 1e-9);
         assert_eq!(s.validate(), Ok(()));
+        // Started on one 2 cm fix: the position is as uncertain as that fix.
+        assert!(
+            (s.position_sigma - 0.02).abs() < 0.005,
+            "{}",
+            s.position_sigma
+        );
     }
 
     #[test]

@@ -153,6 +153,11 @@ pub struct VesselState {
     pub shaft_speed: f64,
     /// Measured rudder angle delta_rd, rad.
     pub rudder_angle: f64,
+    /// An estimate's 1-sigma uncertainty (docs/observer.md): position (the larger axis),
+    /// m; heading, rad; speed (the larger of u and v), m/s. 0 for an exact state.
+    pub position_sigma: f64,
+    pub heading_sigma: f64,
+    pub speed_sigma: f64,
     /// Bit set of [`state_flags`].
     pub flags: u32,
     pub _reserved: u32,
@@ -171,6 +176,9 @@ impl VesselState {
         check("shaft_speed", self.shaft_speed, -w, w)?;
         let d = RUDDER_ANGLE_LIMIT_RAD;
         check("rudder_angle", self.rudder_angle, -d, d)?;
+        check("position_sigma", self.position_sigma, 0.0, MAX_POSITION_M)?;
+        check("heading_sigma", self.heading_sigma, 0.0, MAX_HEADING_RAD)?;
+        check("speed_sigma", self.speed_sigma, 0.0, MAX_SPEED_M_S)?;
         check_flags("flags", self.flags, state_flags::ALL)
     }
 }
@@ -488,12 +496,13 @@ mod tests {
 
         assert_eq!(
             (size_of::<VesselState>(), align_of::<VesselState>()),
-            (88, 8)
+            (112, 8)
         );
         assert_eq!(offset_of!(VesselState, psi), 32);
         assert_eq!(offset_of!(VesselState, r), 56);
         assert_eq!(offset_of!(VesselState, rudder_angle), 72);
-        assert_eq!(offset_of!(VesselState, flags), 80);
+        assert_eq!(offset_of!(VesselState, position_sigma), 80);
+        assert_eq!(offset_of!(VesselState, flags), 104);
 
         assert_eq!(
             (size_of::<ActuatorCommand>(), align_of::<ActuatorCommand>()),
@@ -552,6 +561,9 @@ mod tests {
             r: 0.01,
             shaft_speed: 6.0,
             rudder_angle: -0.04,
+            position_sigma: 0.01,
+            heading_sigma: 0.001,
+            speed_sigma: 0.002,
             flags: 0,
             _reserved: 0,
         }

@@ -219,7 +219,7 @@ impl Supervised {
         let child = command
             .spawn()
             .with_context(|| format!("cannot start {}", self.binary.display()))?;
-        info!("started {} (pid {})", self.process, child.id());
+        info!("started {} (pid {})", self.binary_name(), child.id());
         self.child = Some(child);
         self.spawned_at = Instant::now();
         self.resume_at = None;

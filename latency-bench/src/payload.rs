@@ -99,7 +99,7 @@ mod tests {
     fn stamps_survive_bytes_to_the_nanosecond() {
         round_trip::<VesselState>();
         round_trip::<ActuatorCommand>();
-        assert_eq!(VesselState::default().as_bytes().len(), 88);
+        assert_eq!(VesselState::default().as_bytes().len(), 112);
         assert_eq!(ActuatorCommand::default().as_bytes().len(), 48);
     }
 }

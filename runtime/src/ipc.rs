@@ -112,6 +112,26 @@ pub fn remove_namespace_segment(names: &ServiceNames) {
     let _ = unsafe { iceoryx2::testing::remove_global_mgmt_segment::<ipc::Service>(&config) };
 }
 
+/// Removes the namespace's node counter when no node of the namespace is alive any more:
+/// a process run on its own (by hand, or under systemd) then leaves nothing in /dev/shm.
+/// A process of a launched set finds the launcher's recorder alive and leaves it to the
+/// launcher. Call after the process's own node is gone. True if it was removed.
+pub fn release_namespace_if_unused(names: &ServiceNames) -> bool {
+    let config = iceoryx_config(names);
+    let mut alive = 0usize;
+    let listed = Node::<ipc::Service>::list(&config, |state| {
+        if matches!(state, NodeState::Alive(_)) {
+            alive += 1;
+        }
+        CallbackProgression::Continue
+    });
+    if listed.is_err() || alive > 0 {
+        return false;
+    }
+    remove_namespace_segment(names);
+    true
+}
+
 /// A node of the set. Signal handling stays with the process (see [`crate::shutdown`]),
 /// so iceoryx2 installs no handlers of its own. Creating the node also removes the
 /// resources of dead nodes of this namespace (iceoryx2's default, kept on purpose).

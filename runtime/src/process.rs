@@ -90,6 +90,7 @@ impl CommonArgs {
             .and_then(|m| m.edited(|m| overrides.apply(m)))
             .map_err(|e| e.to_string())?;
         let names = ServiceNames::new(&mission.namespace).map_err(|e| e.to_string())?;
+        let _ = NAMESPACE.set(names.clone());
         let epoch_ns = match (&self.epoch_ns, &self.epoch_file) {
             (Some(ns), _) => *ns,
             (None, Some(file)) => epoch_from_file(file)?,
@@ -198,8 +199,16 @@ pub fn run_process<E: std::fmt::Display>(
     run: impl FnOnce() -> Result<(), E>,
 ) {
     init_logging();
-    if let Err(e) = run() {
+    let result = run();
+    // Its ports are gone with `run`: the last node of a namespace takes the counter along.
+    if let Some(names) = NAMESPACE.get() {
+        crate::ipc::release_namespace_if_unused(names);
+    }
+    if let Err(e) = result {
         eprintln!("{process}: error: {e:#}");
         std::process::exit(1);
     }
 }
+
+/// The namespace this process joined, for the clean-up at its exit.
+static NAMESPACE: std::sync::OnceLock<ServiceNames> = std::sync::OnceLock::new();

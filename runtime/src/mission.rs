@@ -588,13 +588,25 @@ impl MissionConfig {
         services::ServiceNames::new(&self.namespace).map_err(|e| ("namespace", e.to_string()))?;
         positive("duration", self.duration)?;
         positive("time_scale", self.time_scale)?;
-        positive("reference.rate_hz", self.reference.rate_hz)?;
-        positive("controller.rate_hz", self.controller.rate_hz)?;
-        positive("plant.rate_hz", self.plant.rate_hz)?;
-        positive("plant.integration_step", self.plant.integration_step)?;
-        if self.controller.rate_hz > 10_000.0 {
-            return Err(("controller.rate_hz", "is above 10 kHz".into()));
+        // The samples carry mission time up to MAX_MISSION_TIME_S (about 31 years).
+        at_most("duration", self.duration, services::MAX_MISSION_TIME_S, "s")?;
+        // Beyond this a 100 Hz period is 10 us of wall time: no machine keeps it.
+        at_most("time_scale", self.time_scale, MAX_TIME_SCALE, "x")?;
+        for (field, rate) in [
+            ("reference.rate_hz", self.reference.rate_hz),
+            ("controller.rate_hz", self.controller.rate_hz),
+            ("plant.rate_hz", self.plant.rate_hz),
+        ] {
+            positive(field, rate)?;
+            within(field, rate, MIN_RATE_HZ, MAX_RATE_HZ, "Hz")?;
         }
+        positive("plant.integration_step", self.plant.integration_step)?;
+        at_most(
+            "plant.integration_step",
+            self.plant.integration_step,
+            1.0,
+            "s",
+        )?;
         Ok(())
     }
 
@@ -698,6 +710,30 @@ impl MissionConfig {
 /// A field that failed its check, and why.
 type Checked = Result<(), (&'static str, String)>;
 
+/// Bounds of what a mission may ask for.
+pub const MAX_TIME_SCALE: f64 = 1000.0;
+pub const MIN_RATE_HZ: f64 = 1.0;
+pub const MAX_RATE_HZ: f64 = 10_000.0;
+
+fn at_most(field: &'static str, v: f64, max: f64, unit: &str) -> Checked {
+    if v <= max {
+        Ok(())
+    } else {
+        Err((field, format!("is {v} {unit}; the limit is {max} {unit}")))
+    }
+}
+
+fn within(field: &'static str, v: f64, min: f64, max: f64, unit: &str) -> Checked {
+    if (min..=max).contains(&v) {
+        Ok(())
+    } else {
+        Err((
+            field,
+            format!("is {v} {unit}; it must be within [{min}, {max}] {unit}"),
+        ))
+    }
+}
+
 fn positive(field: &'static str, v: f64) -> Checked {
     if v.is_finite() && v > 0.0 {
         Ok(())
@@ -716,6 +752,41 @@ mod tests {
         assert_eq!(m.mode, Mode::Lockstep);
         assert_eq!(m.steps(), 30_000);
         assert_eq!(m.namespace, "vessel");
+    }
+
+    #[test]
+    fn values_that_cannot_be_run_get_one_line_naming_the_limit() {
+        let cases = [
+            ("duration = 1e12", "", "duration", "1000000000 s"),
+            (
+                "duration = 10\ntime_scale = 1e4",
+                "",
+                "time_scale",
+                "1000 x",
+            ),
+            (
+                "duration = 10",
+                "rate_hz = 20000.0",
+                "plant.rate_hz",
+                "10000] Hz",
+            ),
+            ("duration = 10", "rate_hz = 0.5", "plant.rate_hz", "[1,"),
+            (
+                "duration = 10",
+                "integration_step = 5.0",
+                "plant.integration_step",
+                "1 s",
+            ),
+        ];
+        for (top, plant, field, limit) in cases {
+            let text = format!(
+                "name = \"x\"\nmode = \"realtime\"\n{top}\n[reference]\n[controller]\n[plant]\n{plant}\n"
+            );
+            let e = MissionConfig::parse(&text, Path::new("m.toml"));
+            let e = e.expect_err(field).to_string();
+            assert!(e.contains(field) && e.contains(limit), "{field}: {e}");
+            assert_eq!(e.lines().count(), 1, "{e}");
+        }
     }
 
     #[test]

@@ -4,7 +4,10 @@
 use std::process::Command;
 
 fn vessel(args: &[&str]) -> (bool, String, String) {
-    let out_dir = std::env::temp_dir().join(format!("vessel-cli-{}", std::process::id()));
+    // Each call its own folder: the tests run at once, and one must not remove another's.
+    static CALLS: std::sync::atomic::AtomicU32 = std::sync::atomic::AtomicU32::new(0);
+    let call = CALLS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let out_dir = std::env::temp_dir().join(format!("vessel-cli-{}-{call}", std::process::id()));
     let out = Command::new(env!("CARGO_BIN_EXE_vessel"))
         .args(args)
         .args(["--no-plots", "--out"])
@@ -38,7 +41,7 @@ fn values_that_cannot_run_get_one_error_line() {
         (&["sim", "--damping", "C"][..], "expected one of `A`"),
         (
             &["sim", "--duration", "1e12"][..],
-            "more than the 100000000",
+            "the limit is 1000000000 s",
         ),
         (&["sim", "--iz-scale", "0"][..], "`plant.iz_scale`"),
     ] {

@@ -11,7 +11,7 @@ use boat_io::mavlink_link::{BoardSide, Framer};
 use boat_io::transport::ByteLink;
 use boat_io::utc_day_now;
 use nmea0183::{write, LatLon, LocalFrame};
-use runtime::clock::{monotonic_ns, sleep_until_ns, MissionClock};
+use runtime::clock::MissionClock;
 use runtime::driver::{Ports, Release, StepTimes, Tick};
 use runtime::ipc::{create_node, Outlet};
 use runtime::mission_bridge::{BridgeSection, Endpoint, ServoMap};
@@ -269,15 +269,8 @@ impl Ports<PlantNode> for HilPorts {
         _tick: &Tick,
         tick_ns: u64,
     ) -> Result<Release, PlantError> {
-        sleep_until_ns(tick_ns);
-        let woke_ns = monotonic_ns();
+        let release = Release::sleep_to(tick_ns);
         self.take_pwm(node)?;
-        Ok(Release {
-            tick_ns,
-            woke_ns,
-            slept_until_ns: Some(tick_ns),
-            spin_ns: 0,
-            blocked: false,
-        })
+        Ok(release)
     }
 }

@@ -69,6 +69,21 @@ pub struct Release {
     pub blocked: bool,
 }
 
+impl Release {
+    /// A plain release: sleeps (absolute time) until the tick, then is awake for it.
+    /// Ports that need no time-triggered wait (the bridge, the HIL plant) use it.
+    pub fn sleep_to(tick_ns: u64) -> Self {
+        crate::clock::sleep_until_ns(tick_ns);
+        Self {
+            tick_ns,
+            woke_ns: monotonic_ns(),
+            slept_until_ns: Some(tick_ns),
+            spin_ns: 0,
+            blocked: false,
+        }
+    }
+}
+
 /// What a driver measured around one step, wall ns.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct StepTimes {

@@ -9,7 +9,7 @@ use boat_io::nmea_link::{LineSplitter, NmeaAssembler};
 use boat_io::transport::ByteLink;
 use boat_io::utc_day_now;
 use nmea0183::LocalFrame;
-use runtime::clock::{monotonic_ns, sleep_until_ns, MissionClock};
+use runtime::clock::MissionClock;
 use runtime::driver::{Ports, Release, StepTimes, Tick};
 use runtime::ipc::{create_node, Inbox, Inlet, IpcError, Outlet, Wakeup};
 use runtime::mission_bridge::{BridgeSection, Endpoint, OutputMessage};
@@ -293,15 +293,8 @@ impl Ports<BridgeNode> for BridgePorts {
         _tick: &Tick,
         tick_ns: u64,
     ) -> Result<Release, BridgeError> {
-        sleep_until_ns(tick_ns);
-        let woke_ns = monotonic_ns();
+        let release = Release::sleep_to(tick_ns);
         self.take(node)?;
-        Ok(Release {
-            tick_ns,
-            woke_ns,
-            slept_until_ns: Some(tick_ns),
-            spin_ns: 0,
-            blocked: false,
-        })
+        Ok(release)
     }
 }

@@ -142,12 +142,37 @@ pub fn create_node(names: &ServiceNames, node_name: &str) -> Result<Node<ipc::Se
         reason,
     };
     let name = NodeName::new(node_name).map_err(|e| fail(format!("{e:?}")))?;
-    NodeBuilder::new()
+    let node = NodeBuilder::new()
         .name(&name)
         .config(&iceoryx_config(names))
         .signal_handling_mode(SignalHandlingMode::Disabled)
         .create::<ipc::Service>()
-        .map_err(|e| fail(format!("{e:?}")))
+        .map_err(|e| fail(format!("{e:?}")))?;
+    close_node_counter(names);
+    Ok(node)
+}
+
+/// iceoryx2 creates the namespace's node counter world-writable; only this user's
+/// processes join the set, so it is closed to everyone else (under systemd too, where
+/// no launcher runs). A counter of another user's is left as it is.
+fn close_node_counter(names: &ServiceNames) {
+    use std::os::unix::fs::{MetadataExt, PermissionsExt};
+    let prefix = iceoryx_prefix(names);
+    let Ok(entries) = std::fs::read_dir("/dev/shm") else {
+        return;
+    };
+    // SAFETY: geteuid has no preconditions.
+    let me = unsafe { libc::geteuid() };
+    for entry in entries.flatten() {
+        let file = entry.file_name().to_string_lossy().into_owned();
+        if !(file.starts_with(&prefix) && file.ends_with(".global_mgmt")) {
+            continue;
+        }
+        let path = entry.path();
+        if std::fs::metadata(&path).is_ok_and(|m| m.uid() == me && m.mode() & 0o077 != 0) {
+            let _ = std::fs::set_permissions(&path, std::fs::Permissions::from_mode(0o600));
+        }
+    }
 }
 
 /// Capacity settings of one publish-subscribe service.
@@ -528,9 +553,8 @@ mod access {
     use std::os::unix::fs::PermissionsExt;
 
     /// iceoryx2's shared memory of a namespace is this user's alone; its files carry no
-    /// permission for others. The one exception is iceoryx2's global node counter
-    /// (`*.global_mgmt`, 16 bytes), created world-writable by design and removed by the
-    /// launcher when a set stops.
+    /// permission for others, the global node counter (`*.global_mgmt`, created
+    /// world-writable by iceoryx2) included once a node of the set has closed it.
     #[test]
     fn the_namespace_files_are_private_to_this_user() {
         let names = ServiceNames::new(&format!("test-access-{}", std::process::id())).unwrap();
@@ -543,9 +567,6 @@ mod access {
         for file in &files {
             let mode = std::fs::metadata(file).unwrap().permissions().mode() & 0o777;
             let name = file.display().to_string();
-            if name.ends_with(".global_mgmt") {
-                continue;
-            }
             if name.starts_with("/dev/shm/") {
                 assert_eq!(mode & 0o077, 0, "{name}: mode {mode:o}");
             } else {

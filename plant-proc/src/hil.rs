@@ -5,8 +5,6 @@
 //! angle and shaft speed through the mission's own maps. The truth goes out over
 //! iceoryx2 for the recording only.
 
-use std::time::Duration;
-
 use boat_io::mavlink_link::{BoardSide, Framer};
 use boat_io::transport::ByteLink;
 use boat_io::utc_day_now;
@@ -255,13 +253,6 @@ impl Ports<PlantNode> for HilPorts {
         }
         self.send_board(tick.t)
     }
-
-    fn wait_event(&mut self, timeout: Duration) -> bool {
-        std::thread::sleep(timeout);
-        false
-    }
-
-    fn refresh(&mut self) {}
 
     fn release(
         &mut self,

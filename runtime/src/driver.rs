@@ -116,9 +116,13 @@ pub trait Ports<N: Node> {
         Ok(())
     }
     /// Lockstep: sleeps until a peer's wake-up event or `timeout`; false on timeout.
-    fn wait_event(&mut self, timeout: Duration) -> bool;
+    /// (Realtime-only ports, such as a bridge to hardware, keep the default: sleep.)
+    fn wait_event(&mut self, timeout: Duration) -> bool {
+        std::thread::sleep(timeout);
+        false
+    }
     /// Lockstep: nobody has answered for a while: offer the newest samples again.
-    fn refresh(&mut self);
+    fn refresh(&mut self) {}
     /// Realtime: waits for the release of `tick` (due at `tick_ns`), taking inputs.
     fn release(&mut self, node: &mut N, tick: &Tick, tick_ns: u64) -> Result<Release, Self::Error>;
     /// Realtime: the process woke too late for `missed` ticks and skipped them.

@@ -124,6 +124,21 @@ fn read_all<R: Read>(
     }
 }
 
+/// One side's identity on the link and its running sequence number.
+#[derive(Debug, Clone, Copy)]
+struct Sender {
+    system: u8,
+    component: u8,
+    sequence: u8,
+}
+
+impl Sender {
+    fn next(&mut self, message: &MavMessage) -> Vec<u8> {
+        self.sequence = self.sequence.wrapping_add(1);
+        encode(self.system, self.component, self.sequence, message)
+    }
+}
+
 /// One message as MAVLink 2 bytes.
 pub fn encode(system: u8, component: u8, sequence: u8, message: &MavMessage) -> Vec<u8> {
     let header = MavHeader {
@@ -152,7 +167,7 @@ fn heartbeat(mavtype: MavType, autopilot: MavAutopilot) -> MavMessage {
 pub struct BridgeSide {
     frame: LocalFrame,
     framer: Framer,
-    sequence: u8,
+    sender: Sender,
     pub counts: FrameCounts,
     /// The board's ids, from its heartbeat.
     pub board: Option<(u8, u8)>,
@@ -171,15 +186,18 @@ impl BridgeSide {
         Self {
             frame,
             framer,
-            sequence: 0,
+            sender: Sender {
+                system: BRIDGE_SYSTEM,
+                component: BRIDGE_COMPONENT,
+                sequence: 0,
+            },
             counts: FrameCounts::default(),
             board: None,
         }
     }
 
     fn next(&mut self, message: &MavMessage) -> Vec<u8> {
-        self.sequence = self.sequence.wrapping_add(1);
-        encode(BRIDGE_SYSTEM, BRIDGE_COMPONENT, self.sequence, message)
+        self.sender.next(message)
     }
 
     pub fn heartbeat(&mut self) -> Vec<u8> {
@@ -304,7 +322,7 @@ fn attitude(a: &ATTITUDE_DATA, t: f64) -> Option<SensorReading> {
 pub struct BoardSide {
     frame: LocalFrame,
     framer: Framer,
-    sequence: u8,
+    sender: Sender,
     pub counts: FrameCounts,
 }
 
@@ -313,14 +331,17 @@ impl BoardSide {
         Self {
             frame,
             framer,
-            sequence: 0,
+            sender: Sender {
+                system: BOARD_SYSTEM,
+                component: BOARD_COMPONENT,
+                sequence: 0,
+            },
             counts: FrameCounts::default(),
         }
     }
 
     fn next(&mut self, message: &MavMessage) -> Vec<u8> {
-        self.sequence = self.sequence.wrapping_add(1);
-        encode(BOARD_SYSTEM, BOARD_COMPONENT, self.sequence, message)
+        self.sender.next(message)
     }
 
     pub fn heartbeat(&mut self) -> Vec<u8> {

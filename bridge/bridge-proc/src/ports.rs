@@ -2,8 +2,6 @@
 //! over iceoryx2, as the plant's; NMEA 0183 (UDP, serial) and MAVLink (UDP, serial) to
 //! the boat. Every link is drained without blocking at each tick.
 
-use std::time::Duration;
-
 use boat_io::mavlink_link::{BridgeSide, Framer, FromBoard};
 use boat_io::nmea_link::{LineSplitter, NmeaAssembler};
 use boat_io::transport::ByteLink;
@@ -278,13 +276,6 @@ impl Ports<BridgeNode> for BridgePorts {
         }
         Ok(())
     }
-
-    fn wait_event(&mut self, timeout: Duration) -> bool {
-        std::thread::sleep(timeout);
-        false
-    }
-
-    fn refresh(&mut self) {}
 
     /// Sleeps to the tick, then drains every link.
     fn release(

@@ -190,6 +190,9 @@ impl PlantNode {
         if t <= self.resumed_until {
             flags |= state_flags::RESUMED;
         }
+        if self.watchdog.shore_stopped() {
+            flags |= state_flags::SHORE_STOP;
+        }
         flags
     }
 

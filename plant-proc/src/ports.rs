@@ -12,7 +12,8 @@ use runtime::process::Setup;
 use runtime::schedule::{AdaptiveLead, TimeTriggered, WaitHooks};
 use runtime::Mode;
 use services::{
-    ActuatorCommand, GnssSample, Header, HeadingSample, PlantStatus, ProcessId, VesselState,
+    ActuatorCommand, GnssSample, Header, HeadingSample, PlantStatus, ProcessId, ShoreCommand,
+    VesselState,
 };
 use tracing::warn;
 use vessel_model::ModelError;
@@ -57,6 +58,7 @@ pub struct PlantPorts {
     sensors: Option<SensorOutlets>,
     status: Outlet<PlantStatus>,
     commands: Inlet<ActuatorCommand>,
+    shore: Inlet<ShoreCommand>,
     wake_reference: Wakeup,
     wake_controller: Wakeup,
     inbox: Inbox,
@@ -100,6 +102,7 @@ impl PlantPorts {
             sensors,
             status: Outlet::new(&node, &names.plant_status())?,
             commands: Inlet::new(&node, &names.actuator_command())?,
+            shore: Inlet::new(&node, &names.shore_command())?,
             wake_reference: Wakeup::new(&node, &names.wakeup(ProcessId::Reference))?,
             wake_controller: Wakeup::new(&node, &names.wakeup(ProcessId::Controller))?,
             inbox: Inbox::new(&node, &names.wakeup(ProcessId::Plant))?,
@@ -128,7 +131,10 @@ impl PlantPorts {
         &self.checkpoint
     }
 
-    fn housekeeping(&mut self, node: &PlantNode, tick: &Tick) -> Result<(), IpcError> {
+    /// Off the sensor-to-actuator path, every tick: the shore's orders, the status and
+    /// the checkpoint.
+    fn housekeeping(&mut self, node: &mut PlantNode, tick: &Tick) -> Result<(), IpcError> {
+        take_shore_orders(&self.shore, &mut node.watchdog)?;
         if tick.sequence.is_multiple_of(STATUS_EVERY) {
             let mut report = node.status(Header::new(self.reports, tick.t), tick.t);
             report.unanswered_states = self.timing.unanswered;
@@ -143,6 +149,27 @@ impl PlantPorts {
         }
         Ok(())
     }
+}
+
+/// Hands the shore's orders (docs/shore.md) to the watchdog, each logged; an invalid
+/// one is refused.
+pub fn take_shore_orders(
+    orders: &Inlet<ShoreCommand>,
+    watchdog: &mut crate::watchdog::Watchdog,
+) -> Result<(), IpcError> {
+    orders.drain(|c| match (c.validate(), c.order()) {
+        (Ok(()), Some(order)) => {
+            tracing::info!(
+                "shore order `{}` at mission time {:.2} s",
+                order.word(),
+                c.header.mission_time_s
+            );
+            watchdog.shore_order(order);
+        }
+        (Err(why), _) => warn!("refused a shore order: {why}"),
+        (Ok(()), None) => warn!("refused a shore order {}", c.order),
+    })?;
+    Ok(())
 }
 
 /// Drains the command stream into the watchdog; true if the answer to the newest state

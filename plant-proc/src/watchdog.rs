@@ -2,7 +2,8 @@
 //! is valid, newer than the newest one applied, and answers a state the plant has
 //! published. When no valid command newer than `timeout` (mission time) has arrived, the
 //! actuators go to failsafe: rudder to zero, shaft speed ramped to zero. Fresh valid
-//! commands end the failsafe.
+//! commands end the failsafe. A stop ordered from the shore (docs/shore.md) holds the
+//! same failsafe, whatever the controller commands, until the shore resumes.
 
 use services::sequence::SequenceMonitor;
 use services::{ActuatorCommand, PlantStatus, ValidationError};
@@ -46,6 +47,7 @@ pub struct Watchdog {
     applied: Option<ActuatorCommand>,
     failsafe: bool,
     failsafe_shaft: f64,
+    shore_stop: bool,
     monitor: SequenceMonitor,
     pub commands_applied: u64,
     pub rejected_invalid: u64,
@@ -62,6 +64,7 @@ impl Watchdog {
             applied: None,
             failsafe: true,
             failsafe_shaft: 0.0,
+            shore_stop: false,
             monitor: SequenceMonitor::default(),
             commands_applied: 0,
             rejected_invalid: 0,
@@ -73,6 +76,22 @@ impl Watchdog {
 
     pub fn in_failsafe(&self) -> bool {
         self.failsafe
+    }
+
+    /// The shore's stop is in force.
+    pub fn shore_stopped(&self) -> bool {
+        self.shore_stop
+    }
+
+    /// An order from the shore: stop and resume are the watchdog's; hold and return are
+    /// the reference's, and leave the actuators to the controller.
+    pub fn shore_order(&mut self, order: services::ShoreOrder) {
+        use services::ShoreOrder;
+        match order {
+            ShoreOrder::Stop => self.shore_stop = true,
+            ShoreOrder::Resume => self.shore_stop = false,
+            ShoreOrder::Hold | ShoreOrder::ReturnToStart => {}
+        }
     }
 
     /// Mission time of the newest command accepted (applied or about to be).
@@ -114,7 +133,8 @@ impl Watchdog {
             self.commands_applied += 1;
         }
         // A nanosecond of slack: tick times are sums of periods and not exact in binary.
-        let fresh = matches!(self.applied, Some(c) if now - c.header.mission_time_s <= self.config.timeout + 1e-9);
+        let fresh = !self.shore_stop
+            && matches!(self.applied, Some(c) if now - c.header.mission_time_s <= self.config.timeout + 1e-9);
         match (fresh, self.applied) {
             (true, Some(command)) => {
                 self.failsafe = false;
@@ -207,6 +227,26 @@ mod tests {
         // A fresh command ends the failsafe.
         w.offer(&command(1, 5.0, 400, 6.0, -0.05), 400).unwrap();
         assert_eq!(w.actuate(5.0, 0.01).shaft_speed, 6.0);
+        assert!(!w.in_failsafe());
+    }
+
+    #[test]
+    fn a_shore_stop_holds_failsafe_over_fresh_commands_until_resumed() {
+        use services::ShoreOrder;
+        let mut w = watchdog();
+        w.offer(&command(0, 1.00, 10, 8.0, 0.1), 10).unwrap();
+        assert_eq!(w.actuate(1.00, 0.01).shaft_speed, 8.0);
+        w.shore_order(ShoreOrder::Stop);
+        w.offer(&command(1, 1.01, 11, 8.0, 0.1), 11).unwrap();
+        let input = w.actuate(1.01, 0.01);
+        assert!(w.in_failsafe() && w.shore_stopped());
+        assert_eq!(input.rudder_angle, 0.0);
+        assert!(input.shaft_speed < 8.0, "ramping down");
+        w.shore_order(ShoreOrder::Hold);
+        assert!(w.shore_stopped(), "hold is the reference's, not a resume");
+        w.shore_order(ShoreOrder::Resume);
+        w.offer(&command(2, 1.02, 12, 7.0, 0.05), 12).unwrap();
+        assert_eq!(w.actuate(1.02, 0.01).shaft_speed, 7.0);
         assert!(!w.in_failsafe());
     }
 

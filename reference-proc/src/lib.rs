@@ -8,7 +8,10 @@ use runtime::driver::{Node, Ports, Release, Tick};
 use runtime::ipc::{create_node, Inbox, Inlet, IpcError, Outlet, Wakeup};
 use runtime::process::Setup;
 use runtime::Mode;
-use services::{reference_flags, Header, ProcessId, ReferenceSample, VesselState};
+use services::{
+    reference_flags, Header, ProcessId, ReferenceSample, ShoreCommand, ShoreOrder, VesselState,
+};
+use trajectory::diversion::{Diversion, DiversionKind, DEFAULT_LOITER_RADIUS};
 use trajectory::{Trajectory, TrajectoryPoint};
 
 /// A trajectory point as the contract's sample.
@@ -34,11 +37,17 @@ pub fn reference_sample(p: &TrajectoryPoint, sequence: u64) -> ReferenceSample {
     }
 }
 
-/// The reference as a node: the trajectory at each tick.
+/// The reference as a node: the trajectory at each tick, or where the shore diverted
+/// it (docs/shore.md).
 pub struct ReferenceNode {
     trajectory: Trajectory,
     /// Lockstep: the newest valid state's sequence (the step to answer).
     newest_state: Option<u64>,
+    diversion: Option<Diversion>,
+    /// An order taken, to start at the next tick.
+    ordered: Option<DiversionKind>,
+    /// Mission time of the newest tick.
+    last_t: f64,
 }
 
 impl ReferenceNode {
@@ -46,6 +55,31 @@ impl ReferenceNode {
         Self {
             trajectory,
             newest_state: None,
+            diversion: None,
+            ordered: None,
+            last_t: 0.0,
+        }
+    }
+
+    /// A shore order: hold and return divert the reference from the next tick on (a
+    /// new one from where the last left it); stop and resume are the plant's.
+    pub fn offer_shore_order(&mut self, c: &ShoreCommand) {
+        let kind = match (c.validate(), c.order()) {
+            (Ok(()), Some(ShoreOrder::Hold)) => DiversionKind::Hold,
+            (Ok(()), Some(ShoreOrder::ReturnToStart)) => DiversionKind::ReturnToStart,
+            _ => return,
+        };
+        tracing::info!(
+            "shore order {kind:?} after mission time {:.2} s",
+            self.last_t
+        );
+        self.ordered = Some(kind);
+    }
+
+    fn point_at(&self, t: f64) -> TrajectoryPoint {
+        match &self.diversion {
+            Some(d) => d.at(t),
+            None => self.trajectory.at(t),
         }
     }
 
@@ -67,12 +101,19 @@ impl Node for ReferenceNode {
     /// At the tick's mission time exactly (in lockstep the plant's time stamp):
     /// bit-identical to `vessel sim`.
     fn step(&mut self, tick: &Tick) -> ReferenceSample {
-        reference_sample(&self.trajectory.at(tick.t), tick.sequence)
+        if let Some(kind) = self.ordered.take() {
+            let from = self.point_at(tick.t);
+            let speed = self.trajectory.cruise_speed();
+            self.diversion = Some(Diversion::new(kind, &from, speed, DEFAULT_LOITER_RADIUS));
+        }
+        self.last_t = tick.t;
+        reference_sample(&self.point_at(tick.t), tick.sequence)
     }
 }
 
 pub struct ReferencePorts {
     reference: Outlet<ReferenceSample>,
+    shore: Inlet<ShoreCommand>,
     wake_controller: Wakeup,
     /// Lockstep only: the plant's states and its wake-up.
     states: Option<(Inlet<VesselState>, Inbox)>,
@@ -94,6 +135,7 @@ impl ReferencePorts {
         };
         Ok(Self {
             reference: Outlet::new(&node, &names.reference())?,
+            shore: Inlet::new(&node, &names.shore_command())?,
             wake_controller: Wakeup::new(&node, &names.wakeup(ProcessId::Controller))?,
             states,
             clock: setup.clock,
@@ -109,6 +151,7 @@ impl Ports<ReferenceNode> for ReferencePorts {
     type Error = IpcError;
 
     fn take(&mut self, node: &mut ReferenceNode) -> Result<(), IpcError> {
+        self.shore.drain(|c| node.offer_shore_order(c))?;
         if let Some((states, _)) = &self.states {
             states.drain(|s| node.offer_state(s))?;
         }
@@ -138,12 +181,13 @@ impl Ports<ReferenceNode> for ReferencePorts {
 
     fn release(
         &mut self,
-        _node: &mut ReferenceNode,
+        node: &mut ReferenceNode,
         tick: &Tick,
         tick_ns: u64,
     ) -> Result<Release, IpcError> {
         self.clock.sleep_until(tick.t - self.ahead);
         let woke_ns = runtime::clock::monotonic_ns();
+        self.shore.drain(|c| node.offer_shore_order(c))?;
         Ok(Release {
             tick_ns,
             woke_ns,

@@ -11,9 +11,11 @@ pub mod samples;
 pub mod sensor_samples;
 pub mod sequence;
 pub mod service_names;
+pub mod shore_command;
 
 pub use error::{NamespaceError, ValidationError};
 pub use process_id::ProcessId;
 pub use samples::*;
 pub use sensor_samples::{GnssSample, HeadingSample, SpeedLogSample};
 pub use service_names::ServiceNames;
+pub use shore_command::{ShoreCommand, ShoreOrder};

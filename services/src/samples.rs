@@ -16,7 +16,7 @@ use serde::{Deserialize, Serialize};
 use crate::error::ValidationError;
 
 /// Version of every layout in this file. Part of each iceoryx2 type name.
-pub const SAMPLE_LAYOUT_VERSION: u32 = 5;
+pub const SAMPLE_LAYOUT_VERSION: u32 = 6;
 
 /// Largest position magnitude accepted in any sample, m. A vessel mission that leaves a
 /// 1000 km box around its origin is a corrupted sample, not a mission.
@@ -41,7 +41,7 @@ pub const RUDDER_ANGLE_LIMIT_RAD: f64 = 30.0 * std::f64::consts::PI / 180.0;
 /// Sequence number and time stamp carried by every sample.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, Deserialize)]
-#[type_name("vessel.Header.v5")]
+#[type_name("vessel.Header.v6")]
 pub struct Header {
     /// Increases by one per sample of a publisher; restarts at 0 when it restarts.
     pub sequence: u64,
@@ -57,7 +57,7 @@ impl Header {
         }
     }
 
-    fn validate(&self) -> Result<(), ValidationError> {
+    pub(crate) fn validate(&self) -> Result<(), ValidationError> {
         check(
             "mission_time_s",
             self.mission_time_s,
@@ -79,7 +79,7 @@ pub mod reference_flags {
 /// The nominal trajectory at one instant: P_nom(t) and its analytic time derivatives.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, Deserialize)]
-#[type_name("vessel.ReferenceSample.v5")]
+#[type_name("vessel.ReferenceSample.v6")]
 pub struct ReferenceSample {
     pub header: Header,
     /// Nominal north position x_nom, m.
@@ -128,13 +128,16 @@ pub mod state_flags {
     pub const RESUMED: u32 = 1 << 3;
     /// An estimate (docs/observer.md) predicted from the model alone: no fix for a while.
     pub const DEAD_RECKONING: u32 = 1 << 4;
-    pub const ALL: u32 = FAILSAFE | SHAFT_SATURATED | RUDDER_SATURATED | RESUMED | DEAD_RECKONING;
+    /// The shore ordered a stop (docs/shore.md): actuators held in failsafe until resumed.
+    pub const SHORE_STOP: u32 = 1 << 5;
+    pub const ALL: u32 =
+        FAILSAFE | SHAFT_SATURATED | RUDDER_SATURATED | RESUMED | DEAD_RECKONING | SHORE_STOP;
 }
 
 /// The measured vessel state: pose eta = (x, y, psi) in NED and body velocities nu = (u, v, r).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, Deserialize)]
-#[type_name("vessel.VesselState.v5")]
+#[type_name("vessel.VesselState.v6")]
 pub struct VesselState {
     pub header: Header,
     /// North position, m.
@@ -213,7 +216,7 @@ impl ControllerMode {
 /// The controller's answer to one state: commanded shaft speed and rudder angle.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, Deserialize)]
-#[type_name("vessel.ActuatorCommand.v5")]
+#[type_name("vessel.ActuatorCommand.v6")]
 pub struct ActuatorCommand {
     pub header: Header,
     /// Sequence number of the [`VesselState`] this command answers.
@@ -250,7 +253,7 @@ impl ActuatorCommand {
 /// Percentiles of one loop-timing figure, ns.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ZeroCopySend, Serialize, Deserialize)]
-#[type_name("vessel.TimingFigures.v5")]
+#[type_name("vessel.TimingFigures.v6")]
 pub struct TimingFigures {
     pub p50_ns: u64,
     pub p99_ns: u64,
@@ -261,7 +264,7 @@ pub struct TimingFigures {
 /// What the controller reports about itself: mode, counters and loop timing.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, Deserialize)]
-#[type_name("vessel.ControllerStatus.v5")]
+#[type_name("vessel.ControllerStatus.v6")]
 pub struct ControllerStatus {
     pub header: Header,
     /// [`ControllerMode`] as u32.
@@ -318,7 +321,7 @@ impl ControllerStatus {
 /// What the plant reports about itself: the watchdog's view of the command stream.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, Deserialize)]
-#[type_name("vessel.PlantStatus.v5")]
+#[type_name("vessel.PlantStatus.v6")]
 pub struct PlantStatus {
     pub header: Header,
     /// Commands applied to the actuators.
@@ -345,6 +348,13 @@ pub struct PlantStatus {
     pub _reserved: u32,
 }
 
+impl PlantStatus {
+    pub fn validate(&self) -> Result<(), ValidationError> {
+        self.header.validate()?;
+        check_flags("flags", self.flags, state_flags::ALL)
+    }
+}
+
 /// Flags of a [`ControllerTelemetry`].
 pub mod telemetry_flags {
     /// The allocation asked for more rudder than the limit.
@@ -359,7 +369,7 @@ pub mod telemetry_flags {
 /// run by, exactly as `vessel sim` judges its own.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, Deserialize)]
-#[type_name("vessel.ControllerTelemetry.v5")]
+#[type_name("vessel.ControllerTelemetry.v6")]
 pub struct ControllerTelemetry {
     pub header: Header,
     pub state_sequence: u64,
@@ -474,6 +484,7 @@ mod tests {
             type_name::<crate::GnssSample>(),
             type_name::<crate::HeadingSample>(),
             type_name::<crate::SpeedLogSample>(),
+            type_name::<crate::ShoreCommand>(),
         ] {
             assert!(name.ends_with(&suffix), "{name} lacks {suffix}");
             assert!(name.starts_with("vessel."), "{name}");

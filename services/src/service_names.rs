@@ -89,6 +89,11 @@ impl ServiceNames {
         self.name("sensors/speed_log")
     }
 
+    /// Orders from the shore (docs/shore.md), published by `shore-link`.
+    pub fn shore_command(&self) -> String {
+        self.name("shore_command")
+    }
+
     /// Event service that wakes a process when one of its inputs has new data.
     pub fn wakeup(&self, process: crate::ProcessId) -> String {
         self.event(process.name())

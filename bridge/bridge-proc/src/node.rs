@@ -154,11 +154,14 @@ impl BridgeNode {
     }
 
     pub fn flags(&self) -> u32 {
+        let mut flags = 0;
         if self.watchdog.in_failsafe() || self.board.lost {
-            state_flags::FAILSAFE
-        } else {
-            0
+            flags |= state_flags::FAILSAFE;
         }
+        if self.watchdog.shore_stopped() {
+            flags |= state_flags::SHORE_STOP;
+        }
+        flags
     }
 
     pub fn status(&self, header: Header) -> PlantStatus {

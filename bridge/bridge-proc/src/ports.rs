@@ -13,7 +13,8 @@ use runtime::ipc::{create_node, Inbox, Inlet, IpcError, Outlet, Wakeup};
 use runtime::mission_bridge::{BridgeSection, Endpoint, OutputMessage};
 use runtime::process::Setup;
 use services::{
-    ActuatorCommand, GnssSample, Header, HeadingSample, PlantStatus, ProcessId, VesselState,
+    ActuatorCommand, GnssSample, Header, HeadingSample, PlantStatus, ProcessId, ShoreCommand,
+    VesselState,
 };
 use tracing::{info, warn};
 
@@ -62,6 +63,7 @@ pub struct BridgePorts {
     gnss: Outlet<GnssSample>,
     heading: Outlet<HeadingSample>,
     commands: Inlet<ActuatorCommand>,
+    shore: Inlet<ShoreCommand>,
     wake_controller: Wakeup,
     _inbox: Inbox,
     clock: MissionClock,
@@ -191,6 +193,7 @@ impl BridgePorts {
             gnss: Outlet::new(&node, &names.gnss())?,
             heading: Outlet::new(&node, &names.heading())?,
             commands: Inlet::new(&node, &names.actuator_command())?,
+            shore: Inlet::new(&node, &names.shore_command())?,
             wake_controller: Wakeup::new(&node, &names.wakeup(ProcessId::Controller))?,
             _inbox: Inbox::new(&node, &names.wakeup(ProcessId::Plant))?,
             clock: setup.clock,
@@ -201,6 +204,7 @@ impl BridgePorts {
     }
 
     fn take_commands(&self, node: &mut BridgeNode) -> Result<(), IpcError> {
+        plant_proc::ports::take_shore_orders(&self.shore, &mut node.watchdog)?;
         self.commands.drain(|c| {
             if let Err(why) = node.offer_command(c) {
                 warn!("rejected command {}: {why:?}", c.header.sequence);

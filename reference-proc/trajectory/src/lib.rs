@@ -3,6 +3,7 @@
 //! rest, as pure functions of mission time. No IPC, no CLI: `reference-proc` publishes
 //! [`Trajectory::at`], `vessel sim` calls the same function.
 
+pub mod diversion;
 pub mod geometry;
 pub mod quadrature;
 pub mod speed_profile;

@@ -217,6 +217,11 @@ impl Trajectory {
     }
 
     /// Length of a finite path, m.
+    /// The speed along the path once off the ramp, m/s.
+    pub fn cruise_speed(&self) -> f64 {
+        self.speed.speed
+    }
+
     pub fn path_length(&self) -> Option<f64> {
         self.geometry.length()
     }

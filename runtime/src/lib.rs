@@ -16,6 +16,7 @@ pub mod ipc;
 pub mod loop_timing;
 pub mod mission;
 pub mod mission_bridge;
+pub mod mission_zenoh;
 pub mod notify;
 pub mod plant_timing;
 pub mod process;

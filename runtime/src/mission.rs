@@ -259,6 +259,8 @@ pub struct MissionConfig {
     /// The boat's sensors and autopilot board (docs/bridge.md): `bridge-proc` takes the
     /// plant's place, or (with `[plant] hil = true`) talks to the simulated one.
     pub bridge: Option<crate::mission_bridge::BridgeSection>,
+    /// The shore link over Zenoh (docs/shore.md): `shore-link` runs beside the set.
+    pub zenoh: Option<crate::mission_zenoh::ZenohSection>,
     /// Folder of the mission file, for relative paths; not part of the file.
     #[serde(skip)]
     pub base_dir: PathBuf,
@@ -534,6 +536,7 @@ impl MissionConfig {
             .and_then(|_| self.check_scheduling())
             .and_then(|_| self.check_supervisor())
             .and_then(|_| self.check_bridge())
+            .and_then(|_| self.zenoh.as_ref().map_or(Ok(()), |z| z.check()))
             .map_err(|(field, problem)| MissionError::Invalid {
                 path: path.to_owned(),
                 field,

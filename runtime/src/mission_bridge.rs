@@ -212,15 +212,21 @@ impl crate::MissionConfig {
     }
 
     /// Every binary the mission runs, in start-up order: the set's three, and the
-    /// simulated boat behind the bridge in hardware in the loop.
+    /// simulated boat behind the bridge in hardware in the loop, and the shore link.
     pub fn binaries(&self) -> Vec<&'static str> {
         let mut all: Vec<_> = services::ProcessId::ALL.map(|p| self.binary_of(p)).into();
         if self.plant.hil {
             all.push(services::ProcessId::Plant.binary());
         }
+        if self.zenoh.is_some() {
+            all.push(SHORE_LINK_BINARY);
+        }
         all
     }
 }
+
+/// The binary of the shore link (docs/shore.md).
+pub const SHORE_LINK_BINARY: &str = "shore-link";
 
 /// Where a MAVLink link goes.
 #[derive(Debug, Clone, PartialEq, Eq)]

@@ -77,15 +77,48 @@ impl CommonArgs {
         Ok((self.resolve(process).map_err(SetupError)?, shutdown))
     }
 
+    /// As [`Self::start`], for a process beside the set (the shore link): the mission,
+    /// names and clock, and SCHED_IDLE off the controller's CPUs (threads it starts
+    /// later inherit both), so it never takes a core from the loop.
+    pub fn start_background(&self, name: &str) -> Result<(Setup, Shutdown), SetupError> {
+        let shutdown = Shutdown::install()
+            .map_err(|e| SetupError(format!("installing signal handlers: {e}")))?;
+        let setup = self
+            .resolve_with(&crate::rt::RtArgs::default())
+            .map_err(SetupError)?;
+        let controller = setup.mission.scheduling.controller.cpus.as_ref();
+        let others: Vec<usize> = crate::rt::current_affinity()
+            .into_iter()
+            .filter(|c| controller.is_none_or(|list| !list.contains(c)))
+            .collect();
+        for w in crate::rt::background_thread(Some(&others)) {
+            tracing::warn!("{name}: {w}; it competes with the loop for the CPU");
+        }
+        Ok((setup, shutdown))
+    }
+
     /// The mission, names, clock and scheduling of `process` (whose `[scheduling]`
     /// table applies).
     pub fn resolve(&self, process: ProcessId) -> Result<Setup, String> {
-        let overrides = Overrides {
+        let overrides = self.overrides();
+        let mission = MissionConfig::open(self.mission.as_deref())
+            .and_then(|m| m.edited(|m| overrides.apply(m)))
+            .map_err(|e| e.to_string())?;
+        self.resolve_with(&mission.scheduling.of(process).to_rt_args())
+    }
+
+    fn overrides(&self) -> Overrides {
+        Overrides {
             namespace: self.namespace.clone(),
             mode: self.mode,
             time_scale: self.time_scale,
             duration: self.duration,
-        };
+        }
+    }
+
+    /// The set-up with `from_mission` as the scheduling the command line overrides.
+    fn resolve_with(&self, from_mission: &crate::rt::RtArgs) -> Result<Setup, String> {
+        let overrides = self.overrides();
         let mission = MissionConfig::open(self.mission.as_deref())
             .and_then(|m| m.edited(|m| overrides.apply(m)))
             .map_err(|e| e.to_string())?;
@@ -101,8 +134,7 @@ impl CommonArgs {
             .clone()
             .unwrap_or_else(|| default_state_dir(&names));
         create_private_dir(&state_dir)?;
-        let from_mission = mission.scheduling.of(process).to_rt_args();
-        let rt = self.rt.or(&from_mission).apply();
+        let rt = self.rt.or(from_mission).apply();
         tracing::info!(
             "scheduling: {}, CPUs {:?}, memory {}",
             rt.policy,

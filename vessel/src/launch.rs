@@ -46,6 +46,8 @@ pub struct LaunchOptions {
     pub faults: Vec<Fault>,
     /// The controller's and the plant's loop timing to files at exit (latency-bench).
     pub timing: Option<TimingOut>,
+    /// The shore link's Zenoh endpoint (overrides or adds the mission's `[zenoh]`).
+    pub zenoh: Option<String>,
 }
 
 /// Where the controller and the plant write their timing at exit, and the start-up they
@@ -149,6 +151,9 @@ struct Supervised {
     quick_deaths: u32,
     /// A SIGSTOPped process to be continued at this instant.
     resume_at: Option<Instant>,
+    /// Beside the set (the shore link): restarted when it dies, never hang-checked, and
+    /// the mission neither waits for it nor fails with it.
+    auxiliary: bool,
 }
 
 /// Reaps a child that has exited, with its exit status and exact CPU time (wait4's
@@ -204,6 +209,7 @@ impl Supervised {
             spawned_at: Instant::now(),
             quick_deaths: 0,
             resume_at: None,
+            auxiliary: false,
         }
     }
 
@@ -269,6 +275,9 @@ pub fn load_mission(options: &LaunchOptions) -> Result<MissionConfig> {
         overrides.apply(m);
         if let Some(n) = options.max_restarts {
             m.supervisor.max_restarts = n;
+        }
+        if let Some(endpoint) = &options.zenoh {
+            m.zenoh.get_or_insert_with(Default::default).listen = vec![endpoint.clone()];
         }
     })?;
     Ok(mission)
@@ -358,6 +367,9 @@ impl Supervisor<'_> {
                 c.resume_at = None;
                 c.signal(libc::SIGCONT);
             }
+            if c.auxiliary {
+                continue;
+            }
             // Give a new process time to come up.
             let silent = heartbeats.silent_for(c.process);
             if realtime
@@ -427,6 +439,14 @@ impl Supervisor<'_> {
                     supervisor.max_restarts
                 );
                 c.restart_at = Some(Instant::now() + Duration::from_secs_f64(backoff));
+            } else if c.auxiliary {
+                warn!(
+                    "{} died ({}) after {} restarts; the mission goes on without it",
+                    c.binary_name(),
+                    describe(status),
+                    c.restarts
+                );
+                c.done = true;
             } else {
                 let why = format!(
                     "{} died ({}) after {} restarts",
@@ -442,7 +462,8 @@ impl Supervisor<'_> {
     /// Supervises until every process finished, one failed for good, or a stop request.
     fn supervise(&mut self, recorder: &Recorder, shutdown: &Shutdown) {
         let mut last_cpu_sample = Instant::now();
-        while self.failure.is_none() && !self.children.iter().all(|c| c.done) {
+        let set_done = |children: &[Supervised]| children.iter().all(|c| c.done || c.auxiliary);
+        while self.failure.is_none() && !set_done(&self.children) {
             if last_cpu_sample.elapsed() >= Duration::from_millis(250) {
                 last_cpu_sample = Instant::now();
                 self.sample_cpu();
@@ -574,6 +595,17 @@ impl<'a> Supervisor<'a> {
                 args.clone(),
             ));
         }
+        if mission.zenoh.is_some() {
+            let mut link_args = args.clone();
+            if let Some(endpoint) = &options.zenoh {
+                link_args.extend(["--listen".to_owned(), endpoint.clone()]);
+            }
+            let binary = bin_dir.join(runtime::mission_bridge::SHORE_LINK_BINARY);
+            // Its role is nobody's: no fault, heartbeat or hang check addresses it.
+            let mut link = Supervised::new(ProcessId::Plant, binary, link_args);
+            link.auxiliary = true;
+            children.push(link);
+        }
         Ok(Self {
             mission,
             options,
@@ -662,7 +694,12 @@ fn stop_all(children: &mut [Supervised]) {
         };
         loop {
             match child.try_wait() {
-                Ok(Some(_)) | Err(_) => break,
+                // Stopped, it exited as asked: clean (the shore link ends this way).
+                Ok(Some(status)) => {
+                    c.done |= status.success();
+                    break;
+                }
+                Err(_) => break,
                 Ok(None) if Instant::now() < deadline => {
                     std::thread::sleep(Duration::from_millis(10))
                 }

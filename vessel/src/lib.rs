@@ -11,6 +11,7 @@ pub mod plots;
 pub mod recorder;
 pub mod report;
 pub mod scenario;
+pub mod shore_record;
 pub mod sim;
 pub mod sweep;
 pub mod table2;

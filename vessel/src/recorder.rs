@@ -324,71 +324,99 @@ fn mission_ns(t: f64) -> u64 {
     (t.max(0.0) * 1e9) as u64
 }
 
-struct Channel<T: Recorded> {
-    inlet: Inlet<T>,
+/// Where recorded messages go: the file, what was seen, and the 3D panel's state.
+pub struct Sink {
+    writer: Writer,
+    pub summary: RecordSummary,
+    visuals: Visuals,
+}
+
+impl Sink {
+    /// A chunked, zstd-compressed MCAP file at `path`, opened with the mission's
+    /// description, the well-known 3D channels and the planned path.
+    pub fn create(
+        path: &Path,
+        names: &ServiceNames,
+        mission: &MissionInfo,
+        planned_path: &[[f64; 2]],
+    ) -> Result<Self> {
+        if let Some(dir) = path.parent() {
+            std::fs::create_dir_all(dir)
+                .with_context(|| format!("cannot create {}", dir.display()))?;
+        }
+        let file = File::create(path)
+            .with_context(|| format!("cannot create recording {}", path.display()))?;
+        let options = mcap::WriteOptions::new()
+            .compression(Some(mcap::Compression::Zstd))
+            .chunk_size(Some(CHUNK_BYTES))
+            .library("vessel-tlc recorder");
+        let mut writer = options.create(BufWriter::new(file))?;
+        write_mission(&mut writer, mission)?;
+        let visuals = Visuals::open(&mut writer, names, planned_path)?;
+        Ok(Self {
+            writer,
+            summary: RecordSummary {
+                path: path.to_owned(),
+                ..Default::default()
+            },
+            visuals,
+        })
+    }
+
+    /// Closes a chunk and flushes the file: a killed run stays readable up to here.
+    pub fn flush(&mut self) -> Result<()> {
+        Ok(self.writer.flush()?)
+    }
+
+    pub fn finish(mut self) -> Result<RecordSummary> {
+        self.writer.finish()?;
+        Ok(self.summary)
+    }
+}
+
+/// One channel of the recording, whatever feeds it (the set's shared memory, or the
+/// shore link).
+pub struct ChannelLog<T: Recorded> {
     id: u16,
     topic: String,
     last_sequence: Option<u64>,
-    /// The process whose liveness this channel shows.
-    heartbeat: Option<ProcessId>,
     /// Its samples drive the 3D panel (the truth's do not: the boat shown is the one
     /// the controller sees).
     visual: bool,
+    _sample: std::marker::PhantomData<T>,
 }
 
-type Writer = mcap::Writer<BufWriter<File>>;
-
-/// One recorded service, whatever its sample type.
-trait Pump {
-    /// Writes what arrived; the number of samples.
-    fn pump(
-        &mut self,
-        writer: &mut Writer,
-        summary: &mut RecordSummary,
-        visuals: &mut Visuals,
-    ) -> Result<usize>;
-    fn heartbeat(&self) -> Option<ProcessId>;
-    fn set_visual(&mut self, visual: bool);
-}
-
-impl<T: Recorded> Channel<T> {
-    fn open(
-        node: &iceoryx2::prelude::Node<iceoryx2::prelude::ipc::Service>,
-        writer: &mut Writer,
-        service: String,
-        heartbeat: Option<ProcessId>,
-    ) -> Result<Box<dyn Pump>> {
+impl<T: Recorded> ChannelLog<T> {
+    /// The channel of `service`, with `T`'s schema.
+    pub fn open(sink: &mut Sink, service: &str, visual: bool) -> Result<Self> {
         // SAFETY: type_name only returns the literal of the derive.
         let type_name = unsafe { <T as ZeroCopySend>::type_name() };
         let schema = crate::foxglove::schema_of::<T>(type_name);
-        let schema_id = writer.add_schema(type_name, "jsonschema", schema.as_bytes())?;
+        let schema_id = sink
+            .writer
+            .add_schema(type_name, "jsonschema", schema.as_bytes())?;
         // Topics are the service names with a leading slash, as viewers' message paths
         // (`/vessel/vessel_state.psi`) expect.
         let topic = format!("/{service}");
-        let id = writer.add_channel(schema_id, &topic, "json", &BTreeMap::new())?;
-        Ok(Box::new(Self {
-            inlet: Inlet::with_buffer(node, &service, runtime::ipc::RECORDER_BUFFER)?,
+        let id = sink
+            .writer
+            .add_channel(schema_id, &topic, "json", &BTreeMap::new())?;
+        Ok(Self {
             id,
             topic,
             last_sequence: None,
-            heartbeat,
-            visual: true,
-        }))
+            visual,
+            _sample: std::marker::PhantomData,
+        })
     }
 
-    /// A channel recorded whole but not drawn.
-    fn open_plain(
-        node: &iceoryx2::prelude::Node<iceoryx2::prelude::ipc::Service>,
-        writer: &mut Writer,
-        service: String,
-    ) -> Result<Box<dyn Pump>> {
-        let mut channel = Self::open(node, writer, service, None)?;
-        channel.set_visual(false);
-        Ok(channel)
+    pub fn topic(&self) -> &str {
+        &self.topic
     }
 
-    /// Counts what the sequence numbers say was lost or restarted.
-    fn observe(&mut self, summary: &mut RecordSummary, sequence: u64) {
+    /// Counts what a sequence says was lost or restarted (the samples' own, or the
+    /// shore link's count).
+    pub fn observe(&mut self, summary: &mut RecordSummary, sequence: u64) {
         if let Some(last) = self.last_sequence {
             if sequence > last + 1 {
                 *summary.gaps.entry(self.topic.clone()).or_default() += sequence - last - 1;
@@ -398,6 +426,69 @@ impl<T: Recorded> Channel<T> {
         }
         self.last_sequence = Some(sequence);
     }
+
+    /// Writes one sample received at `log_time` (ns since the Unix epoch).
+    pub fn write(&mut self, sink: &mut Sink, sample: &T, log_time: u64) -> Result<()> {
+        let header = sample.header();
+        let message = mcap::records::MessageHeader {
+            channel_id: self.id,
+            sequence: header.sequence as u32,
+            log_time,
+            publish_time: mission_ns(header.mission_time_s),
+        };
+        sink.writer
+            .write_to_known_channel(&message, &serde_json::to_vec(sample)?)?;
+        if self.visual {
+            sample.visualise(&mut sink.visuals, &mut sink.writer, log_time)?;
+        }
+        *sink.summary.messages.entry(self.topic.clone()).or_default() += 1;
+        Ok(())
+    }
+}
+
+/// A service of the set, read from shared memory.
+struct Channel<T: Recorded> {
+    inlet: Inlet<T>,
+    log: ChannelLog<T>,
+    /// The process whose liveness this channel shows.
+    heartbeat: Option<ProcessId>,
+}
+
+type Writer = mcap::Writer<BufWriter<File>>;
+
+/// One recorded service, whatever its sample type.
+trait Pump {
+    /// Writes what arrived; the number of samples.
+    fn pump(&mut self, sink: &mut Sink) -> Result<usize>;
+    fn heartbeat(&self) -> Option<ProcessId>;
+}
+
+impl<T: Recorded> Channel<T> {
+    fn open(
+        node: &iceoryx2::prelude::Node<iceoryx2::prelude::ipc::Service>,
+        sink: &mut Sink,
+        service: String,
+        heartbeat: Option<ProcessId>,
+    ) -> Result<Box<dyn Pump>> {
+        Ok(Box::new(Self {
+            log: ChannelLog::open(sink, &service, true)?,
+            inlet: Inlet::with_buffer(node, &service, runtime::ipc::RECORDER_BUFFER)?,
+            heartbeat,
+        }))
+    }
+
+    /// A channel recorded whole but not drawn.
+    fn open_plain(
+        node: &iceoryx2::prelude::Node<iceoryx2::prelude::ipc::Service>,
+        sink: &mut Sink,
+        service: String,
+    ) -> Result<Box<dyn Pump>> {
+        Ok(Box::new(Self {
+            log: ChannelLog::open(sink, &service, false)?,
+            inlet: Inlet::with_buffer(node, &service, runtime::ipc::RECORDER_BUFFER)?,
+            heartbeat: None,
+        }))
+    }
 }
 
 impl<T: Recorded> Pump for Channel<T> {
@@ -405,45 +496,21 @@ impl<T: Recorded> Pump for Channel<T> {
         self.heartbeat
     }
 
-    fn set_visual(&mut self, visual: bool) {
-        self.visual = visual;
-    }
-
-    fn pump(
-        &mut self,
-        writer: &mut Writer,
-        summary: &mut RecordSummary,
-        visuals: &mut Visuals,
-    ) -> Result<usize> {
+    fn pump(&mut self, sink: &mut Sink) -> Result<usize> {
         let mut batch = Vec::new();
         self.inlet.drain(|s| batch.push(*s))?;
         let log_time = wall_ns();
         for sample in &batch {
-            let header = sample.header();
-            self.observe(summary, header.sequence);
-            let message = mcap::records::MessageHeader {
-                channel_id: self.id,
-                sequence: header.sequence as u32,
-                log_time,
-                publish_time: mission_ns(header.mission_time_s),
-            };
-            writer.write_to_known_channel(&message, &serde_json::to_vec(sample)?)?;
-            if self.visual {
-                sample.visualise(visuals, writer, log_time)?;
-            }
-            *summary.messages.entry(self.topic.clone()).or_default() += 1;
+            self.log
+                .observe(&mut sink.summary, sample.header().sequence);
+            self.log.write(sink, sample, log_time)?;
         }
         Ok(batch.len())
     }
 }
 
-/// The mission description, then one channel per service of the set.
-fn open_channels(
-    node: &iceoryx2::prelude::Node<iceoryx2::prelude::ipc::Service>,
-    writer: &mut Writer,
-    names: &ServiceNames,
-    mission: &MissionInfo,
-) -> Result<Vec<Box<dyn Pump>>> {
+/// The one message that describes the mission.
+fn write_mission(writer: &mut Writer, mission: &MissionInfo) -> Result<()> {
     let mission_json = serde_json::to_vec(mission)?;
     let schema = writer.add_schema(
         "vessel.MissionInfo",
@@ -458,58 +525,61 @@ fn open_channels(
         publish_time: 0,
     };
     writer.write_to_known_channel(&header, &mission_json)?;
+    Ok(())
+}
+
+/// One channel per service of the set.
+fn open_channels(
+    node: &iceoryx2::prelude::Node<iceoryx2::prelude::ipc::Service>,
+    sink: &mut Sink,
+    names: &ServiceNames,
+    mission: &MissionInfo,
+) -> Result<Vec<Box<dyn Pump>>> {
     let (reference, controller, plant) = (
         Some(ProcessId::Reference),
         Some(ProcessId::Controller),
         Some(ProcessId::Plant),
     );
     let mut channels = vec![
-        Channel::<VesselState>::open(node, writer, names.vessel_state(), plant)?,
-        Channel::<ReferenceSample>::open(node, writer, names.reference(), reference)?,
-        Channel::<ActuatorCommand>::open(node, writer, names.actuator_command(), controller)?,
-        Channel::<ControllerStatus>::open(node, writer, names.controller_status(), None)?,
-        Channel::<ControllerTelemetry>::open(node, writer, names.controller_telemetry(), None)?,
-        Channel::<PlantStatus>::open(node, writer, names.plant_status(), None)?,
+        Channel::<VesselState>::open(node, sink, names.vessel_state(), plant)?,
+        Channel::<ReferenceSample>::open(node, sink, names.reference(), reference)?,
+        Channel::<ActuatorCommand>::open(node, sink, names.actuator_command(), controller)?,
+        Channel::<ControllerStatus>::open(node, sink, names.controller_status(), None)?,
+        Channel::<ControllerTelemetry>::open(node, sink, names.controller_telemetry(), None)?,
+        Channel::<PlantStatus>::open(node, sink, names.plant_status(), None)?,
     ];
     if mission.estimated {
         channels.extend([
-            Channel::<VesselState>::open_plain(node, writer, names.plant_truth())?,
-            Channel::<GnssSample>::open_plain(node, writer, names.gnss())?,
-            Channel::<HeadingSample>::open_plain(node, writer, names.heading())?,
+            Channel::<VesselState>::open_plain(node, sink, names.plant_truth())?,
+            Channel::<GnssSample>::open_plain(node, sink, names.gnss())?,
+            Channel::<HeadingSample>::open_plain(node, sink, names.heading())?,
         ]);
     }
-    writer.flush()?;
+    sink.flush()?;
     Ok(channels)
 }
 
 /// The recorder thread's loop: pump every channel until told to stop and drained,
-/// flushing every 200 ms so a killed run stays readable.
+/// closing a chunk every second so a killed run stays readable.
 fn record(
-    mut writer: Writer,
+    mut sink: Sink,
     mut channels: Vec<Box<dyn Pump>>,
-    mut visuals: Visuals,
-    path: PathBuf,
     stop: &AtomicBool,
     beats: &Heartbeats,
 ) -> Result<RecordSummary> {
-    let mut summary = RecordSummary {
-        path,
-        ..Default::default()
-    };
     let mut last_flush = Instant::now();
     loop {
         let stopping = stop.load(Ordering::Relaxed);
         let mut n = 0;
         for channel in channels.iter_mut() {
-            let count = channel.pump(&mut writer, &mut summary, &mut visuals)?;
+            let count = channel.pump(&mut sink)?;
             if let (true, Some(p)) = (count > 0, channel.heartbeat()) {
                 beats.beat(p);
             }
             n += count;
         }
-        // Each flush closes a chunk: a killed run stays readable up to the last one.
         if last_flush.elapsed() > FLUSH_EVERY {
-            writer.flush()?;
+            sink.flush()?;
             last_flush = Instant::now();
         }
         if stopping && n == 0 {
@@ -519,7 +589,7 @@ fn record(
         // 100 times a second whatever the rates, not once per sample.
         std::thread::sleep(PUMP_EVERY);
     }
-    writer.finish()?;
+    let mut summary = sink.finish()?;
     summary.cpu_s = runtime::rt::thread_cpu_seconds();
     Ok(summary)
 }
@@ -536,34 +606,23 @@ impl Recorder {
         planned_path: Vec<[f64; 2]>,
         cpus: Option<Vec<usize>>,
     ) -> Result<Self> {
-        if let Some(dir) = path.parent() {
-            std::fs::create_dir_all(dir)
-                .with_context(|| format!("cannot create {}", dir.display()))?;
-        }
-        let file = File::create(path)
-            .with_context(|| format!("cannot create recording {}", path.display()))?;
+        let mut sink = Sink::create(path, names, mission, &planned_path)?;
         let stop = Arc::new(AtomicBool::new(false));
         let heartbeats = Arc::new(Heartbeats::new());
         let (ready_tx, ready_rx) = mpsc::channel::<Result<()>>();
-        let (names, path) = (names.clone(), path.to_owned());
+        let names = names.clone();
         let mission = mission.clone();
         let (stop_flag, beats) = (Arc::clone(&stop), Arc::clone(&heartbeats));
         let thread = move || -> Result<RecordSummary> {
             for w in runtime::rt::background_thread(cpus.as_deref()) {
                 tracing::warn!("recorder: {w}; it competes with the loop for the CPU");
             }
-            let setup = || -> Result<_> {
+            let mut setup = || -> Result<_> {
                 let node = create_node(&names, "recorder")?;
-                let options = mcap::WriteOptions::new()
-                    .compression(Some(mcap::Compression::Zstd))
-                    .chunk_size(Some(CHUNK_BYTES))
-                    .library("vessel-tlc recorder");
-                let mut writer = options.create(BufWriter::new(file))?;
-                let channels = open_channels(&node, &mut writer, &names, &mission)?;
-                let visuals = Visuals::open(&mut writer, &names, &planned_path)?;
-                Ok((node, writer, channels, visuals))
+                let channels = open_channels(&node, &mut sink, &names, &mission)?;
+                Ok((node, channels))
             };
-            let (node, writer, channels, visuals) = match setup() {
+            let (node, channels) = match setup() {
                 Ok(all) => {
                     let _ = ready_tx.send(Ok(()));
                     all
@@ -573,7 +632,7 @@ impl Recorder {
                     return Err(e);
                 }
             };
-            let summary = record(writer, channels, visuals, path, &stop_flag, &beats);
+            let summary = record(sink, channels, &stop_flag, &beats);
             drop(node);
             summary
         };

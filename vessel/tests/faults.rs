@@ -55,6 +55,7 @@ fn every_process_killed_once_and_one_hung_recovers_without_leaks() {
         bin_dir: None,
         record: Some(dir.join("run.mcap")),
         verbose_children: false,
+        zenoh: None,
         faults: Vec::new(),
         timing: None,
     };

@@ -43,6 +43,7 @@ fn the_whole_chain_runs_and_tracks_on_the_estimate() {
         bin_dir: Some(vessel::launch::default_bin_dir().unwrap()),
         record: None,
         verbose_children: false,
+        zenoh: None,
         faults: Vec::new(),
         timing: None,
     };

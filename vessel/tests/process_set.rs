@@ -62,6 +62,7 @@ fn run(mission: &std::path::Path) -> LaunchOutcome {
         bin_dir: Some(bin_dir()),
         record: None,
         verbose_children: false,
+        zenoh: None,
         faults: Vec::new(),
         timing: None,
     };
@@ -197,6 +198,7 @@ fn realtime_at_high_time_scale_tracks_the_circle() {
             bin_dir: Some(bin_dir()),
             record: Some(workdir("realtime-second").join("run.mcap")),
             verbose_children: false,
+            zenoh: None,
             faults: Vec::new(),
             timing: None,
         },

@@ -77,6 +77,7 @@ pub fn run(args: FaultsArgs) -> Result<()> {
                 .unwrap_or_else(|| PathBuf::from("out/faults/run.mcap")),
         ),
         verbose_children: false,
+        zenoh: None,
         faults: Vec::new(),
         timing: None,
     };

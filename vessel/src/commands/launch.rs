@@ -47,9 +47,18 @@ pub struct LaunchArgs {
     /// DIR/controller-timing.json and DIR/plant-timing.json at exit.
     #[arg(long, value_name = "DIR")]
     timing_dir: Option<PathBuf>,
+    /// Run the shore link (docs/shore.md) listening on this Zenoh endpoint, e.g.
+    /// tcp/0.0.0.0:7447 (overrides the mission's [zenoh] listen; adds the link if the
+    /// mission has no [zenoh] table).
+    #[arg(long, value_name = "ENDPOINT", value_parser = zenoh_endpoint)]
+    zenoh: Option<String>,
     /// With --timing-dir: leave the first S seconds of mission time out of the timing.
     #[arg(long, value_name = "S", default_value_t = 0.0)]
     timing_warmup: f64,
+}
+
+fn zenoh_endpoint(text: &str) -> Result<String, String> {
+    runtime::mission_zenoh::check_endpoint(text).map(|_| text.to_owned())
 }
 
 pub fn run(args: LaunchArgs) -> Result<()> {
@@ -64,6 +73,7 @@ pub fn run(args: LaunchArgs) -> Result<()> {
         bin_dir: args.bin_dir.clone(),
         record: args.record.clone(),
         verbose_children: args.verbose,
+        zenoh: args.zenoh.clone(),
         faults: Vec::new(),
         timing: args
             .timing_dir

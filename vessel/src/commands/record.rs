@@ -1,4 +1,5 @@
-//! `vessel record`: records a running set (started by systemd, say) until SIGINT/SIGTERM.
+//! `vessel record`: records a running set (started by systemd, say) until SIGINT/SIGTERM;
+//! with `--zenoh`, a vessel's set from the shore over its shore link (docs/shore.md).
 
 use std::path::PathBuf;
 
@@ -17,6 +18,24 @@ pub struct RecordArgs {
     /// Folder for the recording; the file is named after the mission and the start time.
     #[arg(long, value_name = "DIR", default_value = "out/records")]
     out: PathBuf,
+    /// Record from the shore: the vessel's shore-link endpoint, e.g. tcp/10.0.0.2:7447.
+    #[arg(long, value_name = "ENDPOINT", value_parser = endpoint)]
+    zenoh: Option<String>,
+    /// With --zenoh: a file with the shore's `user:password` line.
+    #[arg(long, value_name = "FILE", requires = "zenoh")]
+    credentials: Option<PathBuf>,
+    /// With --zenoh: stop once no sample came for this long, s (the mission ended).
+    #[arg(
+        long,
+        value_name = "SECONDS",
+        default_value_t = 10.0,
+        requires = "zenoh"
+    )]
+    idle_timeout: f64,
+}
+
+fn endpoint(text: &str) -> Result<String, String> {
+    runtime::mission_zenoh::check_endpoint(text).map(|_| text.to_owned())
 }
 
 pub fn run(args: RecordArgs) -> Result<()> {
@@ -31,6 +50,7 @@ pub fn run(args: RecordArgs) -> Result<()> {
         bin_dir: None,
         record: None,
         verbose_children: false,
+        zenoh: None,
         faults: Vec::new(),
         timing: None,
     };
@@ -40,6 +60,9 @@ pub fn run(args: RecordArgs) -> Result<()> {
     let stamp = vessel::recorder::utc_stamp(std::time::SystemTime::now());
     let path = args.out.join(format!("{}-{stamp}.mcap", mission.name));
     let planned = vessel::recorder::planned_path(&mission)?;
+    if let Some(endpoint) = &args.zenoh {
+        return record_from_shore(&args, endpoint, &names, &path, &info, &planned, &shutdown);
+    }
     let cpus = vessel::recorder::recorder_cpus(&mission);
     let recorder = vessel::recorder::Recorder::start(&names, &path, &info, planned, cpus)?;
     info!(
@@ -60,4 +83,68 @@ pub fn run(args: RecordArgs) -> Result<()> {
         println!("recorded {n} samples on {topic}");
     }
     Ok(())
+}
+
+fn record_from_shore(
+    args: &RecordArgs,
+    endpoint: &str,
+    names: &services::ServiceNames,
+    path: &std::path::Path,
+    info: &vessel::recorder::MissionInfo,
+    planned: &[[f64; 2]],
+    shutdown: &runtime::shutdown::Shutdown,
+) -> Result<()> {
+    if !(args.idle_timeout.is_finite() && args.idle_timeout > 0.0) {
+        anyhow::bail!("--idle-timeout must be a positive number of seconds");
+    }
+    let Some(session) = connect(endpoint, args.credentials.as_deref(), shutdown)? else {
+        return Ok(());
+    };
+    info!(
+        "recording namespace `{}` from {endpoint} to {} until SIGINT, SIGTERM or {} s without a sample",
+        names.namespace(),
+        path.display(),
+        args.idle_timeout
+    );
+    let when = vessel::shore_record::StopWhen {
+        idle: std::time::Duration::from_secs_f64(args.idle_timeout),
+        limit: None,
+    };
+    let summary =
+        vessel::shore_record::record(&session, names, path, info, planned, when, shutdown)?;
+    let _ = zenoh::Wait::wait(session.close());
+    for (topic, n) in &summary.record.messages {
+        let lost = summary.record.gaps.get(topic).copied().unwrap_or(0);
+        println!("recorded {n} samples on {topic} ({lost} lost on the link)");
+    }
+    for (key, n) in &summary.refused {
+        println!("refused {n} samples on {key}");
+    }
+    Ok(())
+}
+
+/// Connects to the vessel's link, trying again every second until it answers (the
+/// shore may start first) or a stop is asked for (None).
+fn connect(
+    endpoint: &str,
+    credentials: Option<&std::path::Path>,
+    shutdown: &runtime::shutdown::Shutdown,
+) -> Result<Option<zenoh::Session>> {
+    let started = std::time::Instant::now();
+    let mut told = std::time::Duration::ZERO;
+    while !shutdown.requested() {
+        let config = shore_link::session::shore_config(endpoint, credentials)?;
+        match shore_link::session::open(config, &format!("connecting to {endpoint}")) {
+            Ok(session) => return Ok(Some(session)),
+            Err(e) if started.elapsed() >= told => {
+                tracing::warn!(
+                    "{e}; trying again every second (is the vessel up, are the credentials its?)"
+                );
+                told += std::time::Duration::from_secs(30);
+            }
+            Err(_) => {}
+        }
+        std::thread::sleep(std::time::Duration::from_secs(1));
+    }
+    Ok(None)
 }

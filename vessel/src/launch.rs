@@ -24,8 +24,8 @@ const NO_PROGRESS: Duration = Duration::from_secs(30);
 /// A process that ran this long before dying restarts with the shortest back-off.
 const STABLE_RUN: Duration = Duration::from_secs(10);
 
-/// What to launch.
-#[derive(Debug, Clone)]
+/// What to launch (default: the built-in mission as it is).
+#[derive(Debug, Clone, Default)]
 pub struct LaunchOptions {
     /// Mission file; none: the built-in default.
     pub mission_file: Option<PathBuf>,

@@ -2,6 +2,8 @@
 //! over UDP loopback and plays the MAVLink board; bridge-proc observes and commands by
 //! PWM; the controller tracks on the estimate. Judged on the truth the plant records.
 
+mod common;
+
 use std::path::PathBuf;
 
 use runtime::shutdown::Shutdown;
@@ -72,25 +74,7 @@ fn the_whole_chain_runs_and_tracks_on_the_estimate() {
     // The start-up of the circle in 25 s: `vessel sim --sensors rtk` peaks at 0.19 m.
     assert!(m.errors.y_b.inf < 0.35, "{:?}", m.errors.y_b);
 
-    let probe = std::process::Command::new("python3")
-        .args(["-c", "import mcap, jsonschema"])
-        .output();
-    if probe.is_ok_and(|o| o.status.success()) {
-        let script =
-            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../tools/check_recording.py");
-        let out = std::process::Command::new("python3")
-            .arg(&script)
-            .arg(&record)
-            .args(["--namespace", &namespace])
-            .output()
-            .unwrap();
-        let report = String::from_utf8_lossy(&out.stdout);
-        println!("{report}");
-        assert!(
-            out.status.success(),
-            "{report}{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
+    if let Some(report) = common::check_recording(&record, &namespace, false) {
         for topic in ["plant_truth", "sensors/gnss", "sensors/heading"] {
             assert!(report.contains(topic), "{topic} missing: {report}");
         }

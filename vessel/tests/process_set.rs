@@ -1,6 +1,8 @@
 //! End-to-end tests of the real process set: the three binaries launched and supervised
 //! by the real launcher, talking over iceoryx2.
 
+mod common;
+
 use std::path::PathBuf;
 
 use runtime::shutdown::Shutdown;
@@ -69,36 +71,12 @@ fn run(mission: &std::path::Path) -> LaunchOutcome {
     launch(&options, &Shutdown::never()).unwrap()
 }
 
-/// The MCAP authors' own Python reader and `jsonschema` read the recording: chunk
-/// indexes, zstd chunks, every channel's schema fields, every message valid.
+/// The MCAP authors' own Python reader and `jsonschema` read the recording, and the
+/// shipped layout's plot paths resolve in it.
 fn independent_reader_accepts(record: &std::path::Path, namespace: &str) {
-    let script =
-        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../tools/check_recording.py");
-    let probe = std::process::Command::new("python3")
-        .args(["-c", "import mcap, jsonschema"])
-        .output();
-    if !probe.is_ok_and(|o| o.status.success()) {
-        // .ci/run installs them; a newcomer's machine may not have them.
-        println!("not checked: pip install -r tools/requirements.txt");
+    let Some(report) = common::check_recording(record, namespace, true) else {
         return;
-    }
-    let layout =
-        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../deploy/foxglove/layout.json");
-    let out = std::process::Command::new("python3")
-        .arg(&script)
-        .arg(record)
-        .arg("--layout")
-        .arg(&layout)
-        .args(["--namespace", namespace])
-        .output()
-        .unwrap();
-    let report = String::from_utf8_lossy(&out.stdout);
-    println!("{report}");
-    assert!(
-        out.status.success(),
-        "{report}{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    };
     for topic in [
         "vessel_state",
         "controller_telemetry",

@@ -1,0 +1,37 @@
+//! What several end-to-end tests share.
+
+use std::path::Path;
+
+/// The MCAP authors' own Python reader and `jsonschema` read `record`: chunk indexes,
+/// zstd chunks, every channel's schema fields, every message valid; with `layout`, every
+/// plot path of the shipped Foxglove layout resolves. The report, or None when the
+/// Python packages are missing (.ci/run installs them; a newcomer's machine may not).
+pub fn check_recording(record: &Path, namespace: &str, layout: bool) -> Option<String> {
+    let probe = std::process::Command::new("python3")
+        .args(["-c", "import mcap, jsonschema"])
+        .output();
+    if !probe.is_ok_and(|o| o.status.success()) {
+        println!("not checked: pip install -r tools/requirements.txt");
+        return None;
+    }
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let mut command = std::process::Command::new("python3");
+    command
+        .arg(root.join("tools/check_recording.py"))
+        .arg(record)
+        .args(["--namespace", namespace]);
+    if layout {
+        command
+            .arg("--layout")
+            .arg(root.join("deploy/foxglove/layout.json"));
+    }
+    let out = command.output().unwrap();
+    let report = String::from_utf8_lossy(&out.stdout).into_owned();
+    println!("{report}");
+    assert!(
+        out.status.success(),
+        "{report}{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    Some(report)
+}

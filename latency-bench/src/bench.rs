@@ -294,6 +294,54 @@ impl Run<'_> {
         Ok((rows, loops, launched))
     }
 
+    /// The 100 Hz loop through `vessel launch` with the shore link forwarding every
+    /// sample, its shore watching, stalled and killed: the controller's wake-up lateness
+    /// and sensor to actuator of each, and each p99 lateness over the watching one's.
+    fn shore_rows(&mut self, bin_dir: &std::path::Path) -> Result<Vec<Row>> {
+        use closed_loop::Shore;
+        let (args, rate) = (self.args, 100.0);
+        // Long enough a warm-up for the shore to connect before it stalls or dies.
+        let warmup_s = args.closed_loop_warmup.max(3.0);
+        let cycles = (rate * args.closed_loop_seconds).round() as u64;
+        let mut rows = Vec::new();
+        let mut p99 = Vec::new();
+        for shore in [Shore::Watching, Shore::Stalled, Shore::Killed] {
+            let what = format!("{shore:?}").to_lowercase();
+            self.progress(format_args!(
+                "vessel launch at {rate} Hz with the shore link, the shore {what} ({:.1} s)",
+                warmup_s + args.closed_loop_seconds + 0.5
+            ));
+            let spec = closed_loop::LoopSpec {
+                rate_hz: rate,
+                warmup_s,
+                seconds: args.closed_loop_seconds,
+                max_wake_lead_us: args.max_wake_lead_us,
+                spin_past_due_us: args.spin_past_due_us,
+                cpus: self.plan.pair,
+                fifo: args.fifo,
+                namespace: format!("lb{}s{what}", std::process::id()),
+                work_dir: self.tmp.join(format!("shore-{what}")),
+            };
+            let result = closed_loop::run_launched_with(bin_dir, &spec, Some(shore));
+            self.leaked.extend(release_namespace(&spec.namespace));
+            let base = runtime::histogram::new_ns();
+            let (loop_rows, figures) = closed_loop_rows(rate, &result?, &base, cycles);
+            p99.push((what.clone(), figures.wakeup_lateness.p99_ns as f64 / 1e3));
+            for mut row in loop_rows.into_iter().take(2) {
+                row.mechanism = format!("launched, shore link, shore {what}: {}", row.mechanism);
+                rows.push(row);
+            }
+        }
+        let watching = p99[0].1.max(1.0);
+        for (what, us) in &p99 {
+            eprintln!(
+                "shore {what}: controller wake-up lateness p99 {us:.1} us, {:.2}x the watching shore's",
+                us / watching
+            );
+        }
+        Ok(rows)
+    }
+
     /// The baseline and the closed loop through the process set at `rate`.
     fn closed_loop(
         &mut self,
@@ -509,7 +557,7 @@ pub(crate) fn bench(args: BenchArgs) -> Result<()> {
         .copied()
         .filter(|r| *r > 0.0)
         .collect();
-    let bin_dir = match closed_rates.is_empty() && args.nmea_seconds <= 0.0 {
+    let bin_dir = match closed_rates.is_empty() && args.nmea_seconds <= 0.0 && !args.shore_link {
         true => None,
         false => Some(closed_loop::process_binaries(args.bin_dir.as_deref())?),
     };
@@ -530,7 +578,8 @@ pub(crate) fn bench(args: BenchArgs) -> Result<()> {
         done: 0,
         total: mechanisms.len() * args.payload.len()
             + (if args.no_launched { 2 } else { 3 }) * closed_rates.len()
-            + usize::from(args.nmea_seconds > 0.0),
+            + usize::from(args.nmea_seconds > 0.0)
+            + if args.shore_link { 3 } else { 0 },
         leaked: Vec::new(),
     };
     let mut rows = run.one_way_rows(&mechanisms)?;
@@ -539,6 +588,9 @@ pub(crate) fn bench(args: BenchArgs) -> Result<()> {
     }
     let (loop_rows, loops, launched) = run.closed_loops(&closed_rates, bin_dir.as_deref())?;
     rows.extend(loop_rows);
+    if args.shore_link {
+        rows.extend(run.shore_rows(bin_dir.as_deref().context("vessel")?)?);
+    }
     let _ = std::fs::remove_dir_all(&tmp);
     let leaked = std::mem::take(&mut run.leaked);
     let mut targets = judge(&rows, &loops);

@@ -264,12 +264,47 @@ pub fn run(bin_dir: &Path, spec: &LoopSpec) -> Result<LoopResult> {
     finish(&mut running, spec, 15.0, &files)
 }
 
+/// What the shore does while the shore link runs beside a launched loop.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Shore {
+    /// `vessel record --zenoh` reads every forwarded sample.
+    Watching,
+    /// The same shore, SIGSTOPped at the end of the warm-up: connected, reading nothing.
+    Stalled,
+    /// The same shore, SIGKILLed at the end of the warm-up.
+    Killed,
+}
+
 /// The same closed loop through `vessel launch` itself: the recorder on, the processes
 /// placed by the mission, as a user runs it.
 pub fn run_launched(bin_dir: &Path, spec: &LoopSpec) -> Result<LoopResult> {
+    run_launched_with(bin_dir, spec, None)
+}
+
+/// The mission's `[zenoh]` table for a shore run: every sample of the six services, so a
+/// stalled shore fills the link's buffers within seconds.
+fn shore_table(endpoint: &str) -> String {
+    let mut text = format!("\n[zenoh]\nlisten = [\"{endpoint}\"]\n[zenoh.forward]\n");
+    for (service, _) in runtime::mission_zenoh::DEFAULT_FORWARDED {
+        text.push_str(&format!("{service} = 0.0\n"));
+    }
+    text
+}
+
+/// A launched loop, with the shore link and a shore doing `shore` when given.
+pub fn run_launched_with(
+    bin_dir: &Path,
+    spec: &LoopSpec,
+    shore: Option<Shore>,
+) -> Result<LoopResult> {
     std::fs::create_dir_all(&spec.work_dir)?;
     let mission = spec.work_dir.join("mission.toml");
-    std::fs::write(&mission, mission_text(spec, true))?;
+    let endpoint = free_endpoint()?;
+    let mut text = mission_text(spec, true);
+    if shore.is_some() {
+        text.push_str(&shore_table(&endpoint));
+    }
+    std::fs::write(&mission, text)?;
     let log = spec.work_dir.join("launch.log");
     let child = Command::new(bin_dir.join(LAUNCHER))
         .arg("launch")
@@ -287,17 +322,78 @@ pub fn run_launched(bin_dir: &Path, spec: &LoopSpec) -> Result<LoopResult> {
         .stderr(std::fs::File::create(&log)?)
         .spawn()
         .with_context(|| format!("starting {}", bin_dir.join(LAUNCHER).display()))?;
+    let started = Instant::now();
     let mut running = [Running {
         name: LAUNCHER,
         child,
         log,
     }];
-    finish(
+    let shore_child = match shore {
+        Some(mode) => start_shore(bin_dir, spec, &endpoint, mode, started)?,
+        None => None,
+    };
+    let result = finish(
         &mut running,
         spec,
         30.0,
         &TimingFiles::in_dir(&spec.work_dir),
-    )
+    );
+    if let Some(mut shore) = shore_child {
+        // Continued (if stopped), then asked to stop; what it recorded is not judged.
+        // SAFETY: kill(2) on our own child.
+        unsafe {
+            libc::kill(shore.id() as i32, libc::SIGCONT);
+            libc::kill(shore.id() as i32, libc::SIGTERM);
+        }
+        let _ = shore.wait();
+    }
+    result
+}
+
+fn free_endpoint() -> Result<String> {
+    let listener = std::net::TcpListener::bind("127.0.0.1:0")?;
+    Ok(format!("tcp/{}", listener.local_addr()?))
+}
+
+/// Starts `vessel record --zenoh` on the link; stalls or kills it at the end of the
+/// warm-up (the launcher's epoch is half a second after its start). The shore still
+/// running, if it is.
+fn start_shore(
+    bin_dir: &Path,
+    spec: &LoopSpec,
+    endpoint: &str,
+    mode: Shore,
+    started: Instant,
+) -> Result<Option<Child>> {
+    let mut child = Command::new(bin_dir.join(LAUNCHER))
+        .args([
+            "record",
+            "--zenoh",
+            endpoint,
+            "--namespace",
+            &spec.namespace,
+        ])
+        .arg("--out")
+        .arg(spec.work_dir.join("shore"))
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(std::fs::File::create(spec.work_dir.join("shore.log"))?)
+        .spawn()
+        .context("starting the shore's vessel record")?;
+    let signal = match mode {
+        Shore::Watching => return Ok(Some(child)),
+        Shore::Stalled => libc::SIGSTOP,
+        Shore::Killed => libc::SIGKILL,
+    };
+    let at = Duration::from_secs_f64(0.5 + spec.warmup_s);
+    std::thread::sleep(at.saturating_sub(started.elapsed()));
+    // SAFETY: kill(2) on our own child.
+    unsafe { libc::kill(child.id() as i32, signal) };
+    if mode == Shore::Killed {
+        let _ = child.wait();
+        return Ok(None);
+    }
+    Ok(Some(child))
 }
 
 /// The baseline (child role): `count` cycles of a plain absolute-time sleep at `rate`,

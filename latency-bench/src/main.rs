@@ -83,6 +83,11 @@ pub(crate) struct BenchArgs {
     /// by the mission), run after each bare closed loop.
     #[arg(long)]
     no_launched: bool,
+    /// Also run the 100 Hz loop through `vessel launch` with the shore link forwarding
+    /// every sample of six services to a shore that watches, is stalled, or is killed
+    /// (docs/shore.md); reports the controller's lateness of each.
+    #[arg(long)]
+    shore_link: bool,
     /// Two CPUs, sender/plant first and receiver/controller second; default the first
     /// two this process may use (no pinning with one).
     #[arg(long, value_parser = runtime::rt::parse_cpu_list)]

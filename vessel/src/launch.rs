@@ -48,6 +48,10 @@ pub struct LaunchOptions {
     pub timing: Option<TimingOut>,
     /// The shore link's Zenoh endpoint (overrides or adds the mission's `[zenoh]`).
     pub zenoh: Option<String>,
+    /// Serve the live view (Foxglove's WebSocket protocol) on this `host:port`.
+    pub live: Option<String>,
+    /// Told the live view's port once it listens (port 0 picks one).
+    pub live_port: Option<std::sync::mpsc::Sender<u16>>,
 }
 
 /// Where the controller and the plant write their timing at exit, and the start-up they
@@ -636,7 +640,17 @@ pub fn launch(options: &LaunchOptions, shutdown: &Shutdown) -> Result<LaunchOutc
     let info = MissionInfo::of(&mission)?;
     let cpus = recorder_cpus(&mission);
     keep_off_the_controller(cpus.as_deref());
-    let recorder = Recorder::start(&names, &record_path, &info, planned_path(&mission)?, cpus)?;
+    let recorder = Recorder::start(
+        &names,
+        &record_path,
+        &info,
+        planned_path(&mission)?,
+        cpus,
+        options.live.clone(),
+    )?;
+    if let (Some(port), Some(tell)) = (recorder.live_port, &options.live_port) {
+        let _ = tell.send(port);
+    }
     // Mission time 0 a moment from now, so every process is up before the first tick.
     let start_delay = match mission.mode {
         Mode::Lockstep => 0,

@@ -4,6 +4,7 @@
 pub mod faults;
 pub mod foxglove;
 pub mod launch;
+pub mod live;
 pub mod lock;
 pub mod metrics;
 pub mod output;

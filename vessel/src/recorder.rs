@@ -117,12 +117,16 @@ pub struct RecordSummary {
     pub restarts: BTreeMap<String, u64>,
     /// CPU time of the recorder's thread, s.
     pub cpu_s: f64,
+    /// Messages the live view handed to its viewers.
+    pub live_messages: u64,
 }
 
 pub struct Recorder {
     stop: Arc<AtomicBool>,
     handle: JoinHandle<Result<RecordSummary>>,
     pub heartbeats: Arc<Heartbeats>,
+    /// The live view's port, when one is served.
+    pub live_port: Option<u16>,
 }
 
 /// When each process's output was last seen, for hang detection: the reference's
@@ -163,12 +167,7 @@ impl Heartbeats {
 pub trait Recorded: ZeroCopySend + std::fmt::Debug + Copy + Serialize + Default + 'static {
     fn header(&self) -> Header;
     /// Foxglove's well-known messages derived from this sample, if any.
-    fn visualise(
-        &self,
-        _visuals: &mut Visuals,
-        _writer: &mut Writer,
-        _log_time: u64,
-    ) -> Result<()> {
+    fn visualise(&self, _visuals: &mut Visuals, _out: &mut Outputs, _log_time: u64) -> Result<()> {
         Ok(())
     }
 }
@@ -191,13 +190,13 @@ impl Recorded for VesselState {
     fn header(&self) -> Header {
         self.header
     }
-    fn visualise(&self, v: &mut Visuals, writer: &mut Writer, log_time: u64) -> Result<()> {
+    fn visualise(&self, v: &mut Visuals, out: &mut Outputs, log_time: u64) -> Result<()> {
         let t = self.header.mission_time_s;
         let slot = visual_slot(t);
         if v.boat_slot != Some(slot) {
             v.boat_slot = Some(slot);
             let boat = crate::foxglove::boat_transform(t, self.x, self.y, self.psi);
-            v.write(writer, v.tf, log_time, t, &boat)?;
+            v.write(out, Visual::Tf, log_time, t, &boat)?;
         }
         // The wake: a point a second of mission time, the last WAKE_POINTS of them.
         if v.wake_due.is_none_or(|due| t >= due) {
@@ -207,7 +206,8 @@ impl Recorded for VesselState {
             }
             v.wake.push([self.x, self.y]);
             let line = crate::foxglove::line(t, "wake", &v.wake, [0.1, 0.45, 0.7, 1.0]);
-            v.write(writer, v.scene, log_time, t, &line)?;
+            v.write(out, Visual::Scene, log_time, t, &line)?;
+            v.refresh_live(out, t, log_time);
         }
         Ok(())
     }
@@ -217,7 +217,7 @@ impl Recorded for ReferenceSample {
     fn header(&self) -> Header {
         self.header
     }
-    fn visualise(&self, v: &mut Visuals, writer: &mut Writer, log_time: u64) -> Result<()> {
+    fn visualise(&self, v: &mut Visuals, out: &mut Outputs, log_time: u64) -> Result<()> {
         let t = self.header.mission_time_s;
         let slot = visual_slot(t);
         if v.reference_slot == Some(slot) {
@@ -225,7 +225,7 @@ impl Recorded for ReferenceSample {
         }
         v.reference_slot = Some(slot);
         let pose = crate::foxglove::pose(t, self.x, self.y, self.course);
-        v.write(writer, v.reference, log_time, t, &pose)
+        v.write(out, Visual::Reference, log_time, t, &pose)
     }
 }
 
@@ -242,73 +242,147 @@ fn visual_slot(t: f64) -> i64 {
 /// Points of the wake line (one a second of mission time: the last 10 minutes).
 const WAKE_POINTS: usize = 600;
 
+/// Where every message goes: the MCAP file, and the live view when one is served.
+pub struct Outputs {
+    writer: Writer,
+    live: Option<crate::live::LiveView>,
+    /// Every channel so far (topic, schema name, JSON Schema), for a live view that
+    /// starts after them.
+    advertised: Vec<(String, String, String)>,
+}
+
+impl Outputs {
+    /// A channel of the recording (and of the live view, now or when it starts).
+    fn add_channel(&mut self, topic: &str, schema_name: &str, schema: String) -> Result<u16> {
+        let id = self
+            .writer
+            .add_schema(schema_name, "jsonschema", schema.as_bytes())?;
+        let channel = self
+            .writer
+            .add_channel(id, topic, "json", &BTreeMap::new())?;
+        if let Some(live) = &mut self.live {
+            live.add_channel(topic, schema_name, &schema)?;
+        }
+        self.advertised
+            .push((topic.to_owned(), schema_name.to_owned(), schema));
+        Ok(channel)
+    }
+
+    /// One JSON message to the file, and (decimated) to the live view.
+    fn write(
+        &mut self,
+        topic: &str,
+        header: mcap::records::MessageHeader,
+        json: &[u8],
+    ) -> Result<()> {
+        self.writer.write_to_known_channel(&header, json)?;
+        if let Some(live) = &mut self.live {
+            let t = header.publish_time as f64 * 1e-9;
+            live.offer(topic, t, json, header.log_time, false);
+        }
+        Ok(())
+    }
+
+    fn attach_live(&mut self, mut live: crate::live::LiveView) -> Result<()> {
+        for (topic, name, schema) in &self.advertised {
+            live.add_channel(topic, name, schema)?;
+        }
+        self.live = Some(live);
+        Ok(())
+    }
+}
+
+/// The well-known channels of the 3D panel.
+#[derive(Debug, Clone, Copy)]
+enum Visual {
+    Tf,
+    Reference,
+    Scene,
+}
+
 /// The channels of the 3D panel and the wake so far.
 pub struct Visuals {
-    tf: u16,
-    reference: u16,
-    scene: u16,
+    /// Channel id and topic of each [`Visual`].
+    channels: [(u16, String); 3],
     wake: Vec<[f64; 2]>,
     wake_due: Option<f64>,
     /// The visual periods the boat and the reference were last drawn in.
     boat_slot: Option<i64>,
     reference_slot: Option<i64>,
     written: u64,
+    /// What a recording has once, at its start, and a live viewer needs whenever it
+    /// joins: the world-to-NED transform and the planned path.
+    statics: Vec<(Visual, Vec<u8>)>,
 }
 
 impl Visuals {
     /// Adds the well-known channels under `<namespace>/foxglove/`, the world-to-NED
     /// transform and the planned path.
-    fn open(writer: &mut Writer, names: &ServiceNames, path: &[[f64; 2]]) -> Result<Self> {
+    fn open(out: &mut Outputs, names: &ServiceNames, path: &[[f64; 2]]) -> Result<Self> {
         use crate::foxglove::schemas;
-        let mut channel = |leaf: &str, schema_name: &str, schema: String| -> Result<u16> {
-            let id = writer.add_schema(schema_name, "jsonschema", schema.as_bytes())?;
-            let topic = format!("/{}/foxglove/{leaf}", names.namespace());
-            Ok(writer.add_channel(id, &topic, "json", &BTreeMap::new())?)
-        };
-        let mut visuals = Self {
-            tf: channel("tf", "foxglove.FrameTransform", schemas::frame_transform())?,
-            reference: channel(
+        let mut channel =
+            |leaf: &str, schema_name: &str, schema: String| -> Result<(u16, String)> {
+                let topic = format!("/{}/foxglove/{leaf}", names.namespace());
+                Ok((out.add_channel(&topic, schema_name, schema)?, topic))
+            };
+        let channels = [
+            channel("tf", "foxglove.FrameTransform", schemas::frame_transform())?,
+            channel(
                 "reference",
                 "foxglove.PoseInFrame",
                 schemas::pose_in_frame(),
             )?,
-            scene: channel("scene", "foxglove.SceneUpdate", schemas::scene_update())?,
+            channel("scene", "foxglove.SceneUpdate", schemas::scene_update())?,
+        ];
+        let world = crate::foxglove::world_to_ned();
+        let planned = crate::foxglove::line(0.0, "path", path, [0.2, 0.2, 0.2, 0.8]);
+        let mut visuals = Self {
+            channels,
             wake: Vec::with_capacity(WAKE_POINTS),
             wake_due: None,
             boat_slot: None,
             reference_slot: None,
             written: 0,
+            statics: vec![
+                (Visual::Tf, serde_json::to_vec(&world)?),
+                (Visual::Scene, serde_json::to_vec(&planned)?),
+            ],
         };
         let now = wall_ns();
-        visuals.write(
-            writer,
-            visuals.tf,
-            now,
-            0.0,
-            &crate::foxglove::world_to_ned(),
-        )?;
-        let planned = crate::foxglove::line(0.0, "path", path, [0.2, 0.2, 0.2, 0.8]);
-        visuals.write(writer, visuals.scene, now, 0.0, &planned)?;
+        visuals.write(out, Visual::Tf, now, 0.0, &world)?;
+        visuals.write(out, Visual::Scene, now, 0.0, &planned)?;
         Ok(visuals)
     }
 
     fn write(
         &mut self,
-        writer: &mut Writer,
-        channel_id: u16,
+        out: &mut Outputs,
+        visual: Visual,
         log_time: u64,
         t: f64,
         message: &serde_json::Value,
     ) -> Result<()> {
+        let (id, topic) = &self.channels[visual as usize];
         let header = mcap::records::MessageHeader {
-            channel_id,
+            channel_id: *id,
             sequence: self.written as u32,
             log_time,
             publish_time: mission_ns(t),
         };
-        writer.write_to_known_channel(&header, &serde_json::to_vec(message)?)?;
+        out.write(topic, header, &serde_json::to_vec(message)?)?;
         self.written += 1;
         Ok(())
+    }
+
+    /// The transform and the path again, to the live view only (a viewer that joined
+    /// since has them within a second).
+    fn refresh_live(&self, out: &mut Outputs, t: f64, log_time: u64) {
+        let Some(live) = &mut out.live else {
+            return;
+        };
+        for (visual, json) in &self.statics {
+            live.offer(&self.channels[*visual as usize].1, t, json, log_time, true);
+        }
     }
 }
 
@@ -326,7 +400,7 @@ fn mission_ns(t: f64) -> u64 {
 
 /// Where recorded messages go: the file, what was seen, and the 3D panel's state.
 pub struct Sink {
-    writer: Writer,
+    out: Outputs,
     pub summary: RecordSummary,
     visuals: Visuals,
 }
@@ -352,9 +426,14 @@ impl Sink {
             .library("vessel-tlc recorder");
         let mut writer = options.create(BufWriter::new(file))?;
         write_mission(&mut writer, mission)?;
-        let visuals = Visuals::open(&mut writer, names, planned_path)?;
-        Ok(Self {
+        let mut out = Outputs {
             writer,
+            live: None,
+            advertised: Vec::new(),
+        };
+        let visuals = Visuals::open(&mut out, names, planned_path)?;
+        Ok(Self {
+            out,
             summary: RecordSummary {
                 path: path.to_owned(),
                 ..Default::default()
@@ -363,13 +442,27 @@ impl Sink {
         })
     }
 
+    /// Serves the live view (docs: `vessel::live`) on `addr`, every channel so far and
+    /// from now on in it. Start it from the thread that feeds the sink: the server's
+    /// threads inherit its scheduling.
+    pub fn serve_live(&mut self, addr: &str) -> Result<u16> {
+        let live = crate::live::LiveView::start(addr)?;
+        let port = live.port();
+        self.out.attach_live(live)?;
+        Ok(port)
+    }
+
     /// Closes a chunk and flushes the file: a killed run stays readable up to here.
     pub fn flush(&mut self) -> Result<()> {
-        Ok(self.writer.flush()?)
+        Ok(self.out.writer.flush()?)
     }
 
     pub fn finish(mut self) -> Result<RecordSummary> {
-        self.writer.finish()?;
+        self.out.writer.finish()?;
+        if let Some(live) = self.out.live.take() {
+            self.summary.live_messages = live.sent;
+            live.stop();
+        }
         Ok(self.summary)
     }
 }
@@ -392,15 +485,10 @@ impl<T: Recorded> ChannelLog<T> {
         // SAFETY: type_name only returns the literal of the derive.
         let type_name = unsafe { <T as ZeroCopySend>::type_name() };
         let schema = crate::foxglove::schema_of::<T>(type_name);
-        let schema_id = sink
-            .writer
-            .add_schema(type_name, "jsonschema", schema.as_bytes())?;
         // Topics are the service names with a leading slash, as viewers' message paths
         // (`/vessel/vessel_state.psi`) expect.
         let topic = format!("/{service}");
-        let id = sink
-            .writer
-            .add_channel(schema_id, &topic, "json", &BTreeMap::new())?;
+        let id = sink.out.add_channel(&topic, type_name, schema)?;
         Ok(Self {
             id,
             topic,
@@ -436,10 +524,10 @@ impl<T: Recorded> ChannelLog<T> {
             log_time,
             publish_time: mission_ns(header.mission_time_s),
         };
-        sink.writer
-            .write_to_known_channel(&message, &serde_json::to_vec(sample)?)?;
+        sink.out
+            .write(&self.topic, message, &serde_json::to_vec(sample)?)?;
         if self.visual {
-            sample.visualise(&mut sink.visuals, &mut sink.writer, log_time)?;
+            sample.visualise(&mut sink.visuals, &mut sink.out, log_time)?;
         }
         *sink.summary.messages.entry(self.topic.clone()).or_default() += 1;
         Ok(())
@@ -605,11 +693,12 @@ impl Recorder {
         mission: &MissionInfo,
         planned_path: Vec<[f64; 2]>,
         cpus: Option<Vec<usize>>,
+        live: Option<String>,
     ) -> Result<Self> {
         let mut sink = Sink::create(path, names, mission, &planned_path)?;
         let stop = Arc::new(AtomicBool::new(false));
         let heartbeats = Arc::new(Heartbeats::new());
-        let (ready_tx, ready_rx) = mpsc::channel::<Result<()>>();
+        let (ready_tx, ready_rx) = mpsc::channel::<Result<Option<u16>>>();
         let names = names.clone();
         let mission = mission.clone();
         let (stop_flag, beats) = (Arc::clone(&stop), Arc::clone(&heartbeats));
@@ -620,12 +709,13 @@ impl Recorder {
             let mut setup = || -> Result<_> {
                 let node = create_node(&names, "recorder")?;
                 let channels = open_channels(&node, &mut sink, &names, &mission)?;
-                Ok((node, channels))
+                let port = live.as_deref().map(|a| sink.serve_live(a)).transpose()?;
+                Ok((node, channels, port))
             };
             let (node, channels) = match setup() {
-                Ok(all) => {
-                    let _ = ready_tx.send(Ok(()));
-                    all
+                Ok((node, channels, port)) => {
+                    let _ = ready_tx.send(Ok(port));
+                    (node, channels)
                 }
                 Err(e) => {
                     let _ = ready_tx.send(Err(anyhow::anyhow!("{e:#}")));
@@ -639,13 +729,14 @@ impl Recorder {
         let handle = std::thread::Builder::new()
             .name("recorder".into())
             .spawn(thread)?;
-        ready_rx
+        let live_port = ready_rx
             .recv()
             .context("recorder thread ended before it was ready")??;
         Ok(Self {
             stop,
             handle,
             heartbeats,
+            live_port,
         })
     }
 

@@ -19,13 +19,15 @@ use zenoh::Wait;
 
 use crate::recorder::{ChannelLog, MissionInfo, RecordSummary, Recorded, Sink};
 
-/// When the recording ends.
-#[derive(Debug, Clone, Copy)]
+/// When the recording ends, and whether it is also served live.
+#[derive(Debug, Clone, Default)]
 pub struct StopWhen {
     /// No sample for this long, once samples came: the mission is over.
     pub idle: Duration,
     /// At most this long in all.
     pub limit: Option<Duration>,
+    /// Serve the live view (`vessel::live`) on this `host:port` as well.
+    pub live: Option<String>,
 }
 
 /// What the shore saw.
@@ -125,6 +127,9 @@ pub fn record(
     stop: &runtime::shutdown::Shutdown,
 ) -> Result<ShoreSummary> {
     let mut sink = Sink::create(path, names, mission, planned_path)?;
+    if let Some(addr) = &when.live {
+        sink.serve_live(addr)?;
+    }
     let keys = wire::key(names.namespace(), "**");
     let subscriber = session
         .declare_subscriber(&keys)

@@ -56,6 +56,8 @@ fn every_process_killed_once_and_one_hung_recovers_without_leaks() {
         record: Some(dir.join("run.mcap")),
         verbose_children: false,
         zenoh: None,
+        live: None,
+        live_port: None,
         faults: Vec::new(),
         timing: None,
     };

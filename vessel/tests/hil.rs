@@ -46,6 +46,8 @@ fn the_whole_chain_runs_and_tracks_on_the_estimate() {
         record: None,
         verbose_children: false,
         zenoh: None,
+        live: None,
+        live_port: None,
         faults: Vec::new(),
         timing: None,
     };

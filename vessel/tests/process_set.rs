@@ -65,6 +65,8 @@ fn run(mission: &std::path::Path) -> LaunchOutcome {
         record: None,
         verbose_children: false,
         zenoh: None,
+        live: None,
+        live_port: None,
         faults: Vec::new(),
         timing: None,
     };
@@ -177,6 +179,8 @@ fn realtime_at_high_time_scale_tracks_the_circle() {
             record: Some(workdir("realtime-second").join("run.mcap")),
             verbose_children: false,
             zenoh: None,
+            live: None,
+            live_port: None,
             faults: Vec::new(),
             timing: None,
         },

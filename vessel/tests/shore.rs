@@ -141,6 +141,7 @@ fn the_shore_records_every_forwarded_sample_and_another_language_reads_the_link(
     let when = StopWhen {
         idle: Duration::from_secs(3),
         limit: Some(Duration::from_secs(90)),
+        live: None,
     };
     let stop = Shutdown::never();
     let summary = record(&session, &names, &shore_file, &info, &planned, when, &stop).unwrap();

@@ -78,6 +78,8 @@ pub fn run(args: FaultsArgs) -> Result<()> {
         ),
         verbose_children: false,
         zenoh: None,
+        live: None,
+        live_port: None,
         faults: Vec::new(),
         timing: None,
     };

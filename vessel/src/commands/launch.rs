@@ -52,9 +52,18 @@ pub struct LaunchArgs {
     /// mission has no [zenoh] table).
     #[arg(long, value_name = "ENDPOINT", value_parser = zenoh_endpoint)]
     zenoh: Option<String>,
+    /// Serve the live view (Foxglove's WebSocket protocol) on ADDR (default
+    /// 127.0.0.1:8765; 0.0.0.0:8765 for a laptop on the boat's network): open
+    /// ws://<host>:8765 in the Foxglove app.
+    #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = vessel::live::DEFAULT_LIVE_ADDR, value_parser = live_addr)]
+    live: Option<String>,
     /// With --timing-dir: leave the first S seconds of mission time out of the timing.
     #[arg(long, value_name = "S", default_value_t = 0.0)]
     timing_warmup: f64,
+}
+
+fn live_addr(text: &str) -> Result<String, String> {
+    vessel::live::parse_addr(text).map(|_| text.to_owned())
 }
 
 fn zenoh_endpoint(text: &str) -> Result<String, String> {
@@ -74,6 +83,8 @@ pub fn run(args: LaunchArgs) -> Result<()> {
         record: args.record.clone(),
         verbose_children: args.verbose,
         zenoh: args.zenoh.clone(),
+        live: args.live.clone(),
+        live_port: None,
         faults: Vec::new(),
         timing: args
             .timing_dir

@@ -21,6 +21,10 @@ pub struct RecordArgs {
     /// Record from the shore: the vessel's shore-link endpoint, e.g. tcp/10.0.0.2:7447.
     #[arg(long, value_name = "ENDPOINT", value_parser = endpoint)]
     zenoh: Option<String>,
+    /// Serve the live view (Foxglove's WebSocket protocol) on ADDR too (default
+    /// 127.0.0.1:8765).
+    #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = vessel::live::DEFAULT_LIVE_ADDR, value_parser = live_addr)]
+    live: Option<String>,
     /// With --zenoh: a file with the shore's `user:password` line.
     #[arg(long, value_name = "FILE", requires = "zenoh")]
     credentials: Option<PathBuf>,
@@ -32,6 +36,10 @@ pub struct RecordArgs {
         requires = "zenoh"
     )]
     idle_timeout: f64,
+}
+
+fn live_addr(text: &str) -> Result<String, String> {
+    vessel::live::parse_addr(text).map(|_| text.to_owned())
 }
 
 fn endpoint(text: &str) -> Result<String, String> {
@@ -51,6 +59,8 @@ pub fn run(args: RecordArgs) -> Result<()> {
         record: None,
         verbose_children: false,
         zenoh: None,
+        live: None,
+        live_port: None,
         faults: Vec::new(),
         timing: None,
     };
@@ -64,7 +74,8 @@ pub fn run(args: RecordArgs) -> Result<()> {
         return record_from_shore(&args, endpoint, &names, &path, &info, &planned, &shutdown);
     }
     let cpus = vessel::recorder::recorder_cpus(&mission);
-    let recorder = vessel::recorder::Recorder::start(&names, &path, &info, planned, cpus)?;
+    let recorder =
+        vessel::recorder::Recorder::start(&names, &path, &info, planned, cpus, args.live.clone())?;
     info!(
         "recording namespace `{}` to {} until SIGINT or SIGTERM",
         mission.namespace,
@@ -109,6 +120,7 @@ fn record_from_shore(
     let when = vessel::shore_record::StopWhen {
         idle: std::time::Duration::from_secs_f64(args.idle_timeout),
         limit: None,
+        live: args.live.clone(),
     };
     let summary =
         vessel::shore_record::record(&session, names, path, info, planned, when, shutdown)?;

@@ -322,7 +322,7 @@ impl Run<'_> {
                 namespace: format!("lb{}s{what}", std::process::id()),
                 work_dir: self.tmp.join(format!("shore-{what}")),
             };
-            let result = closed_loop::run_launched_with(bin_dir, &spec, Some(shore));
+            let result = closed_loop::run_launched_with(bin_dir, &spec, Some(shore), false);
             self.leaked.extend(release_namespace(&spec.namespace));
             let base = runtime::histogram::new_ns();
             let (loop_rows, figures) = closed_loop_rows(rate, &result?, &base, cycles);
@@ -385,7 +385,10 @@ impl Run<'_> {
             work_dir: self.tmp.join(format!("launched-{rate}")),
             ..spec
         };
-        let result = closed_loop::run_launched(bin_dir, &launched_spec);
+        let result = closed_loop::run_launched(bin_dir, &launched_spec, args.live_view);
+        if let Ok(Some(n)) = result.as_ref().map(|r| r.viewer_messages) {
+            eprintln!("live viewer at {rate} Hz: {n} messages received");
+        }
         self.leaked
             .extend(release_namespace(&launched_spec.namespace));
         let (launched_rows, launched) = closed_loop_rows(rate, &result?, &base, cycles);

@@ -87,6 +87,8 @@ pub struct LoopSpec {
 pub struct LoopResult {
     pub controller: TimingDump,
     pub plant: PlantTimingDump,
+    /// Messages a live viewer received, when the live view was on.
+    pub viewer_messages: Option<u64>,
 }
 
 /// The mission of a run; `placed` adds the `[scheduling]` tables that place the processes
@@ -152,6 +154,7 @@ impl TimingFiles {
         Ok(LoopResult {
             controller: serde_json::from_str(&read(&self.controller)?)?,
             plant: serde_json::from_str(&read(&self.plant)?)?,
+            viewer_messages: None,
         })
     }
 }
@@ -277,8 +280,8 @@ pub enum Shore {
 
 /// The same closed loop through `vessel launch` itself: the recorder on, the processes
 /// placed by the mission, as a user runs it.
-pub fn run_launched(bin_dir: &Path, spec: &LoopSpec) -> Result<LoopResult> {
-    run_launched_with(bin_dir, spec, None)
+pub fn run_launched(bin_dir: &Path, spec: &LoopSpec, live: bool) -> Result<LoopResult> {
+    run_launched_with(bin_dir, spec, None, live)
 }
 
 /// The mission's `[zenoh]` table for a shore run: every sample of the six services, so a
@@ -291,11 +294,13 @@ fn shore_table(endpoint: &str) -> String {
     text
 }
 
-/// A launched loop, with the shore link and a shore doing `shore` when given.
+/// A launched loop, with the shore link and a shore doing `shore` when given, and the
+/// live view with a viewer subscribed to every channel when `live`.
 pub fn run_launched_with(
     bin_dir: &Path,
     spec: &LoopSpec,
     shore: Option<Shore>,
+    live: bool,
 ) -> Result<LoopResult> {
     std::fs::create_dir_all(&spec.work_dir)?;
     let mission = spec.work_dir.join("mission.toml");
@@ -306,9 +311,18 @@ pub fn run_launched_with(
     }
     std::fs::write(&mission, text)?;
     let log = spec.work_dir.join("launch.log");
+    let live_port = free_endpoint()?
+        .rsplit_once(':')
+        .and_then(|(_, p)| p.parse::<u16>().ok())
+        .context("a free port")?;
+    let live_args = match live {
+        true => vec!["--live".to_owned(), format!("127.0.0.1:{live_port}")],
+        false => Vec::new(),
+    };
     let child = Command::new(bin_dir.join(LAUNCHER))
         .arg("launch")
         .arg(&mission)
+        .args(live_args)
         .arg("--bin-dir")
         .arg(bin_dir)
         .arg("--no-plots")
@@ -328,16 +342,20 @@ pub fn run_launched_with(
         child,
         log,
     }];
+    let viewer = live.then(|| crate::live_client::Viewer::start(live_port));
     let shore_child = match shore {
         Some(mode) => start_shore(bin_dir, spec, &endpoint, mode, started)?,
         None => None,
     };
-    let result = finish(
+    let mut result = finish(
         &mut running,
         spec,
         30.0,
         &TimingFiles::in_dir(&spec.work_dir),
     );
+    if let (Some(viewer), Ok(result)) = (viewer, result.as_mut()) {
+        result.viewer_messages = Some(viewer.finish());
+    }
     if let Some(mut shore) = shore_child {
         // Continued (if stopped), then asked to stop; what it recorded is not judged.
         // SAFETY: kill(2) on our own child.

@@ -7,6 +7,7 @@
 
 mod bench;
 mod closed_loop;
+mod live_client;
 mod mechanisms;
 mod nmea_in;
 mod targets;
@@ -88,6 +89,10 @@ pub(crate) struct BenchArgs {
     /// (docs/shore.md); reports the controller's lateness of each.
     #[arg(long)]
     shore_link: bool,
+    /// The loops through `vessel launch` also serve the live view, with a viewer
+    /// subscribed to every channel (Foxglove's WebSocket protocol).
+    #[arg(long)]
+    live_view: bool,
     /// Two CPUs, sender/plant first and receiver/controller second; default the first
     /// two this process may use (no pinning with one).
     #[arg(long, value_parser = runtime::rt::parse_cpu_list)]

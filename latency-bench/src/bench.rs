@@ -579,10 +579,7 @@ pub(crate) fn bench(args: BenchArgs) -> Result<()> {
         },
         tmp: tmp.clone(),
         done: 0,
-        total: mechanisms.len() * args.payload.len()
-            + (if args.no_launched { 2 } else { 3 }) * closed_rates.len()
-            + usize::from(args.nmea_seconds > 0.0)
-            + if args.shore_link { 3 } else { 0 },
+        total: runs_planned(&args, mechanisms.len(), closed_rates.len()),
         leaked: Vec::new(),
     };
     let mut rows = run.one_way_rows(&mechanisms)?;
@@ -604,12 +601,7 @@ pub(crate) fn bench(args: BenchArgs) -> Result<()> {
         eprintln!("warning: iceoryx2 files left behind: {leaked:?}");
     }
     print_results(&args, &rows, &loops, &targets, &policy, &pinned);
-    if let Some(path) = &args.png {
-        match latency_bench::plot::distributions(path, &rows) {
-            Ok(()) => eprintln!("wrote {}", path.display()),
-            Err(e) => eprintln!("warning: plot not written: {e}"),
-        }
-    }
+    write_png(args.png.as_deref(), &rows);
     let wall_s = began.elapsed().as_secs_f64();
     if let Some(path) = &args.json {
         let result = BenchResult {
@@ -626,6 +618,25 @@ pub(crate) fn bench(args: BenchArgs) -> Result<()> {
     }
     eprintln!("finished in {wall_s:.1} s");
     Ok(())
+}
+
+/// The runs the progress counts: one-way runs, closed loops (baseline, bare, launched),
+/// NMEA, and the shore's three.
+fn runs_planned(args: &BenchArgs, mechanisms: usize, closed_rates: usize) -> usize {
+    mechanisms * args.payload.len()
+        + (if args.no_launched { 2 } else { 3 }) * closed_rates
+        + usize::from(args.nmea_seconds > 0.0)
+        + if args.shore_link { 3 } else { 0 }
+}
+
+fn write_png(path: Option<&std::path::Path>, rows: &[Row]) {
+    let Some(path) = path else {
+        return;
+    };
+    match latency_bench::plot::distributions(path, rows) {
+        Ok(()) => eprintln!("wrote {}", path.display()),
+        Err(e) => eprintln!("warning: plot not written: {e}"),
+    }
 }
 
 fn write_json(path: &std::path::Path, result: &BenchResult) -> Result<()> {

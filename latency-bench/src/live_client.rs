@@ -38,7 +38,9 @@ impl Viewer {
 fn connect(port: u16, stop: &AtomicBool) -> Option<WebSocket<MaybeTlsStream<TcpStream>>> {
     let deadline = Instant::now() + Duration::from_secs(20);
     while !stop.load(Ordering::Relaxed) && Instant::now() < deadline {
-        let mut request = format!("ws://127.0.0.1:{port}").into_client_request().ok()?;
+        let mut request = format!("ws://127.0.0.1:{port}")
+            .into_client_request()
+            .ok()?;
         request
             .headers_mut()
             .insert("Sec-WebSocket-Protocol", "foxglove.sdk.v1".parse().ok()?);
@@ -65,7 +67,10 @@ fn watch(port: u16, stop: &AtomicBool) -> u64 {
                 let Ok(op) = serde_json::from_str::<Value>(&text) else {
                     continue;
                 };
-                let Some(channels) = op["channels"].as_array().filter(|_| op["op"] == "advertise") else {
+                let Some(channels) = op["channels"]
+                    .as_array()
+                    .filter(|_| op["op"] == "advertise")
+                else {
                     continue;
                 };
                 let subscriptions: Vec<Value> = channels
@@ -80,7 +85,9 @@ fn watch(port: u16, stop: &AtomicBool) -> u64 {
             }
             Ok(Message::Binary(frame)) if frame.first() == Some(&1) => received += 1,
             Ok(_) => {}
-            Err(tungstenite::Error::Io(e)) if e.kind() == std::io::ErrorKind::WouldBlock || e.kind() == std::io::ErrorKind::TimedOut => {}
+            Err(tungstenite::Error::Io(e))
+                if e.kind() == std::io::ErrorKind::WouldBlock
+                    || e.kind() == std::io::ErrorKind::TimedOut => {}
             Err(_) => break,
         }
     }

@@ -45,6 +45,10 @@ pub struct ControllerNode {
     /// Inputs older than this (mission s) put the controller in degraded mode.
     stale_after: f64,
     sequence: u64,
+    /// The telemetry's own count: a degraded cycle publishes a command but no
+    /// telemetry, and every publisher's sequence goes up by one per sample, so a gap in
+    /// a recording's telemetry is a lost sample, not a degraded cycle.
+    telemetry_sequence: u64,
     /// In degraded mode: the safe command held.
     degraded: Option<ActuatorCommand>,
     last_command: Option<ActuatorCommand>,
@@ -91,6 +95,7 @@ impl ControllerNode {
             inputs: Inputs::default(),
             stale_after,
             sequence: 0,
+            telemetry_sequence: 0,
             degraded: None,
             last_command: None,
             degraded_since: None,
@@ -220,7 +225,9 @@ impl ControllerNode {
     ) -> CycleOutput {
         let signals = self.controller.step(reference, &measurement_of(state));
         let header = Header::new(self.sequence, mission_time);
+        let telemetry_header = Header::new(self.telemetry_sequence, mission_time);
         self.sequence += 1;
+        self.telemetry_sequence += 1;
         let mode = self.mode() as u32;
         let command = ActuatorCommand {
             header,
@@ -238,7 +245,7 @@ impl ControllerNode {
             flags |= telemetry_flags::SHAFT_SATURATED;
         }
         let telemetry = ControllerTelemetry {
-            header,
+            header: telemetry_header,
             state_sequence: state.header.sequence,
             reference_sequence,
             x_nom: reference.position[0],

@@ -465,6 +465,7 @@ fn closed_loop_rows(
         controller_spin_share: controller_spin,
         plant_spin_share: p.spin_ns_total as f64 / plant_running,
         unanswered_states: p.unanswered,
+        recorded: result.recorded,
     };
     (rows, figures)
 }

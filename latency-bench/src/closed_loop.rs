@@ -89,6 +89,8 @@ pub struct LoopResult {
     pub plant: PlantTimingDump,
     /// Messages a live viewer received, when the live view was on.
     pub viewer_messages: Option<u64>,
+    /// Through `vessel launch`: samples recorded, and samples missing by sequence.
+    pub recorded: Option<(u64, u64)>,
 }
 
 /// The mission of a run; `placed` adds the `[scheduling]` tables that place the processes
@@ -155,6 +157,7 @@ impl TimingFiles {
             controller: serde_json::from_str(&read(&self.controller)?)?,
             plant: serde_json::from_str(&read(&self.plant)?)?,
             viewer_messages: None,
+            recorded: None,
         })
     }
 }
@@ -356,6 +359,10 @@ pub fn run_launched_with(
     if let (Some(viewer), Ok(result)) = (viewer, result.as_mut()) {
         result.viewer_messages = Some(viewer.finish());
     }
+    if let Ok(result) = result.as_mut() {
+        let out = std::fs::read_to_string(spec.work_dir.join("launch.out")).unwrap_or_default();
+        result.recorded = recording_counts(&out);
+    }
     if let Some(mut shore) = shore_child {
         // Continued (if stopped), then asked to stop; what it recorded is not judged.
         // SAFETY: kill(2) on our own child.
@@ -366,6 +373,28 @@ pub fn run_launched_with(
         let _ = shore.wait();
     }
     result
+}
+
+/// Samples recorded and missing by sequence, summed over the topics, from what `vessel
+/// launch` prints: `recorded <n> samples on <topic> (<m> missing by sequence)`.
+fn recording_counts(launch_out: &str) -> Option<(u64, u64)> {
+    let mut total = None;
+    for line in launch_out.lines() {
+        let Some(rest) = line.trim().strip_prefix("recorded ") else {
+            continue;
+        };
+        let n: u64 = rest.split_whitespace().next()?.parse().ok()?;
+        let missing: u64 = rest
+            .split('(')
+            .nth(1)?
+            .split_whitespace()
+            .next()?
+            .parse()
+            .ok()?;
+        let (a, b) = total.unwrap_or((0, 0));
+        total = Some((a + n, b + missing));
+    }
+    total
 }
 
 fn free_endpoint() -> Result<String> {
@@ -430,4 +459,14 @@ pub fn cyclic_main(rate_hz: f64, count: u64) -> Result<()> {
         serde_json::to_string(&HistogramDump::of(&lateness))?
     );
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn the_launchers_recording_counts_are_read_and_summed() {
+        let out = "mission ...\n  recorded    10001 samples on /ns/vessel_state (0 missing by sequence)\n  recorded     1000 samples on /ns/plant_status (3 missing by sequence)\n";
+        assert_eq!(super::recording_counts(out), Some((11001, 3)));
+        assert_eq!(super::recording_counts("nothing recorded\n"), None);
+    }
 }

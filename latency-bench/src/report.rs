@@ -139,6 +139,10 @@ pub struct LoopFigures {
     pub controller_spin_share: f64,
     pub plant_spin_share: f64,
     pub unanswered_states: u64,
+    /// Through `vessel launch`: samples the recorder wrote, and samples missing from
+    /// their publishers' sequence numbers (lost to the recording).
+    #[serde(default)]
+    pub recorded: Option<(u64, u64)>,
 }
 
 fn us(ns: u64) -> String {

@@ -127,6 +127,13 @@ pub(crate) fn launched_targets(
             met: a as f64 <= 1.5 * b as f64,
             what,
         };
+        if let Some((samples, missing)) = l.recorded {
+            targets.push(Target {
+                what: format!("launched at {rate} Hz: nothing lost in the recording"),
+                measured: format!("{samples} samples, {missing} missing by sequence"),
+                met: samples > 0 && missing == 0,
+            });
+        }
         if (rate - 1000.0).abs() < 1e-9 {
             targets.push(Target {
                 what: "launched at 1 kHz: deadline misses at most 1.5x the bare loop's".into(),

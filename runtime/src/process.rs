@@ -84,7 +84,8 @@ impl CommonArgs {
         let shutdown = Shutdown::install()
             .map_err(|e| SetupError(format!("installing signal handlers: {e}")))?;
         let setup = self
-            .resolve_with(&crate::rt::RtArgs::default())
+            .mission()
+            .and_then(|m| self.resolve_with(m, &crate::rt::RtArgs::default()))
             .map_err(SetupError)?;
         let controller = setup.mission.scheduling.controller.cpus.as_ref();
         let others: Vec<usize> = crate::rt::current_affinity()
@@ -100,28 +101,31 @@ impl CommonArgs {
     /// The mission, names, clock and scheduling of `process` (whose `[scheduling]`
     /// table applies).
     pub fn resolve(&self, process: ProcessId) -> Result<Setup, String> {
-        let overrides = self.overrides();
-        let mission = MissionConfig::open(self.mission.as_deref())
-            .and_then(|m| m.edited(|m| overrides.apply(m)))
-            .map_err(|e| e.to_string())?;
-        self.resolve_with(&mission.scheduling.of(process).to_rt_args())
+        let mission = self.mission()?;
+        let from_mission = mission.scheduling.of(process).to_rt_args();
+        self.resolve_with(mission, &from_mission)
     }
 
-    fn overrides(&self) -> Overrides {
-        Overrides {
+    /// The mission file (or the built-in one) with the command line's overrides.
+    fn mission(&self) -> Result<MissionConfig, String> {
+        let overrides = Overrides {
             namespace: self.namespace.clone(),
             mode: self.mode,
             time_scale: self.time_scale,
             duration: self.duration,
-        }
+        };
+        MissionConfig::open(self.mission.as_deref())
+            .and_then(|m| m.edited(|m| overrides.apply(m)))
+            .map_err(|e| e.to_string())
     }
 
-    /// The set-up with `from_mission` as the scheduling the command line overrides.
-    fn resolve_with(&self, from_mission: &crate::rt::RtArgs) -> Result<Setup, String> {
-        let overrides = self.overrides();
-        let mission = MissionConfig::open(self.mission.as_deref())
-            .and_then(|m| m.edited(|m| overrides.apply(m)))
-            .map_err(|e| e.to_string())?;
+    /// The set-up of `mission` with `from_mission` as the scheduling the command line
+    /// overrides.
+    fn resolve_with(
+        &self,
+        mission: MissionConfig,
+        from_mission: &crate::rt::RtArgs,
+    ) -> Result<Setup, String> {
         let names = ServiceNames::new(&mission.namespace).map_err(|e| e.to_string())?;
         let _ = NAMESPACE.set(names.clone());
         let epoch_ns = match (&self.epoch_ns, &self.epoch_file) {

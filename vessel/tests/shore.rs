@@ -64,11 +64,7 @@ fn python_client(
     credentials: &Path,
     namespace: &str,
 ) -> Option<std::process::Child> {
-    let probe = std::process::Command::new("python3")
-        .args(["-c", "import zenoh"])
-        .output();
-    if !probe.is_ok_and(|o| o.status.success()) {
-        println!("Python client not run: pip install -r tools/requirements.txt");
+    if !common::python_has("zenoh") {
         return None;
     }
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("../tools/check_zenoh.py");

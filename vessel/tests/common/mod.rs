@@ -2,16 +2,25 @@
 
 use std::path::Path;
 
+/// Python 3 can import `modules` (.ci/run installs tools/requirements.txt; a newcomer's
+/// machine may not have them, and is told so).
+pub fn python_has(modules: &str) -> bool {
+    let probe = std::process::Command::new("python3")
+        .args(["-c", &format!("import {modules}")])
+        .output();
+    let ok = probe.is_ok_and(|o| o.status.success());
+    if !ok {
+        println!("not checked ({modules} missing): pip install -r tools/requirements.txt");
+    }
+    ok
+}
+
 /// The MCAP authors' own Python reader and `jsonschema` read `record`: chunk indexes,
 /// zstd chunks, every channel's schema fields, every message valid; with `layout`, every
 /// plot path of the shipped Foxglove layout resolves. The report, or None when the
 /// Python packages are missing (.ci/run installs them; a newcomer's machine may not).
 pub fn check_recording(record: &Path, namespace: &str, layout: bool) -> Option<String> {
-    let probe = std::process::Command::new("python3")
-        .args(["-c", "import mcap, jsonschema"])
-        .output();
-    if !probe.is_ok_and(|o| o.status.success()) {
-        println!("not checked: pip install -r tools/requirements.txt");
+    if !python_has("mcap, jsonschema") {
         return None;
     }
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");

@@ -10,7 +10,7 @@ use runtime::driver::{Ports, Release, StepTimes, Tick};
 use runtime::ipc::{create_node, Inbox, Inlet, IpcError, Outlet, Wakeup};
 use runtime::loop_timing::{figures, CycleTimes, LoopTiming};
 use runtime::process::Setup;
-use runtime::schedule::{AdaptiveLead, TimeTriggered, WaitHooks};
+use runtime::schedule::{AdaptiveLead, Relax, TimeTriggered, WaitHooks};
 use runtime::{Mode, Schedule};
 use services::{
     ActuatorCommand, ControllerStatus, ControllerTelemetry, Header, ProcessId, ReferenceSample,
@@ -33,6 +33,7 @@ pub struct ControllerPorts {
     schedule: Schedule,
     lead: AdaptiveLead,
     spin_past_due_ns: u64,
+    relax: Relax,
     period_ns: u64,
     /// A state stamped within this of the tick is the tick's, mission s.
     tick_tolerance: f64,
@@ -115,6 +116,7 @@ impl ControllerPorts {
                 mission.wall_budget_ns(mission.controller.max_wake_lead_us),
             ),
             spin_past_due_ns: mission.wall_budget_ns(mission.controller.spin_past_due_us),
+            relax: setup.spin_relax(ProcessId::Plant),
             period_ns: (period / setup.clock.time_scale * 1e9) as u64,
             tick_tolerance: 0.5 / mission.plant.rate_hz,
             stale_after: mission.stale_after(),
@@ -179,6 +181,7 @@ impl ControllerPorts {
         let wait = TimeTriggered {
             lead_ns,
             spin_window_ns: lead_ns + self.spin_past_due_ns,
+            relax: self.relax,
         };
         let give_up = release_ns + self.period_ns / 4;
         let mut hooks = StateWait {

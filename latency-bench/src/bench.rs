@@ -228,6 +228,7 @@ impl Run<'_> {
             uds: self.tmp.join("uds.sock"),
             max_wake_lead_us: args.max_wake_lead_us,
             spin_past_due_us: args.spin_past_due_us,
+            sender_cpu: self.plan.pair.map(|p| p.0),
         };
         let received = match payload {
             PayloadKind::VesselState => one_way::<services::VesselState>(&spec, &self.plan),

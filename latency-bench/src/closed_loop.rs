@@ -12,7 +12,6 @@ use runtime::clock::{monotonic_ns, sleep_until_ns};
 use runtime::histogram::{new_ns, record, HistogramDump};
 use runtime::loop_timing::TimingDump;
 use runtime::plant_timing::PlantTimingDump;
-use runtime::rt::RtArgs;
 use services::ProcessId;
 
 const PROCESSES: [&str; 3] = ProcessId::ALL_BINARIES;
@@ -93,9 +92,11 @@ pub struct LoopResult {
     pub recorded: Option<(u64, u64)>,
 }
 
-/// The mission of a run; `placed` adds the `[scheduling]` tables that place the processes
-/// as the bare loop's command lines do (for `vessel launch`).
-fn mission_text(spec: &LoopSpec, placed: bool) -> String {
+/// The mission of a run, with the `[scheduling]` tables that place the processes (plant
+/// and reference on the first CPU of the pair, the controller on the second), so
+/// that the bare loop and `vessel launch` place them, and choose their spins
+/// (runtime::schedule::Relax), the same way.
+fn mission_text(spec: &LoopSpec) -> String {
     let mut text = format!(
         "name = \"latency-bench-{rate}hz\"\nnamespace = \"{ns}\"\nmode = \"realtime\"\n\
          duration = {duration}\ntime_scale = 1.0\n\n[reference]\nscenario = \"circle\"\n\
@@ -107,16 +108,14 @@ fn mission_text(spec: &LoopSpec, placed: bool) -> String {
         lead = spec.max_wake_lead_us,
         spin = spec.spin_past_due_us,
     );
-    if placed {
-        let fifo = spec
-            .fifo
-            .map_or(String::new(), |f| format!("fifo_priority = {f}\n"));
-        for (process, cpu) in [("reference", 0), ("controller", 1), ("plant", 0)] {
-            text.push_str(&format!("\n[scheduling.{process}]\n{fifo}"));
-            if let Some(pair) = spec.cpus {
-                let cpu = if cpu == 1 { pair.1 } else { pair.0 };
-                text.push_str(&format!("cpus = [{cpu}]\n"));
-            }
+    let fifo = spec
+        .fifo
+        .map_or(String::new(), |f| format!("fifo_priority = {f}\n"));
+    for (process, cpu) in [("reference", 0), ("controller", 1), ("plant", 0)] {
+        text.push_str(&format!("\n[scheduling.{process}]\n{fifo}"));
+        if let Some(pair) = spec.cpus {
+            let cpu = if cpu == 1 { pair.1 } else { pair.0 };
+            text.push_str(&format!("cpus = [{cpu}]\n"));
         }
     }
     text
@@ -190,15 +189,6 @@ fn start(
     files: &TimingFiles,
 ) -> Result<Running> {
     let name = process.binary();
-    let cpu = spec.cpus.map(|(plant, controller)| match process {
-        ProcessId::Controller => controller,
-        _ => plant,
-    });
-    let rt = RtArgs {
-        fifo: spec.fifo,
-        cpus: cpu.map(|c| runtime::rt::CpuList(vec![c])),
-        mlockall: false,
-    };
     let log = spec.work_dir.join(format!("{name}.log"));
     let mut cmd = Command::new(bin_dir.join(name));
     cmd.arg("--mission")
@@ -207,7 +197,6 @@ fn start(
         .arg(epoch.to_string())
         .arg("--state-dir")
         .arg(spec.work_dir.join("state"))
-        .args(rt.to_args())
         .stdin(Stdio::null())
         .stdout(Stdio::null())
         .stderr(std::fs::File::create(&log)?);
@@ -255,10 +244,7 @@ fn wait_all(running: &mut [Running], deadline: Instant) -> Result<Vec<String>> {
 
 pub fn run(bin_dir: &Path, spec: &LoopSpec) -> Result<LoopResult> {
     std::fs::create_dir_all(&spec.work_dir)?;
-    std::fs::write(
-        spec.work_dir.join("mission.toml"),
-        mission_text(spec, false),
-    )?;
+    std::fs::write(spec.work_dir.join("mission.toml"), mission_text(spec))?;
     let epoch = monotonic_ns() + 500_000_000;
     let files = TimingFiles::in_dir(&spec.work_dir);
     let _ = std::fs::remove_file(&files.controller);
@@ -308,7 +294,7 @@ pub fn run_launched_with(
     std::fs::create_dir_all(&spec.work_dir)?;
     let mission = spec.work_dir.join("mission.toml");
     let endpoint = free_endpoint()?;
-    let mut text = mission_text(spec, true);
+    let mut text = mission_text(spec);
     if shore.is_some() {
         text.push_str(&shore_table(&endpoint));
     }

@@ -119,6 +119,7 @@ impl PlantPorts {
             answer_wait: TimeTriggered {
                 lead_ns: 0,
                 spin_window_ns: mission.wall_budget_ns(mission.plant.answer_spin_us),
+                relax: setup.spin_relax(ProcessId::Controller),
             },
             period_ns: (period / setup.clock.time_scale * 1e9) as u64,
             timing_warmup,
@@ -321,9 +322,11 @@ impl Ports<PlantNode> for PlantPorts {
         tick_ns: u64,
     ) -> Result<Release, PlantError> {
         let lead_ns = self.tick_lead.lead_ns();
+        // Nothing produces the tick, but the controller is the one that may need this CPU.
         let wait = TimeTriggered {
             lead_ns,
             spin_window_ns: lead_ns,
+            relax: self.answer_wait.relax,
         };
         let out = wait.wait(tick_ns, tick_ns, &mut TickWait { tick_ns });
         self.tick_lead.observe_wait(&out);

@@ -63,6 +63,16 @@ pub struct Setup {
     pub rt: crate::rt::RtReport,
 }
 
+impl Setup {
+    /// How this process's spin waits for `producer`: without yielding only when both
+    /// are pinned to CPUs that do not overlap (this process's actual affinity, the
+    /// producer's from the mission's `[scheduling]`).
+    pub fn spin_relax(&self, producer: ProcessId) -> crate::schedule::Relax {
+        let theirs = self.mission.scheduling.of(producer).cpus.as_deref();
+        crate::schedule::Relax::for_placement(Some(&self.rt.cpus), theirs)
+    }
+}
+
 /// A process's set-up failed (bad mission, namespace, epoch file or state folder).
 #[derive(Debug, thiserror::Error)]
 #[error("{0}")]

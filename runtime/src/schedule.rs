@@ -8,13 +8,42 @@
 //! the loop gives up on it. The spin is bounded, so its CPU cost is bounded too:
 //! `spin_window / period` of a core at worst, and it is measured every cycle.
 
-/// Lead and spin window of a [`time_triggered_wait`], ns of wall time.
+/// Lead and spin window of a [`TimeTriggered::wait`], ns of wall time.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct TimeTriggered {
     /// Wake this long before the sample is due.
     pub lead_ns: u64,
     /// Longest spin, counted from the scheduled wake-up (due - lead).
     pub spin_window_ns: u64,
+    /// What the spin does between two polls.
+    pub relax: Relax,
+}
+
+/// Between two polls of a spin: give the CPU away, or keep it.
+///
+/// `sched_yield` lets a producer that shares the CPU run, but it also hands the CPU to a
+/// SCHED_IDLE thread (the recorder, the shore link) that is runnable there, and the
+/// spinning thread, still runnable, does not preempt it back until the next tick:
+/// milliseconds. Measured here at 1 kHz with a SCHED_IDLE busy loop on the plant's CPU:
+/// 693 deadline misses in 10 s yielding, 9 spinning (docs/latency.md). So a loop yields
+/// only where its producer may be on its CPU.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Relax {
+    /// `sched_yield` ([`WaitHooks::relax`]): the producer may share this CPU.
+    Yield,
+    /// A spin-loop hint only: the producer runs on other CPUs.
+    Spin,
+}
+
+impl Relax {
+    /// `Spin` when both sides are pinned to CPU sets that do not overlap; `Yield` when
+    /// either is unpinned (the kernel may put them together) or the sets meet.
+    pub fn for_placement(own: Option<&[usize]>, producer: Option<&[usize]>) -> Self {
+        match (own, producer) {
+            (Some(a), Some(b)) if !a.iter().any(|c| b.contains(c)) => Relax::Spin,
+            _ => Relax::Yield,
+        }
+    }
 }
 
 /// What the loop needs from its clock and its input.
@@ -71,7 +100,10 @@ impl TimeTriggered {
         let mut now = woke_ns;
         let mut arrived = hooks.poll();
         while !arrived && now < spin_end {
-            hooks.relax();
+            match self.relax {
+                Relax::Yield => hooks.relax(),
+                Relax::Spin => std::hint::spin_loop(),
+            }
             arrived = hooks.poll();
             now = hooks.now_ns();
         }
@@ -166,6 +198,7 @@ mod tests {
         wake_late_ns: u64,
         polls: u32,
         blocks: u32,
+        relaxed: u32,
     }
 
     impl WaitHooks for Fake {
@@ -185,6 +218,9 @@ mod tests {
             // Woken by the event 20 us after the arrival, or at the deadline.
             self.t = (self.arrives_ns + 20_000).min(deadline_ns).max(self.t);
         }
+        fn relax(&mut self) {
+            self.relaxed += 1;
+        }
     }
 
     fn fake(arrives_ns: u64, wake_late_ns: u64) -> Fake {
@@ -194,12 +230,14 @@ mod tests {
             wake_late_ns,
             polls: 0,
             blocks: 0,
+            relaxed: 0,
         }
     }
 
     const SCHEDULE: TimeTriggered = TimeTriggered {
         lead_ns: 20_000,
         spin_window_ns: 50_000,
+        relax: Relax::Yield,
     };
 
     #[test]
@@ -259,6 +297,7 @@ mod tests {
         let out = TimeTriggered {
             lead_ns: 0,
             spin_window_ns: 0,
+            relax: Relax::Spin,
         }
         .wait(0, 1, &mut hooks);
         assert!(!out.slept);
@@ -269,6 +308,32 @@ mod tests {
             before,
             "a wait that did not sleep says nothing"
         );
+    }
+
+    #[test]
+    fn a_spin_yields_only_when_told_to() {
+        let mut hooks = fake(1_000_000 + 3_000, 5_000);
+        SCHEDULE.wait(1_000_000, 1_500_000, &mut hooks);
+        assert!(hooks.relaxed > 10, "{}", hooks.relaxed);
+        let mut hooks = fake(1_000_000 + 3_000, 5_000);
+        let spin = TimeTriggered {
+            relax: Relax::Spin,
+            ..SCHEDULE
+        };
+        let out = spin.wait(1_000_000, 1_500_000, &mut hooks);
+        assert!(out.arrived && hooks.polls > 10);
+        assert_eq!(hooks.relaxed, 0);
+    }
+
+    #[test]
+    fn only_disjoint_pinned_sets_spin_without_yielding() {
+        let f = Relax::for_placement;
+        assert_eq!(f(Some(&[1]), Some(&[0])), Relax::Spin);
+        assert_eq!(f(Some(&[2, 3]), Some(&[0, 1])), Relax::Spin);
+        assert_eq!(f(Some(&[0, 1]), Some(&[1])), Relax::Yield);
+        assert_eq!(f(Some(&[1]), None), Relax::Yield);
+        assert_eq!(f(None, Some(&[0])), Relax::Yield);
+        assert_eq!(f(None, None), Relax::Yield);
     }
 
     #[test]

@@ -638,6 +638,11 @@ pub fn launch(options: &LaunchOptions, shutdown: &Shutdown) -> Result<LaunchOutc
         .clone()
         .unwrap_or_else(|| mission.record_path());
     let info = MissionInfo::of(&mission)?;
+    if let Some(timing) = &options.timing {
+        // Made here: a process finding no folder at its exit would fail and be restarted.
+        std::fs::create_dir_all(&timing.dir)
+            .with_context(|| format!("cannot create {}", timing.dir.display()))?;
+    }
     let cpus = recorder_cpus(&mission);
     keep_off_the_controller(cpus.as_deref());
     let recorder = Recorder::start(

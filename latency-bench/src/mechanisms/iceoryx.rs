@@ -9,7 +9,7 @@ use latency_bench::payload::Payload;
 use latency_bench::tracker::Tracker;
 use runtime::clock::monotonic_ns;
 use runtime::ipc::{create_node, open_event, Inbox, Inlet, Outlet, Wakeup};
-use runtime::schedule::{AdaptiveLead, TimeTriggered, WaitHooks};
+use runtime::schedule::{AdaptiveLead, Relax, TimeTriggered, WaitHooks};
 use services::ServiceNames;
 
 use super::{handshake, Mechanism, RunSpec, Window, RECEIVE_BUFFER};
@@ -111,6 +111,10 @@ pub fn receive_time_triggered<P: Payload>(spec: &RunSpec, tracker: &mut Tracker)
     let inbox = Inbox::new(&node, &wakeup_service(&names))?;
     let mut lead = AdaptiveLead::standard((spec.max_wake_lead_us * 1e3) as u64);
     let spin_past_due = (spec.spin_past_due_us * 1e3) as u64;
+    let relax = Relax::for_placement(
+        Some(&runtime::rt::current_affinity()),
+        spec.sender_cpu.as_ref().map(std::slice::from_ref),
+    );
     let start = handshake(0)?;
     let end = spec.end_ns(start);
     for k in 0..spec.count {
@@ -127,6 +131,7 @@ pub fn receive_time_triggered<P: Payload>(spec: &RunSpec, tracker: &mut Tracker)
         let wait = TimeTriggered {
             lead_ns,
             spin_window_ns: lead_ns + spin_past_due,
+            relax,
         };
         let out = wait.wait(due, due + spec.period_ns() / 2, &mut hooks);
         if let Some(e) = hooks.error {

@@ -122,6 +122,10 @@ pub struct RunSpec {
     pub max_wake_lead_us: f64,
     #[arg(long)]
     pub spin_past_due_us: f64,
+    /// The sender's CPU, when pinned: the controller's wait spins without yielding when
+    /// the receiver is pinned elsewhere, as the controller does (runtime::schedule::Relax).
+    #[arg(long)]
+    pub sender_cpu: Option<usize>,
 }
 
 impl RunSpec {
@@ -137,7 +141,7 @@ impl RunSpec {
         self.due_ns(start_ns, self.count) + 500_000_000
     }
     pub fn args(&self) -> Vec<String> {
-        vec![
+        let mut args = vec![
             "--mechanism".into(),
             self.mechanism.cli_name(),
             "--payload".into(),
@@ -158,7 +162,11 @@ impl RunSpec {
             self.max_wake_lead_us.to_string(),
             "--spin-past-due-us".into(),
             self.spin_past_due_us.to_string(),
-        ]
+        ];
+        if let Some(cpu) = self.sender_cpu {
+            args.extend(["--sender-cpu".into(), cpu.to_string()]);
+        }
+        args
     }
 }
 

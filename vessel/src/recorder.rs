@@ -420,8 +420,14 @@ impl Sink {
         }
         let file = File::create(path)
             .with_context(|| format!("cannot create recording {}", path.display()))?;
+        // Compression in the calling thread, never in a pool: the mcap crate's default
+        // starts a zstd worker per physical CPU, created here at normal priority on any
+        // CPU, and each chunk then ran 2-4.5 ms bursts there, which delayed the plant's
+        // ticks (traced with sched_switch; 65-94 controller deadline misses in 15 s at
+        // 1 kHz against about 10 without). The recorder's own thread is SCHED_IDLE.
         let options = mcap::WriteOptions::new()
             .compression(Some(mcap::Compression::Zstd))
+            .compression_threads(0)
             .chunk_size(Some(CHUNK_BYTES))
             .library("vessel-tlc recorder");
         let mut writer = options.create(BufWriter::new(file))?;

@@ -343,24 +343,61 @@ impl Run<'_> {
         Ok(rows)
     }
 
-    /// The baseline and the closed loop through the process set at `rate`.
+    /// The baseline and the closed loop through the process set at `rate` (and through
+    /// `vessel launch`), `--repeat` times interleaved, each pooled over its runs.
     fn closed_loop(
         &mut self,
         rate: f64,
         bin_dir: &std::path::Path,
     ) -> Result<(Vec<Row>, LoopFigures, Option<LoopFigures>)> {
         let args = self.args;
+        let mut pooled = Pooled::default();
+        for k in 1..=args.repeat {
+            self.closed_loop_once(rate, bin_dir, k, &mut pooled)?;
+        }
+        let cycles = (rate * args.closed_loop_seconds).round().max(1.0) as u64 * args.repeat;
+        let base = pooled.base.to_histogram();
+        let bare = pooled.bare.context("no bare closed loop ran")?;
+        let (mut rows, bare) = closed_loop_rows(rate, &bare, &base, cycles);
+        let Some(launched) = pooled.launched else {
+            return Ok((rows, bare, None));
+        };
+        if let Some(n) = launched.viewer_messages {
+            eprintln!("live viewer at {rate} Hz: {n} messages received");
+        }
+        let (launched_rows, launched) = closed_loop_rows(rate, &launched, &base, cycles);
+        eprintln!(
+            "deadline misses at {rate} Hz, run by run: bare {:?}, launched {:?}",
+            bare.misses_per_run, launched.misses_per_run
+        );
+        // Sensor to actuator and the controller's lateness; the baseline is the bare one's.
+        for mut row in launched_rows.into_iter().take(2) {
+            row.mechanism = format!("launched: {}", row.mechanism);
+            rows.push(row);
+        }
+        Ok((rows, bare, Some(launched)))
+    }
+
+    /// Run `k` of the loop at `rate`: the baseline, the bare loop, the launched loop.
+    fn closed_loop_once(
+        &mut self,
+        rate: f64,
+        bin_dir: &std::path::Path,
+        k: u64,
+        pooled: &mut Pooled,
+    ) -> Result<()> {
+        let args = self.args;
         let seconds = args.closed_loop_seconds;
+        let of = format!("run {k} of {}", args.repeat);
         self.progress(format_args!(
-            "clock_nanosleep baseline at {rate} Hz ({seconds:.1} s)"
+            "clock_nanosleep baseline at {rate} Hz ({seconds:.1} s, {of})"
         ));
         let cycles = (rate * seconds).round().max(1.0) as u64;
-        let base = baseline(rate, cycles, &self.plan)?.to_histogram();
+        pooled.base.absorb(&baseline(rate, cycles, &self.plan)?);
         let total_s = args.closed_loop_warmup + seconds + 0.5;
         self.progress(format_args!(
-            "closed loop through the process set at {rate} Hz ({total_s:.1} s)"
+            "closed loop through the process set at {rate} Hz ({total_s:.1} s, {of})"
         ));
-        let namespace = format!("lb{}c{}", std::process::id(), rate as u64);
         let spec = closed_loop::LoopSpec {
             rate_hz: rate,
             warmup_s: args.closed_loop_warmup,
@@ -369,36 +406,45 @@ impl Run<'_> {
             spin_past_due_us: args.spin_past_due_us,
             cpus: self.plan.pair,
             fifo: args.fifo,
-            namespace: namespace.clone(),
-            work_dir: self.tmp.join(format!("closed-loop-{rate}")),
+            namespace: format!("lb{}c{}r{k}", std::process::id(), rate as u64),
+            work_dir: self.tmp.join(format!("closed-loop-{rate}-{k}")),
         };
         let result = closed_loop::run(bin_dir, &spec);
-        self.leaked.extend(release_namespace(&namespace));
-        let (mut rows, bare) = closed_loop_rows(rate, &result?, &base, cycles);
+        self.leaked.extend(release_namespace(&spec.namespace));
+        Pooled::add(&mut pooled.bare, result?);
         if args.no_launched {
-            return Ok((rows, bare, None));
+            return Ok(());
         }
         self.progress(format_args!(
-            "the same loop through vessel launch, recorder on, at {rate} Hz ({total_s:.1} s)"
+            "the same loop through vessel launch, recorder on, at {rate} Hz ({total_s:.1} s, {of})"
         ));
         let launched_spec = closed_loop::LoopSpec {
-            namespace: format!("lb{}l{}", std::process::id(), rate as u64),
-            work_dir: self.tmp.join(format!("launched-{rate}")),
+            namespace: format!("lb{}l{}r{k}", std::process::id(), rate as u64),
+            work_dir: self.tmp.join(format!("launched-{rate}-{k}")),
             ..spec
         };
         let result = closed_loop::run_launched(bin_dir, &launched_spec, args.live_view);
-        if let Ok(Some(n)) = result.as_ref().map(|r| r.viewer_messages) {
-            eprintln!("live viewer at {rate} Hz: {n} messages received");
-        }
         self.leaked
             .extend(release_namespace(&launched_spec.namespace));
-        let (launched_rows, launched) = closed_loop_rows(rate, &result?, &base, cycles);
-        // Sensor to actuator and the controller's lateness; the baseline is the bare one's.
-        for mut row in launched_rows.into_iter().take(2) {
-            row.mechanism = format!("launched: {}", row.mechanism);
-            rows.push(row);
+        Pooled::add(&mut pooled.launched, result?);
+        Ok(())
+    }
+}
+
+/// The runs of one closed-loop rate, pooled.
+#[derive(Default)]
+struct Pooled {
+    base: runtime::histogram::HistogramDump,
+    bare: Option<closed_loop::LoopResult>,
+    launched: Option<closed_loop::LoopResult>,
+}
+
+impl Pooled {
+    fn add(into: &mut Option<closed_loop::LoopResult>, run: closed_loop::LoopResult) {
+        match into {
+            Some(pool) => pool.absorb(run),
+            None => *into = Some(run),
         }
-        Ok((rows, bare, Some(launched)))
     }
 }
 
@@ -467,6 +513,7 @@ fn closed_loop_rows(
         plant_spin_share: p.spin_ns_total as f64 / plant_running,
         unanswered_states: p.unanswered,
         recorded: result.recorded,
+        misses_per_run: result.misses_per_run.clone(),
     };
     (rows, figures)
 }
@@ -524,6 +571,7 @@ fn options_json(args: &BenchArgs, closed_rates: &[f64]) -> serde_json::Value {
         "closed_loop_hz": closed_rates,
         "closed_loop_seconds": args.closed_loop_seconds,
         "closed_loop_warmup_s": args.closed_loop_warmup,
+        "closed_loop_repeat": args.repeat,
         "fifo": args.fifo,
         "max_wake_lead_us": args.max_wake_lead_us,
         "spin_past_due_us": args.spin_past_due_us,
@@ -626,7 +674,7 @@ pub(crate) fn bench(args: BenchArgs) -> Result<()> {
 /// NMEA, and the shore's three.
 fn runs_planned(args: &BenchArgs, mechanisms: usize, closed_rates: usize) -> usize {
     mechanisms * args.payload.len()
-        + (if args.no_launched { 2 } else { 3 }) * closed_rates
+        + (if args.no_launched { 2 } else { 3 }) * closed_rates * args.repeat as usize
         + usize::from(args.nmea_seconds > 0.0)
         + if args.shore_link { 3 } else { 0 }
 }

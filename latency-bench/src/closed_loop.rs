@@ -90,6 +90,25 @@ pub struct LoopResult {
     pub viewer_messages: Option<u64>,
     /// Through `vessel launch`: samples recorded, and samples missing by sequence.
     pub recorded: Option<(u64, u64)>,
+    /// Deadline misses of each run pooled here.
+    pub misses_per_run: Vec<u64>,
+}
+
+impl LoopResult {
+    /// Pools another run of the same loop: counts add, histograms merge.
+    pub fn absorb(&mut self, o: LoopResult) {
+        self.controller.absorb(&o.controller);
+        self.plant.absorb(&o.plant);
+        self.viewer_messages = match (self.viewer_messages, o.viewer_messages) {
+            (None, None) => None,
+            (a, b) => Some(a.unwrap_or(0) + b.unwrap_or(0)),
+        };
+        self.recorded = match (self.recorded, o.recorded) {
+            (Some(a), Some(b)) => Some((a.0 + b.0, a.1 + b.1)),
+            (a, b) => a.or(b),
+        };
+        self.misses_per_run.extend(o.misses_per_run);
+    }
 }
 
 /// The mission of a run, with the `[scheduling]` tables that place the processes (plant
@@ -152,8 +171,11 @@ impl TimingFiles {
         let read = |path: &Path| -> Result<String> {
             std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))
         };
+        let controller: runtime::loop_timing::TimingDump =
+            serde_json::from_str(&read(&self.controller)?)?;
         Ok(LoopResult {
-            controller: serde_json::from_str(&read(&self.controller)?)?,
+            misses_per_run: vec![controller.deadline_misses],
+            controller,
             plant: serde_json::from_str(&read(&self.plant)?)?,
             viewer_messages: None,
             recorded: None,

@@ -73,6 +73,10 @@ pub(crate) struct BenchArgs {
     /// Seconds measured per closed-loop run (after its warm-up).
     #[arg(long, default_value_t = 5.0)]
     closed_loop_seconds: f64,
+    /// Runs of each closed loop (baseline, bare, launched, interleaved), their figures
+    /// pooled, so that one noisy stretch of a shared machine does not decide a target.
+    #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u64).range(1..))]
+    repeat: u64,
     /// Seconds of each closed-loop run left out of the figures.
     #[arg(long, default_value_t = 1.0)]
     closed_loop_warmup: f64,

@@ -143,6 +143,9 @@ pub struct LoopFigures {
     /// their publishers' sequence numbers (lost to the recording).
     #[serde(default)]
     pub recorded: Option<(u64, u64)>,
+    /// Deadline misses of each of the pooled runs, in the order they ran.
+    #[serde(default)]
+    pub misses_per_run: Vec<u64>,
 }
 
 fn us(ns: u64) -> String {

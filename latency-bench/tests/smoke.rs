@@ -48,6 +48,8 @@ fn every_mechanism_delivers_and_every_closed_loop_answers() {
             "1",
             "--closed-loop-warmup",
             "0.5",
+            "--repeat",
+            "2",
             "--nmea-seconds",
             "2",
             "--bin-dir",
@@ -126,6 +128,12 @@ fn every_mechanism_delivers_and_every_closed_loop_answers() {
     }
     assert!(!result["targets"].as_array().unwrap().is_empty());
     assert_eq!(result["launched"].as_array().unwrap().len(), 2);
+    // Each loop's figures pool its two runs.
+    for figures in ["controller", "launched"] {
+        for l in result[figures].as_array().unwrap() {
+            assert_eq!(l["misses_per_run"].as_array().unwrap().len(), 2, "{l}");
+        }
+    }
     assert_eq!(
         result["leftover_ipc_files"].as_array().unwrap().len(),
         0,

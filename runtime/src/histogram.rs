@@ -67,6 +67,11 @@ impl HistogramDump {
         }
     }
 
+    /// Adds `other`'s counts (the histogram of both runs together).
+    pub fn absorb(&mut self, other: &Self) {
+        self.buckets.extend_from_slice(&other.buckets);
+    }
+
     pub fn to_histogram(&self) -> Histogram<u64> {
         let mut h = new_ns();
         for &(value, count) in &self.buckets {

@@ -166,6 +166,25 @@ pub struct TimingDump {
     pub input_gaps: u64,
 }
 
+impl TimingDump {
+    /// Adds another run's counts and histograms: the figures of both runs together.
+    pub fn absorb(&mut self, o: &Self) {
+        self.cycles += o.cycles;
+        self.deadline_misses += o.deadline_misses;
+        self.stale_inputs += o.stale_inputs;
+        self.blocked_waits += o.blocked_waits;
+        self.spin_ns_total += o.spin_ns_total;
+        self.running_ns += o.running_ns;
+        self.input_gaps += o.input_gaps;
+        self.lateness.absorb(&o.lateness);
+        self.spin.absorb(&o.spin);
+        self.sleep_lateness.absorb(&o.sleep_lateness);
+        self.compute.absorb(&o.compute);
+        self.state_age.absorb(&o.state_age);
+        self.publish_offset.absorb(&o.publish_offset);
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -205,5 +224,11 @@ mod tests {
         assert!(t.summary().contains("2 cycles, 1 deadline misses"));
         let dump = t.dump();
         assert_eq!(dump.spin.to_histogram().len(), 2);
+        let mut both = dump.clone();
+        both.absorb(&dump);
+        assert_eq!((both.cycles, both.deadline_misses), (4, 2));
+        assert_eq!(both.running_ns, 42_000);
+        let spin = both.spin.to_histogram();
+        assert_eq!((spin.len(), spin.max()), (4, 600));
     }
 }

@@ -117,6 +117,19 @@ pub struct PlantTimingDump {
     pub command_gaps: u64,
 }
 
+impl PlantTimingDump {
+    /// Adds another run's counts and histograms: the figures of both runs together.
+    pub fn absorb(&mut self, o: &Self) {
+        self.ticks += o.ticks;
+        self.unanswered += o.unanswered;
+        self.spin_ns_total += o.spin_ns_total;
+        self.command_gaps += o.command_gaps;
+        self.lateness.absorb(&o.lateness);
+        self.sensor_to_actuator.absorb(&o.sensor_to_actuator);
+        self.answer_spin.absorb(&o.answer_spin);
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

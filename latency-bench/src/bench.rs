@@ -301,32 +301,21 @@ impl Run<'_> {
     fn shore_rows(&mut self, bin_dir: &std::path::Path) -> Result<Vec<Row>> {
         use closed_loop::Shore;
         let (args, rate) = (self.args, 100.0);
-        // Long enough a warm-up for the shore to connect before it stalls or dies.
-        let warmup_s = args.closed_loop_warmup.max(3.0);
-        let cycles = (rate * args.closed_loop_seconds).round() as u64;
-        let mut rows = Vec::new();
-        let mut p99 = Vec::new();
-        for shore in [Shore::Watching, Shore::Stalled, Shore::Killed] {
+        let shores = [Shore::Watching, Shore::Stalled, Shore::Killed];
+        let mut pooled: [Option<closed_loop::LoopResult>; 3] = Default::default();
+        // Interleaved, so that a noisy stretch of the machine falls on every shore alike.
+        for k in 1..=args.repeat {
+            for (shore, pool) in shores.into_iter().zip(pooled.iter_mut()) {
+                Pooled::add(pool, self.shore_run(bin_dir, shore, k)?);
+            }
+        }
+        let cycles = (rate * args.closed_loop_seconds).round() as u64 * args.repeat;
+        let base = runtime::histogram::new_ns();
+        let (mut rows, mut p99) = (Vec::new(), Vec::new());
+        for (shore, pool) in shores.into_iter().zip(pooled) {
             let what = format!("{shore:?}").to_lowercase();
-            self.progress(format_args!(
-                "vessel launch at {rate} Hz with the shore link, the shore {what} ({:.1} s)",
-                warmup_s + args.closed_loop_seconds + 0.5
-            ));
-            let spec = closed_loop::LoopSpec {
-                rate_hz: rate,
-                warmup_s,
-                seconds: args.closed_loop_seconds,
-                max_wake_lead_us: args.max_wake_lead_us,
-                spin_past_due_us: args.spin_past_due_us,
-                cpus: self.plan.pair,
-                fifo: args.fifo,
-                namespace: format!("lb{}s{what}", std::process::id()),
-                work_dir: self.tmp.join(format!("shore-{what}")),
-            };
-            let result = closed_loop::run_launched_with(bin_dir, &spec, Some(shore), false);
-            self.leaked.extend(release_namespace(&spec.namespace));
-            let base = runtime::histogram::new_ns();
-            let (loop_rows, figures) = closed_loop_rows(rate, &result?, &base, cycles);
+            let (loop_rows, figures) =
+                closed_loop_rows(rate, &pool.context("no shore run")?, &base, cycles);
             p99.push((what.clone(), figures.wakeup_lateness.p99_ns as f64 / 1e3));
             for mut row in loop_rows.into_iter().take(2) {
                 row.mechanism = format!("launched, shore link, shore {what}: {}", row.mechanism);
@@ -341,6 +330,38 @@ impl Run<'_> {
             );
         }
         Ok(rows)
+    }
+
+    /// Run `k` of the 100 Hz launched loop with the shore link and a shore doing `shore`.
+    fn shore_run(
+        &mut self,
+        bin_dir: &std::path::Path,
+        shore: closed_loop::Shore,
+        k: u64,
+    ) -> Result<closed_loop::LoopResult> {
+        let (args, rate) = (self.args, 100.0);
+        // Long enough a warm-up for the shore to connect before it stalls or dies.
+        let warmup_s = args.closed_loop_warmup.max(3.0);
+        let what = format!("{shore:?}").to_lowercase();
+        self.progress(format_args!(
+            "vessel launch at {rate} Hz with the shore link, the shore {what} ({:.1} s, run {k} of {})",
+            warmup_s + args.closed_loop_seconds + 0.5,
+            args.repeat
+        ));
+        let spec = closed_loop::LoopSpec {
+            rate_hz: rate,
+            warmup_s,
+            seconds: args.closed_loop_seconds,
+            max_wake_lead_us: args.max_wake_lead_us,
+            spin_past_due_us: args.spin_past_due_us,
+            cpus: self.plan.pair,
+            fifo: args.fifo,
+            namespace: format!("lb{}s{what}{k}", std::process::id()),
+            work_dir: self.tmp.join(format!("shore-{what}-{k}")),
+        };
+        let result = closed_loop::run_launched_with(bin_dir, &spec, Some(shore), false);
+        self.leaked.extend(release_namespace(&spec.namespace));
+        result
     }
 
     /// The baseline and the closed loop through the process set at `rate` (and through
@@ -676,7 +697,11 @@ fn runs_planned(args: &BenchArgs, mechanisms: usize, closed_rates: usize) -> usi
     mechanisms * args.payload.len()
         + (if args.no_launched { 2 } else { 3 }) * closed_rates * args.repeat as usize
         + usize::from(args.nmea_seconds > 0.0)
-        + if args.shore_link { 3 } else { 0 }
+        + if args.shore_link {
+            3 * args.repeat as usize
+        } else {
+            0
+        }
 }
 
 fn write_png(path: Option<&std::path::Path>, rows: &[Row]) {

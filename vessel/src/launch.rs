@@ -15,7 +15,7 @@ use tracing::{info, warn};
 
 use crate::lock::NamespaceLock;
 use crate::recorder::{
-    planned_path, recorder_cpus, Heartbeats, MissionInfo, RecordSummary, Recorder,
+    planned_path, Heartbeats, MissionInfo, RecordSummary, Recorder, RecorderPlacement,
 };
 
 /// A lockstep set silent this long is stuck.
@@ -643,14 +643,14 @@ pub fn launch(options: &LaunchOptions, shutdown: &Shutdown) -> Result<LaunchOutc
         std::fs::create_dir_all(&timing.dir)
             .with_context(|| format!("cannot create {}", timing.dir.display()))?;
     }
-    let cpus = recorder_cpus(&mission);
-    keep_off_the_controller(cpus.as_deref());
+    let placement = RecorderPlacement::of(&mission);
+    keep_off_the_controller(placement.cpus.as_deref());
     let recorder = Recorder::start(
         &names,
         &record_path,
         &info,
         planned_path(&mission)?,
-        cpus,
+        placement,
         options.live.clone(),
     )?;
     if let (Some(port), Some(tell)) = (recorder.live_port, &options.live_port) {

@@ -96,6 +96,28 @@ pub fn recorder_cpus(mission: &runtime::MissionConfig) -> Option<Vec<usize>> {
     (!others.is_empty()).then_some(others)
 }
 
+/// How the recorder's thread runs.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct RecorderPlacement {
+    /// CPUs to keep to (None: anywhere).
+    pub cpus: Option<Vec<usize>>,
+    /// SCHED_IDLE: the loop's deadlines first. Off in lockstep, which has no deadline
+    /// and runs as fast as it can: at SCHED_IDLE beside a set that keeps both CPUs busy
+    /// the recorder fell behind and lost a quarter of a 2000 s mission (8192-sample
+    /// buffers overflowed); at normal priority it takes its share and keeps every sample.
+    pub idle: bool,
+}
+
+impl RecorderPlacement {
+    /// The mission's: off the controller's CPUs; SCHED_IDLE in realtime only.
+    pub fn of(mission: &runtime::MissionConfig) -> Self {
+        Self {
+            cpus: recorder_cpus(mission),
+            idle: mission.mode == runtime::Mode::Realtime,
+        }
+    }
+}
+
 /// The planned path of `mission`, a point a second of mission time (at most 5000), ned m.
 pub fn planned_path(mission: &runtime::MissionConfig) -> Result<Vec<[f64; 2]>> {
     let trajectory = trajectory::Trajectory::new(&mission.trajectory_config()?)?;
@@ -691,14 +713,14 @@ fn record(
 impl Recorder {
     /// Starts recording; returns once every subscription is in place, so no sample
     /// published after this returns is missed.
-    /// The recorder's thread runs at SCHED_IDLE on `cpus` (the CPUs the controller does
-    /// not use; all when none), so recording never takes a core from the loop.
+    /// The recorder's thread runs as `placement` says: in realtime at SCHED_IDLE on the
+    /// CPUs the controller does not use, so recording never takes a core from the loop.
     pub fn start(
         names: &ServiceNames,
         path: &Path,
         mission: &MissionInfo,
         planned_path: Vec<[f64; 2]>,
-        cpus: Option<Vec<usize>>,
+        placement: RecorderPlacement,
         live: Option<String>,
     ) -> Result<Self> {
         let mut sink = Sink::create(path, names, mission, &planned_path)?;
@@ -709,8 +731,13 @@ impl Recorder {
         let mission = mission.clone();
         let (stop_flag, beats) = (Arc::clone(&stop), Arc::clone(&heartbeats));
         let thread = move || -> Result<RecordSummary> {
-            for w in runtime::rt::background_thread(cpus.as_deref()) {
-                tracing::warn!("recorder: {w}; it competes with the loop for the CPU");
+            let cpus = placement.cpus.as_deref();
+            if placement.idle {
+                for w in runtime::rt::background_thread(cpus) {
+                    tracing::warn!("recorder: {w}; it competes with the loop for the CPU");
+                }
+            } else if let Some(Err(e)) = cpus.map(runtime::rt::set_affinity) {
+                tracing::warn!("recorder: CPU affinity {cpus:?} refused ({e})");
             }
             let mut setup = || -> Result<_> {
                 let node = create_node(&names, "recorder")?;

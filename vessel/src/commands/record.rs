@@ -73,9 +73,15 @@ pub fn run(args: RecordArgs) -> Result<()> {
     if let Some(endpoint) = &args.zenoh {
         return record_from_shore(&args, endpoint, &names, &path, &info, &planned, &shutdown);
     }
-    let cpus = vessel::recorder::recorder_cpus(&mission);
-    let recorder =
-        vessel::recorder::Recorder::start(&names, &path, &info, planned, cpus, args.live.clone())?;
+    let placement = vessel::recorder::RecorderPlacement::of(&mission);
+    let recorder = vessel::recorder::Recorder::start(
+        &names,
+        &path,
+        &info,
+        planned,
+        placement,
+        args.live.clone(),
+    )?;
     info!(
         "recording namespace `{}` to {} until SIGINT or SIGTERM",
         mission.namespace,

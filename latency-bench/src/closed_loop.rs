@@ -420,7 +420,22 @@ fn start_shore(
     mode: Shore,
     started: Instant,
 ) -> Result<Option<Child>> {
-    let mut child = Command::new(bin_dir.join(LAUNCHER))
+    let mut command = Command::new(bin_dir.join(LAUNCHER));
+    if let Some((plant_cpu, _)) = spec.cpus {
+        // A real shore is another computer. Here it shares the vessel's CPUs, and
+        // unpinned its Zenoh threads ran on the controller's (traced: `rx-0`, `rx-1`),
+        // so it is kept on the plant's side, where the vessel's own helpers run.
+        use std::os::unix::process::CommandExt;
+        // SAFETY: between fork and exec the closure only makes the sched_setaffinity
+        // system call (no allocation, no lock); a refusal leaves the shore unpinned.
+        unsafe {
+            command.pre_exec(move || {
+                let _ = runtime::rt::set_affinity(&[plant_cpu]);
+                Ok(())
+            });
+        }
+    }
+    let mut child = command
         .args([
             "record",
             "--zenoh",

@@ -446,7 +446,7 @@ impl Sink {
         // starts a zstd worker per physical CPU, created here at normal priority on any
         // CPU, and each chunk then ran 2-4.5 ms bursts there, which delayed the plant's
         // ticks (traced with sched_switch; 65-94 controller deadline misses in 15 s at
-        // 1 kHz against about 10 without). The recorder's own thread is SCHED_IDLE.
+        // 1 kHz against about 10 without). The recorder thread sets its own priority.
         let options = mcap::WriteOptions::new()
             .compression(Some(mcap::Compression::Zstd))
             .compression_threads(0)

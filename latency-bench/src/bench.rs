@@ -278,6 +278,23 @@ impl Run<'_> {
         Ok(vec![row, inside])
     }
 
+    /// A closed loop at `rate` as the options say, in namespace `lb<pid><tag>` and the
+    /// run's folder `dir`.
+    fn loop_spec(&self, rate: f64, warmup_s: f64, tag: &str, dir: &str) -> closed_loop::LoopSpec {
+        let args = self.args;
+        closed_loop::LoopSpec {
+            rate_hz: rate,
+            warmup_s,
+            seconds: args.closed_loop_seconds,
+            max_wake_lead_us: args.max_wake_lead_us,
+            spin_past_due_us: args.spin_past_due_us,
+            cpus: self.plan.pair,
+            fifo: args.fifo,
+            namespace: format!("lb{}{tag}", std::process::id()),
+            work_dir: self.tmp.join(dir),
+        }
+    }
+
     /// Every closed loop: rows, the bare loops' figures and the launched ones'.
     fn closed_loops(
         &mut self,
@@ -348,17 +365,12 @@ impl Run<'_> {
             warmup_s + args.closed_loop_seconds + 0.5,
             args.repeat
         ));
-        let spec = closed_loop::LoopSpec {
-            rate_hz: rate,
+        let spec = self.loop_spec(
+            rate,
             warmup_s,
-            seconds: args.closed_loop_seconds,
-            max_wake_lead_us: args.max_wake_lead_us,
-            spin_past_due_us: args.spin_past_due_us,
-            cpus: self.plan.pair,
-            fifo: args.fifo,
-            namespace: format!("lb{}s{what}{k}", std::process::id()),
-            work_dir: self.tmp.join(format!("shore-{what}-{k}")),
-        };
+            &format!("s{what}{k}"),
+            &format!("shore-{what}-{k}"),
+        );
         let result = closed_loop::run_launched_with(bin_dir, &spec, Some(shore), false);
         self.leaked.extend(release_namespace(&spec.namespace));
         result
@@ -419,17 +431,12 @@ impl Run<'_> {
         self.progress(format_args!(
             "closed loop through the process set at {rate} Hz ({total_s:.1} s, {of})"
         ));
-        let spec = closed_loop::LoopSpec {
-            rate_hz: rate,
-            warmup_s: args.closed_loop_warmup,
-            seconds,
-            max_wake_lead_us: args.max_wake_lead_us,
-            spin_past_due_us: args.spin_past_due_us,
-            cpus: self.plan.pair,
-            fifo: args.fifo,
-            namespace: format!("lb{}c{}r{k}", std::process::id(), rate as u64),
-            work_dir: self.tmp.join(format!("closed-loop-{rate}-{k}")),
-        };
+        let spec = self.loop_spec(
+            rate,
+            args.closed_loop_warmup,
+            &format!("c{}r{k}", rate as u64),
+            &format!("closed-loop-{rate}-{k}"),
+        );
         let result = closed_loop::run(bin_dir, &spec);
         self.leaked.extend(release_namespace(&spec.namespace));
         Pooled::add(&mut pooled.bare, result?);

@@ -87,7 +87,7 @@ pub fn utc_stamp(at: std::time::SystemTime) -> String {
 
 /// Where the recorder runs: the CPUs the mission leaves to others than the controller
 /// (none pinned: anywhere).
-pub fn recorder_cpus(mission: &runtime::MissionConfig) -> Option<Vec<usize>> {
+fn recorder_cpus(mission: &runtime::MissionConfig) -> Option<Vec<usize>> {
     let controller = mission.scheduling.controller.cpus.as_ref()?;
     let others: Vec<usize> = runtime::rt::current_affinity()
         .into_iter()

@@ -59,6 +59,8 @@ pub struct ControllerNode {
     /// Integrators to start from on the first cycle (a restarted process's checkpoint).
     pending_warm_start: Option<IntegratorState>,
     pub degraded_cycles: u64,
+    /// Cycles whose command came out invalid from valid inputs (published degraded).
+    pub invalid_outputs: u64,
 }
 
 /// What a guarded cycle did.
@@ -102,6 +104,7 @@ impl ControllerNode {
             last_tracking: None,
             pending_warm_start: None,
             degraded_cycles: 0,
+            invalid_outputs: 0,
         }
     }
 
@@ -162,11 +165,13 @@ impl ControllerNode {
                     }
                 }
                 // After an outage the filters' state is from the past: warm start.
-                let resume = if self.degraded.take().is_some() || long_gap {
-                    Some(self.controller.integrators())
-                } else {
-                    self.pending_warm_start.take()
-                };
+                // A warm start asked for (a checkpoint, or a reset after an invalid
+                // output) wins over the integrators as they are.
+                let outage = self.degraded.take().is_some() || long_gap;
+                let resume = self
+                    .pending_warm_start
+                    .take()
+                    .or_else(|| outage.then(|| self.controller.integrators()));
                 if let Some(integrators) = resume {
                     self.controller
                         .warm_start(&reference, &measured, integrators);
@@ -176,32 +181,50 @@ impl ControllerNode {
                 // The reference runs on its own clock, at its own rate: carried to this
                 // cycle's instant (exact when they coincide, as in lockstep).
                 let out = self.cycle_on(t, s, r.header.sequence, &reference.extrapolated_to(t));
-                Guarded::Tracking(out)
+                if out.command.validate().is_ok() && out.telemetry.validate().is_ok() {
+                    return Guarded::Tracking(out);
+                }
+                // Valid inputs, yet no valid command (a controller configuration that
+                // divides by zero, say): never published; the safe command instead, and
+                // the loops start afresh from the inputs when they work again.
+                self.invalid_outputs += 1;
+                self.pending_warm_start = Some(IntegratorState::default());
+                Guarded::Degraded(self.degraded_command(t, Some(s), dt))
             }
-            _ => {
-                self.degraded_cycles += 1;
-                let since = *self.degraded_since.get_or_insert(t);
-                let previous = self.degraded.or(self.last_command);
-                let shaft = previous.map_or(0.0, |c| c.shaft_speed);
-                let holding = t - since < DEGRADED_HOLD_S;
-                let step = if holding { 0.0 } else { SAFE_SHAFT_RAMP * dt };
-                let rudder = match (holding, previous) {
-                    (true, Some(c)) => c.rudder_angle,
-                    _ => 0.0,
-                };
-                let command = ActuatorCommand {
-                    header: Header::new(self.sequence, t),
-                    state_sequence: state.map_or(0, |s| s.header.sequence),
-                    shaft_speed: shaft - shaft.clamp(-step, step),
-                    rudder_angle: rudder,
-                    mode: ControllerMode::Degraded as u32,
-                    _reserved: 0,
-                };
-                self.sequence += 1;
-                self.degraded = Some(command);
-                Guarded::Degraded(command)
-            }
+            _ => Guarded::Degraded(self.degraded_command(t, state, dt)),
         }
+    }
+
+    /// The safe command while inputs are missing, stale or invalid (or the controller's
+    /// own output was): hold the last command briefly, then rudder to zero and the shaft
+    /// ramped to rest. Integrators and filters are not stepped.
+    fn degraded_command(
+        &mut self,
+        t: f64,
+        state: Option<&VesselState>,
+        dt: f64,
+    ) -> ActuatorCommand {
+        self.degraded_cycles += 1;
+        let since = *self.degraded_since.get_or_insert(t);
+        let previous = self.degraded.or(self.last_command);
+        let shaft = previous.map_or(0.0, |c| c.shaft_speed);
+        let holding = t - since < DEGRADED_HOLD_S;
+        let step = if holding { 0.0 } else { SAFE_SHAFT_RAMP * dt };
+        let rudder = match (holding, previous) {
+            (true, Some(c)) => c.rudder_angle,
+            _ => 0.0,
+        };
+        let command = ActuatorCommand {
+            header: Header::new(self.sequence, t),
+            state_sequence: state.map_or(0, |s| s.header.sequence),
+            shaft_speed: shaft - shaft.clamp(-step, step),
+            rudder_angle: rudder,
+            mode: ControllerMode::Degraded as u32,
+            _reserved: 0,
+        };
+        self.sequence += 1;
+        self.degraded = Some(command);
+        command
     }
 
     pub fn controller(&self) -> &MnlTlc {
@@ -280,7 +303,10 @@ impl ControllerNode {
             flags,
             mode,
         };
-        self.last_command = Some(command);
+        // Only a valid command is one to hold through an outage.
+        if command.validate().is_ok() {
+            self.last_command = Some(command);
+        }
         CycleOutput {
             command,
             telemetry,

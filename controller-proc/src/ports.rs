@@ -261,7 +261,11 @@ impl Ports<ControllerNode> for ControllerPorts {
             Guarded::Degraded(command) => {
                 if node.degraded_cycles % 100 == 1 {
                     let stale = self.stale_after;
-                    warn!("degraded: state or reference missing or older than {stale} s");
+                    let invalid = node.invalid_outputs;
+                    warn!(
+                        "degraded: state or reference missing or older than {stale} s, \
+                         or the controller's output invalid ({invalid} cycles so far)"
+                    );
                 }
                 self.commands.publish(*command)?;
                 self.wake_plant.notify();

@@ -81,7 +81,15 @@ pub struct Observer {
     covariance: Cov,
     time: f64,
     last_fix: f64,
+    /// Measurements refused by the innovation gate.
+    pub gated: u64,
 }
+
+/// Normalised innovation beyond which a measurement is refused as an outlier (a fix
+/// jumped by multipath or a corrupted sentence that still parsed): docs/observer.md,
+/// "Innovation gate". At 5 sigma a Gaussian measurement of the filter's own noise is
+/// refused about once in 1.7 million.
+pub const INNOVATION_GATE_SIGMA: f64 = 5.0;
 
 impl Observer {
     /// Starts at `start` (x, y, psi, u, v, r), as uncertain as the sensors say.
@@ -119,6 +127,7 @@ impl Observer {
             covariance: Cov::from_diagonal(&State::from_column_slice(&diag)),
             time,
             last_fix: time,
+            gated: 0,
         }
     }
 
@@ -179,13 +188,21 @@ impl Observer {
     }
 
     /// One measurement z = h(state) + noise of variance `variance`, with `h`'s row `row`.
-    fn fuse(&mut self, innovation: f64, row: SMatrix<f64, 1, N>, variance: f64) {
+    /// Refused (and counted) when the innovation is beyond the gate.
+    fn fuse(&mut self, innovation: f64, row: SMatrix<f64, 1, N>, variance: f64) -> bool {
         let s = (row * self.covariance * row.transpose())[(0, 0)] + variance;
+        let squared = innovation * innovation;
+        // NaN-safe: a non-finite innovation is refused too.
+        if squared.is_nan() || squared > INNOVATION_GATE_SIGMA.powi(2) * s {
+            self.gated += 1;
+            return false;
+        }
         let gain = self.covariance * row.transpose() / s;
         self.state += gain * innovation;
         self.covariance = (Cov::identity() - gain * row) * self.covariance;
         // Keep it symmetric against round-off.
         self.covariance = (self.covariance + self.covariance.transpose()) * 0.5;
+        true
     }
 
     /// A fix taken `age` s ago: the position then, predicted back along the velocity.
@@ -194,6 +211,7 @@ impl Observer {
         let s = self.state;
         let (c, sn) = (s[2].cos(), s[2].sin());
         let variance = self.profile.gnss_sigma_m.powi(2);
+        let mut fused = false;
         for axis in 0..2 {
             let (dpsi, du, dv) = if axis == 0 {
                 (-(-sn * s[3] - c * s[4]), -c, sn)
@@ -207,9 +225,12 @@ impl Observer {
             row[2] = age * dpsi;
             row[3] = age * du;
             row[4] = age * dv;
-            self.fuse(fix.position[axis] - predicted, row, variance);
+            fused |= self.fuse(fix.position[axis] - predicted, row, variance);
         }
-        self.last_fix = fix.time;
+        // A gated fix is no fix: dead reckoning goes on being flagged.
+        if fused {
+            self.last_fix = fix.time;
+        }
     }
 
     fn fuse_heading(&mut self, h: &HeadingReading) {

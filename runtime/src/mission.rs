@@ -604,9 +604,12 @@ impl MissionConfig {
             within(field, rate, MIN_RATE_HZ, MAX_RATE_HZ, "Hz")?;
         }
         positive("plant.integration_step", self.plant.integration_step)?;
-        at_most(
+        // Below a microsecond the RK4 sub-steps of one 10 kHz tick alone number in the
+        // hundreds, and a typo of 1e-30 would never finish a step.
+        within(
             "plant.integration_step",
             self.plant.integration_step,
+            MIN_INTEGRATION_STEP_S,
             1.0,
             "s",
         )?;
@@ -717,6 +720,7 @@ type Checked = Result<(), (&'static str, String)>;
 pub const MAX_TIME_SCALE: f64 = 1000.0;
 pub const MIN_RATE_HZ: f64 = 1.0;
 pub const MAX_RATE_HZ: f64 = 10_000.0;
+pub const MIN_INTEGRATION_STEP_S: f64 = 1e-6;
 
 fn at_most(field: &'static str, v: f64, max: f64, unit: &str) -> Checked {
     if v <= max {
@@ -778,7 +782,13 @@ mod tests {
                 "duration = 10",
                 "integration_step = 5.0",
                 "plant.integration_step",
-                "1 s",
+                "1] s",
+            ),
+            (
+                "duration = 10",
+                "integration_step = 1e-300",
+                "plant.integration_step",
+                "[0.000001,",
             ),
         ];
         for (top, plant, field, limit) in cases {

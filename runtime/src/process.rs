@@ -116,8 +116,9 @@ impl CommonArgs {
         self.resolve_with(mission, &from_mission)
     }
 
-    /// The mission file (or the built-in one) with the command line's overrides.
-    fn mission(&self) -> Result<MissionConfig, String> {
+    /// The mission file (or the built-in one) with the command line's overrides; no
+    /// side effect (no directory made, no scheduling applied).
+    pub fn mission(&self) -> Result<MissionConfig, String> {
         let overrides = Overrides {
             namespace: self.namespace.clone(),
             mode: self.mode,

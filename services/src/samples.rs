@@ -415,8 +415,46 @@ pub struct ControllerTelemetry {
 }
 
 impl ControllerTelemetry {
+    /// Finite numbers, known flags and mode. Not range-checked: telemetry reports what the
+    /// controller computed, however far off, so that a viewer shows it.
     pub fn validate(&self) -> Result<(), ValidationError> {
         self.header.validate()?;
+        let numbers = [
+            ("x_nom", self.x_nom),
+            ("y_nom", self.y_nom),
+            ("chi_nom", self.chi_nom),
+            ("x", self.x),
+            ("y", self.y),
+            ("psi", self.psi),
+            ("u", self.u),
+            ("v", self.v),
+            ("r", self.r),
+            ("shaft_speed", self.shaft_speed),
+            ("rudder_angle", self.rudder_angle),
+            ("shaft_speed_cmd", self.shaft_speed_cmd),
+            ("rudder_angle_cmd", self.rudder_angle_cmd),
+            ("psi_nom", self.psi_nom),
+            ("psi_com", self.psi_com),
+            ("beta_nom", self.beta_nom),
+            ("beta_ctrl", self.beta_ctrl),
+            ("u_com", self.u_com),
+            ("v_com", self.v_com),
+            ("r_com", self.r_com),
+            ("e_xb", self.e_xb),
+            ("e_yb", self.e_yb),
+            ("e_psi", self.e_psi),
+            ("e_psi_nom", self.e_psi_nom),
+            ("e_u", self.e_u),
+            ("e_v", self.e_v),
+            ("e_r", self.e_r),
+            ("current_north", self.current_north),
+            ("current_east", self.current_east),
+        ];
+        for (field, value) in numbers {
+            if !value.is_finite() {
+                return Err(ValidationError::NonFinite { field, value });
+            }
+        }
         check_flags("flags", self.flags, telemetry_flags::ALL)?;
         ControllerMode::from_u32(self.mode)
             .map(|_| ())

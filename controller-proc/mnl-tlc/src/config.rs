@@ -4,7 +4,7 @@
 
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
-use vessel_model::params::{Damping, PropellerRudder, RigidBody};
+use vessel_model::params::{Damping, PropellerRudder, RigidBody, VesselParams};
 
 use crate::gains::Bandwidth;
 
@@ -290,22 +290,18 @@ impl ControllerConfig {
 
     /// Every loop's nominal and feedback (zeta, omega_n).
     fn validate_loops(&self) -> Result<(), ConfigError> {
+        let step = self.step;
         let pairs = [
             ("guidance_outer", &self.guidance_outer),
             ("guidance_inner", &self.guidance_inner),
         ];
         for (name, l) in pairs {
             for i in 0..2 {
-                positive(&format!("{name}.nominal.zeta[{i}]"), l.nominal.zeta[i])?;
-                positive(
-                    &format!("{name}.nominal.omega_n[{i}]"),
-                    l.nominal.omega_n[i],
-                )?;
-                positive(&format!("{name}.feedback.zeta[{i}]"), l.feedback.zeta[i])?;
-                if !l.feedback.omega_n[i].is_valid() {
-                    let field = format!("{name}.feedback.omega_n[{i}]");
-                    return Err(invalid(&field, "must be positive"));
-                }
+                let nominal = Bandwidth::Constant(l.nominal.omega_n[i]);
+                let field = format!("{name}.nominal[{i}]");
+                check_loop(&field, l.nominal.zeta[i], &nominal, step)?;
+                let field = format!("{name}.feedback[{i}]");
+                check_loop(&field, l.feedback.zeta[i], &l.feedback.omega_n[i], step)?;
             }
         }
         let singles = [
@@ -313,15 +309,10 @@ impl ControllerConfig {
             ("steering_inner", &self.steering_inner),
         ];
         for (name, l) in singles {
-            positive(&format!("{name}.nominal.zeta"), l.nominal.zeta)?;
-            positive(&format!("{name}.nominal.omega_n"), l.nominal.omega_n)?;
-            positive(&format!("{name}.feedback.zeta"), l.feedback.zeta)?;
-            if !l.feedback.omega_n.is_valid() {
-                return Err(invalid(
-                    &format!("{name}.feedback.omega_n"),
-                    "must be positive",
-                ));
-            }
+            let nominal = Bandwidth::Constant(l.nominal.omega_n);
+            check_loop(&format!("{name}.nominal"), l.nominal.zeta, &nominal, step)?;
+            let feedback = &l.feedback.omega_n;
+            check_loop(&format!("{name}.feedback"), l.feedback.zeta, feedback, step)?;
         }
         Ok(())
     }
@@ -329,6 +320,11 @@ impl ControllerConfig {
     /// The controller's own vessel model: what the inversions divide by must be usable.
     fn validate_model(&self) -> Result<(), ConfigError> {
         let (m, pr) = (&self.model, &self.model.propeller_rudder);
+        let coefficients =
+            VesselParams::model_coefficients(&m.rigid_body, &m.damping, &m.propeller_rudder);
+        if let Some((name, _)) = coefficients.iter().find(|(_, v)| !v.is_finite()) {
+            return Err(invalid(&format!("model.{name}"), "must be finite"));
+        }
         positive("model.shaft_speed_limit", m.shaft_speed_limit)?;
         positive("model.rudder_angle_limit", m.rudder_angle_limit)?;
         positive("model.rigid_body.m", m.rigid_body.m)?;
@@ -378,6 +374,34 @@ fn invalid(field: &str, problem: &str) -> ConfigError {
         field: field.to_owned(),
         problem: problem.to_owned(),
     }
+}
+
+/// One loop's (zeta, omega_n): positive, and its faster pole, w_n (zeta + sqrt(zeta^2 - 1))
+/// for an overdamped pair, below the Nyquist rate pi / step of the controller's period,
+/// beyond which the discretised loop no longer has the designed eigenvalues
+/// (docs/controller.md, "Loop bounds").
+fn check_loop(field: &str, zeta: f64, omega_n: &Bandwidth, step: f64) -> Result<(), ConfigError> {
+    positive(&format!("{field}.zeta"), zeta)?;
+    if !omega_n.is_valid() {
+        return Err(invalid(&format!("{field}.omega_n"), "must be positive"));
+    }
+    let w = omega_n.peak();
+    let fast_pole = if zeta > 1.0 {
+        w * (zeta + (zeta * zeta - 1.0).sqrt())
+    } else {
+        w
+    };
+    let nyquist = std::f64::consts::PI / step;
+    // NaN-safe: a non-finite pole fails too.
+    if fast_pole.is_nan() || fast_pole >= nyquist {
+        return Err(invalid(
+            field,
+            &format!(
+                "zeta {zeta} and omega_n {w} rad/s put a pole at {fast_pole:.4e} rad/s, beyond the Nyquist rate pi/step = {nyquist:.1} rad/s"
+            ),
+        ));
+    }
+    Ok(())
 }
 
 fn positive(field: &str, v: f64) -> Result<(), ConfigError> {

@@ -34,8 +34,21 @@ impl Bandwidth {
         match *self {
             Bandwidth::Constant(w) => w.is_finite() && w > 0.0,
             Bandwidth::Ramp { from, to, duration } => {
-                from.is_finite() && from > 0.0 && to.is_finite() && to > 0.0 && duration >= 0.0
+                from.is_finite()
+                    && from > 0.0
+                    && to.is_finite()
+                    && to > 0.0
+                    && duration.is_finite()
+                    && duration >= 0.0
             }
+        }
+    }
+
+    /// The largest w_n it takes.
+    pub fn peak(&self) -> f64 {
+        match *self {
+            Bandwidth::Constant(w) => w,
+            Bandwidth::Ramp { from, to, .. } => from.max(to),
         }
     }
 }

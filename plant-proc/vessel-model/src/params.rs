@@ -237,18 +237,61 @@ impl VesselParams {
         }
     }
 
+    /// Every coefficient of the rigid body, damping and propeller-rudder model, named as
+    /// in the parameter file: what a validation checks for finiteness first.
+    pub fn model_coefficients(
+        rigid_body: &RigidBody,
+        damping: &Damping,
+        propeller_rudder: &PropellerRudder,
+    ) -> [(&'static str, f64); 32] {
+        let (rb, d, pr) = (rigid_body, damping, propeller_rudder);
+        [
+            ("rigid_body.m", rb.m),
+            ("rigid_body.I_z", rb.I_z),
+            ("rigid_body.x_g", rb.x_g),
+            ("rigid_body.X_udot", rb.X_udot),
+            ("rigid_body.Y_vdot", rb.Y_vdot),
+            ("rigid_body.Y_rdot", rb.Y_rdot),
+            ("rigid_body.N_vdot", rb.N_vdot),
+            ("rigid_body.N_rdot", rb.N_rdot),
+            ("damping.X_u", d.X_u),
+            ("damping.X_absu_u", d.X_absu_u),
+            ("damping.X_uuu", d.X_uuu),
+            ("damping.Y_v", d.Y_v),
+            ("damping.Y_absv_v", d.Y_absv_v),
+            ("damping.Y_absr_v", d.Y_absr_v),
+            ("damping.Y_r", d.Y_r),
+            ("damping.Y_absv_r", d.Y_absv_r),
+            ("damping.Y_absr_r", d.Y_absr_r),
+            ("damping.N_v", d.N_v),
+            ("damping.N_absv_v", d.N_absv_v),
+            ("damping.N_absr_v", d.N_absr_v),
+            ("damping.N_r", d.N_r),
+            ("damping.N_absv_r", d.N_absv_r),
+            ("damping.N_absr_r", d.N_absr_r),
+            ("propeller_rudder.k_Tp", pr.k_Tp),
+            ("propeller_rudder.k_Tn", pr.k_Tn),
+            ("propeller_rudder.k_Ldelta1", pr.k_Ldelta1),
+            ("propeller_rudder.k_Ldelta2", pr.k_Ldelta2),
+            ("propeller_rudder.k_Ddelta1", pr.k_Ddelta1),
+            ("propeller_rudder.k_Ddelta2", pr.k_Ddelta2),
+            ("propeller_rudder.k_Ln", pr.k_Ln),
+            ("propeller_rudder.k_Dn", pr.k_Dn),
+            ("propeller_rudder.l_x", pr.l_x),
+        ]
+    }
+
     /// Checks that the numbers make a physical vessel; names the first that does not.
     pub fn validate(&self) -> Result<(), crate::ModelError> {
         use crate::ModelError::BadParameter;
         let rb = &self.rigid_body;
-        let all = [
-            ("rigid_body.m", rb.m),
-            ("rigid_body.I_z", rb.I_z),
-            ("rigid_body.x_g", rb.x_g),
+        let model =
+            Self::model_coefficients(&self.rigid_body, &self.damping, &self.propeller_rudder);
+        let actuators = [
             ("shaft.omega_n", self.shaft.omega_n),
             ("rudder.omega_n", self.rudder.omega_n),
         ];
-        for (name, value) in all {
+        for (name, value) in model.into_iter().chain(actuators) {
             if !value.is_finite() {
                 return Err(BadParameter(name, "is not finite"));
             }

@@ -276,6 +276,19 @@ impl WaypointPath {
         {
             return Err(BadPath(format!("waypoint {i} is not finite")));
         }
+        let far = |w: &[f64; 2]| w[0].abs().max(w[1].abs()) > crate::MAX_EXTENT_M;
+        if let Some(i) = waypoints.iter().position(far) {
+            return Err(BadPath(format!(
+                "waypoint {i} is more than {} m from the origin",
+                crate::MAX_EXTENT_M
+            )));
+        }
+        if corner_radius > crate::MAX_EXTENT_M {
+            return Err(BadPath(format!(
+                "corner_radius must be at most {} m, got {corner_radius}",
+                crate::MAX_EXTENT_M
+            )));
+        }
         let legs: Vec<([f64; 2], f64, f64)> = waypoints
             .windows(2)
             .map(|w| {

@@ -13,6 +13,15 @@ pub use trajectory::{Shape, Trajectory, TrajectoryConfig, TrajectoryPoint, Turn}
 
 use thiserror::Error;
 
+/// Largest waypoint coordinate, radius, amplitude or wavelength, m: 100 km, far beyond a
+/// model basin and well inside the position the samples carry (1e6 m), so a path that
+/// loads is one whose reference the controller can accept.
+pub const MAX_EXTENT_M: f64 = 1.0e5;
+/// Fastest trajectory, m/s: the samples' speed limit.
+pub const MAX_SPEED_M_S: f64 = 20.0;
+/// Longest speed ramp from rest, s.
+pub const MAX_RAMP_S: f64 = 1.0e5;
+
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum ReferenceError {
     #[error("bad path: {0}")]

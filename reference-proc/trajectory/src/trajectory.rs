@@ -155,23 +155,29 @@ impl std::fmt::Debug for Trajectory {
 impl Trajectory {
     pub fn new(config: &TrajectoryConfig) -> Result<Self, ReferenceError> {
         use ReferenceError::BadParameter;
-        if !(config.speed.is_finite() && config.speed > 0.0) {
+        if !(config.speed.is_finite() && config.speed > 0.0 && config.speed <= crate::MAX_SPEED_M_S)
+        {
             return Err(BadParameter(format!(
-                "speed must be a positive number of m/s, got {}",
+                "speed must be a positive number of m/s, at most {}, got {}",
+                crate::MAX_SPEED_M_S,
                 config.speed
             )));
         }
-        if !(config.ramp_duration.is_finite() && config.ramp_duration >= 0.0) {
+        let ramp = config.ramp_duration;
+        if !(ramp.is_finite() && (0.0..=crate::MAX_RAMP_S).contains(&ramp)) {
             return Err(BadParameter(format!(
-                "ramp_duration must be >= 0 s, got {}",
-                config.ramp_duration
+                "ramp_duration must be in [0, {}] s, got {ramp}",
+                crate::MAX_RAMP_S
             )));
         }
         let positive = |name: &str, v: f64| {
-            if v.is_finite() && v > 0.0 {
+            if v.is_finite() && v > 0.0 && v <= crate::MAX_EXTENT_M {
                 Ok(v)
             } else {
-                Err(BadParameter(format!("{name} must be positive, got {v}")))
+                Err(BadParameter(format!(
+                    "{name} must be positive, at most {} m, got {v}",
+                    crate::MAX_EXTENT_M
+                )))
             }
         };
         let geometry: Box<dyn PathGeometry> = match &config.shape {
@@ -195,9 +201,10 @@ impl Trajectory {
                 amplitude,
                 wavelength,
             } => {
-                if !(amplitude.is_finite() && *amplitude >= 0.0) {
+                if !(amplitude.is_finite() && (0.0..=crate::MAX_EXTENT_M).contains(amplitude)) {
                     return Err(BadParameter(format!(
-                        "amplitude must be >= 0, got {amplitude}"
+                        "amplitude must be in [0, {}] m, got {amplitude}",
+                        crate::MAX_EXTENT_M
                     )));
                 }
                 Box::new(Sine::new(*amplitude, positive("wavelength", *wavelength)?))

@@ -1,5 +1,7 @@
 //! `vessel`: the user's front door. Each subcommand is a module of `commands`.
 
+#[cfg(test)]
+mod bad_command_lines;
 mod commands;
 
 use clap::{Parser, Subcommand};

@@ -49,6 +49,38 @@ pub enum IpcError {
     Send { service: String, reason: String },
     #[error("cannot receive on `{service}`: {reason}")]
     Receive { service: String, reason: String },
+    #[error(
+        "/dev/shm has {free} bytes free and a process set needs about {needed}: nothing was started; free it (a set that was not stopped cleanly leaves vtlc_* files there) or enlarge it (mount -o remount,size=256M /dev/shm)"
+    )]
+    SharedMemoryFull { free: u64, needed: u64 },
+    #[error("cannot read the free space of /dev/shm: {0}")]
+    SharedMemoryUnknown(String),
+}
+
+/// Shared memory a whole set (three processes, the recorder, the shore link) maps, with
+/// a margin: docs/architecture.md, "Shared memory".
+pub const SET_SHARED_MEMORY_BYTES: u64 = 16 << 20;
+
+/// Refuses to start a set on a /dev/shm without room for it: on a full tmpfs the
+/// segments are created (sparse: their size is not reserved) and the first write into
+/// one kills the process with SIGBUS half way through creating its services, which are
+/// then left corrupted (seen: docs/architecture.md, "Shared memory").
+pub fn check_shared_memory(needed: u64) -> Result<(), IpcError> {
+    let path = c"/dev/shm";
+    // SAFETY: statvfs writes into the struct we own; the path is a valid C string.
+    let (rc, stat) = unsafe {
+        let mut stat: libc::statvfs = std::mem::zeroed();
+        (libc::statvfs(path.as_ptr(), &mut stat), stat)
+    };
+    if rc != 0 {
+        let e = std::io::Error::last_os_error();
+        return Err(IpcError::SharedMemoryUnknown(e.to_string()));
+    }
+    let free = stat.f_bavail * stat.f_frsize;
+    if free < needed {
+        return Err(IpcError::SharedMemoryFull { free, needed });
+    }
+    Ok(())
 }
 
 /// The iceoryx2 configuration of one namespace: its own file prefix, so that the set's

@@ -84,7 +84,9 @@ impl CommonArgs {
     pub fn start(&self, process: ProcessId) -> Result<(Setup, Shutdown), SetupError> {
         let shutdown = Shutdown::install()
             .map_err(|e| SetupError(format!("installing signal handlers: {e}")))?;
-        Ok((self.resolve(process).map_err(SetupError)?, shutdown))
+        let setup = self.resolve(process).map_err(SetupError)?;
+        room_in_shared_memory()?;
+        Ok((setup, shutdown))
     }
 
     /// As [`Self::start`], for a process beside the set (the shore link): the mission,
@@ -97,6 +99,7 @@ impl CommonArgs {
             .mission()
             .and_then(|m| self.resolve_with(m, &crate::rt::RtArgs::default()))
             .map_err(SetupError)?;
+        room_in_shared_memory()?;
         let controller = setup.mission.scheduling.controller.cpus.as_ref();
         let others: Vec<usize> = crate::rt::current_affinity()
             .into_iter()
@@ -171,6 +174,14 @@ impl CommonArgs {
             names,
         })
     }
+}
+
+/// A process started alone (by systemd, say) checks /dev/shm as the launcher does,
+/// before it creates anything there: on a full one it would die of SIGBUS half way
+/// through creating its services, leaving them corrupted for the next start.
+fn room_in_shared_memory() -> Result<(), SetupError> {
+    crate::ipc::check_shared_memory(crate::ipc::SET_SHARED_MEMORY_BYTES)
+        .map_err(|e| SetupError(e.to_string()))
 }
 
 /// Where a namespace's processes keep their checkpoints unless told otherwise.

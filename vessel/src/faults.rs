@@ -1,5 +1,6 @@
-//! The kill campaign: a realtime mission during which processes are killed (SIGKILL) or
-//! hung (SIGSTOP) at seeded random moments, and what each fault did to the boat.
+//! The kill campaign: a realtime mission during which processes are killed (SIGKILL),
+//! hung (SIGSTOP), crowded by a CPU hog or restarted onto a spoiled checkpoint at seeded
+//! random moments, and what each fault did to the boat.
 
 use serde::Serialize;
 use services::sequence::SequenceMonitor;
@@ -27,6 +28,14 @@ pub struct CampaignPlan {
     /// Longest hang, wall s; hangs longer than the launcher's hang timeout end in a
     /// restart, shorter ones in a SIGCONT.
     pub max_hang_wall_s: f64,
+    /// Share of faults that are CPU hogs on the controller's CPUs, up to
+    /// `max_hog_wall_s` long.
+    pub hog_fraction: f64,
+    pub max_hog_wall_s: f64,
+    /// Share of faults that spoil the controller's checkpoint (half garbage, half another
+    /// mission's) and kill it. The plant's checkpoint is the simulated boat itself: one
+    /// refused puts the boat back at the start, so it is not spoiled in a campaign.
+    pub checkpoint_fraction: f64,
 }
 
 impl CampaignPlan {
@@ -39,10 +48,22 @@ impl CampaignPlan {
         (0..self.faults)
             .map(|i| {
                 let at = self.warmup + (i as f64 + 0.2 + 0.3 * rng.next_f64()) * self.spacing;
-                let process = ProcessId::ALL[(rng.next_u64() % 3) as usize];
-                let kind = if rng.next_f64() < self.hang_fraction {
+                let mut process = ProcessId::ALL[(rng.next_u64() % 3) as usize];
+                let draw = rng.next_f64();
+                let hog = self.hang_fraction + self.hog_fraction;
+                let kind = if draw < self.hang_fraction {
                     FaultKind::Stop {
                         wall_s: 0.2 + (self.max_hang_wall_s - 0.2) * rng.next_f64(),
+                    }
+                } else if draw < hog {
+                    process = ProcessId::Controller;
+                    FaultKind::Hog {
+                        wall_s: 0.5 + (self.max_hog_wall_s - 0.5).max(0.0) * rng.next_f64(),
+                    }
+                } else if draw < hog + self.checkpoint_fraction {
+                    process = ProcessId::Controller;
+                    FaultKind::Checkpoint {
+                        foreign: rng.next_u64().is_multiple_of(2),
                     }
                 } else {
                     FaultKind::Kill
@@ -143,18 +164,21 @@ fn last_command_before(recording: &Recording, t0: f64, period: f64) -> f64 {
         .fold(f64::NEG_INFINITY, f64::max)
 }
 
-/// From the controller's last command before `t0` to the first state flagged failsafe.
-fn time_to_failsafe(recording: &Recording, t0: f64, period: f64) -> Option<f64> {
+/// From the controller's last command before `t0` to the first state flagged failsafe,
+/// before `until`.
+fn time_to_failsafe(recording: &Recording, t0: f64, until: f64, period: f64) -> Option<f64> {
     let last_command = last_command_before(recording, t0, period);
     recording
         .states
         .iter()
+        .take_while(|s| s.0 <= until)
         .find(|s| s.0 > last_command && s.2 & state_flags::FAILSAFE != 0)
         .map(|s| s.0 - last_command)
 }
 
 /// States stamped beyond the last command before `t0` plus `bound` that are not flagged
-/// failsafe, up to the first one that is (after it, fresh commands may end the failsafe).
+/// failsafe, up to the first one that is (after it, fresh commands may end the failsafe):
+/// a controller that died or hung.
 fn stale_states(recording: &Recording, t0: f64, period: f64, bound: f64) -> u64 {
     let last_command = last_command_before(recording, t0, period);
     let late = recording
@@ -162,6 +186,25 @@ fn stale_states(recording: &Recording, t0: f64, period: f64, bound: f64) -> u64 
         .iter()
         .filter(|s| s.0 > last_command + bound + 1e-6);
     late.take_while(|s| s.2 & state_flags::FAILSAFE == 0)
+        .count() as u64
+}
+
+/// States in [`t0`, `until`] stamped beyond the newest command before them plus `bound`
+/// that are not flagged failsafe: a controller slowed down (a CPU hog) yet never
+/// restarted. (After a restart the recorder meets the new publisher a sample or two
+/// late, so there the first commands can be missing from the recording and
+/// [`stale_states`] judges instead.)
+fn stale_states_running(recording: &Recording, t0: f64, until: f64, bound: f64) -> u64 {
+    let mut commands: Vec<f64> = recording.commands.iter().map(|c| c.0).collect();
+    commands.sort_by(f64::total_cmp);
+    recording
+        .states
+        .iter()
+        .filter(|s| s.0 >= t0 && s.0 <= until && s.2 & state_flags::FAILSAFE == 0)
+        .filter(|s| {
+            let newer = commands.partition_point(|&c| c <= s.0);
+            newer == 0 || s.0 > commands[newer - 1] + bound + 1e-6
+        })
         .count() as u64
 }
 
@@ -260,12 +303,14 @@ fn analyse_fault(recording: &Recording, f: &InjectedFault, judge: &Judging) -> F
         hang_detected: f.hang_detected,
         downtime_s,
         time_to_failsafe_s: (process == ProcessId::Controller)
-            .then(|| time_to_failsafe(recording, t0, period))
+            .then(|| time_to_failsafe(recording, t0, t0 + window, period))
             .flatten(),
-        stale_states: if process == ProcessId::Controller {
-            stale_states(recording, t0, period, failsafe_bound_s)
-        } else {
-            0
+        stale_states: match (process, f.fault.kind) {
+            (ProcessId::Controller, FaultKind::Hog { .. }) => {
+                stale_states_running(recording, t0, t0 + window, failsafe_bound_s)
+            }
+            (ProcessId::Controller, _) => stale_states(recording, t0, period, failsafe_bound_s),
+            _ => 0,
         },
         recovery_s: recovered.map(|t| t - t0),
         recovery_bound_m,
@@ -330,7 +375,7 @@ pub fn summarise(results: &[FaultResult]) -> Vec<ProcessSummary> {
                 |f: &dyn Fn(&FaultResult) -> f64| mine.iter().map(|r| f(r)).fold(0.0, f64::max);
             ProcessSummary {
                 process,
-                kills: mine.iter().filter(|r| r.kind == FaultKind::Kill).count(),
+                kills: mine.iter().filter(|r| r.kind.kills()).count(),
                 hangs: mine
                     .iter()
                     .filter(|r| matches!(r.kind, FaultKind::Stop { .. }))
@@ -350,6 +395,45 @@ pub fn summarise(results: &[FaultResult]) -> Vec<ProcessSummary> {
         .collect()
 }
 
+/// Per-kind summary of a campaign: the table.
+#[derive(Debug, Clone, Serialize)]
+pub struct KindSummary {
+    pub kind: &'static str,
+    pub faults: usize,
+    pub recovered: usize,
+    pub worst_time_to_failsafe_s: Option<f64>,
+    pub worst_cross_track_m: f64,
+    pub worst_recovery_s: f64,
+    pub samples_lost: u64,
+}
+
+pub fn summarise_kinds(results: &[FaultResult]) -> Vec<KindSummary> {
+    let mut kinds: Vec<&'static str> = results.iter().map(|r| r.kind.label()).collect();
+    kinds.sort_unstable();
+    kinds.dedup();
+    kinds
+        .into_iter()
+        .map(|kind| {
+            let mine: Vec<&FaultResult> =
+                results.iter().filter(|r| r.kind.label() == kind).collect();
+            let worst =
+                |f: &dyn Fn(&FaultResult) -> f64| mine.iter().map(|r| f(r)).fold(0.0, f64::max);
+            KindSummary {
+                kind,
+                faults: mine.len(),
+                recovered: mine.iter().filter(|r| r.recovery_s.is_some()).count(),
+                worst_time_to_failsafe_s: mine
+                    .iter()
+                    .filter_map(|r| r.time_to_failsafe_s)
+                    .fold(None, |a: Option<f64>, b| Some(a.map_or(b, |a| a.max(b)))),
+                worst_cross_track_m: worst(&|r| r.max_cross_track_m),
+                worst_recovery_s: worst(&|r| r.recovery_s.unwrap_or(f64::INFINITY)),
+                samples_lost: mine.iter().map(|r| r.samples_lost).sum(),
+            }
+        })
+        .collect()
+}
+
 /// A whole campaign: the plan, the run, every fault's figures and the verdict.
 #[derive(Debug, Clone, Serialize)]
 pub struct CampaignReport {
@@ -359,6 +443,7 @@ pub struct CampaignReport {
     pub outcome: LaunchOutcome,
     pub results: Vec<FaultResult>,
     pub summary: Vec<ProcessSummary>,
+    pub kinds: Vec<KindSummary>,
     pub failsafe_bound_s: f64,
     pub passed: bool,
     pub problems: Vec<String>,
@@ -405,6 +490,7 @@ pub fn run_campaign(
     };
     let results = analyse(&recording, &outcome.faults, &judge);
     let summary = summarise(&results);
+    let kinds = summarise_kinds(&results);
     let mut problems = Vec::new();
     if !outcome.success {
         problems.push(format!("mission failed: {}", outcome.reason));
@@ -432,6 +518,7 @@ pub fn run_campaign(
         outcome,
         results,
         summary,
+        kinds,
         failsafe_bound_s,
     })
 }
@@ -453,11 +540,11 @@ fn problems_of(r: &FaultResult) -> Vec<String> {
             r.stale_states
         ));
     }
-    if r.time_to_failsafe_s.is_none()
-        && process == ProcessId::Controller
-        && r.kind == FaultKind::Kill
-    {
-        problems.push(format!("controller kill at {at:.1} s: no failsafe"));
+    if r.time_to_failsafe_s.is_none() && process == ProcessId::Controller && r.kind.kills() {
+        problems.push(format!(
+            "controller {} at {at:.1} s: no failsafe",
+            r.kind.label()
+        ));
     }
     if r.samples_lost > 0 {
         problems.push(format!(
@@ -478,14 +565,28 @@ mod tests {
     #[test]
     fn a_seed_gives_the_same_campaign() {
         let plan = CampaignPlan {
-            faults: 20,
+            faults: 40,
             seed: 7,
             warmup: 100.0,
             spacing: 30.0,
             hang_fraction: 0.2,
             max_hang_wall_s: 3.0,
+            hog_fraction: 0.2,
+            max_hog_wall_s: 3.0,
+            checkpoint_fraction: 0.2,
         };
         let a = plan.schedule();
+        let on_controller = |f: &&Fault| f.process == ProcessId::Controller;
+        let hogs: Vec<_> = a
+            .iter()
+            .filter(|f| matches!(f.kind, FaultKind::Hog { .. }))
+            .collect();
+        let spoils: Vec<_> = a
+            .iter()
+            .filter(|f| matches!(f.kind, FaultKind::Checkpoint { .. }))
+            .collect();
+        assert!(!hogs.is_empty() && hogs.iter().all(on_controller));
+        assert!(!spoils.is_empty() && spoils.iter().all(on_controller));
         assert_eq!(a, plan.schedule());
         assert_ne!(a, CampaignPlan { seed: 8, ..plan }.schedule());
         for (i, f) in a.iter().enumerate() {
@@ -530,7 +631,7 @@ mod tests {
         let (t0, period, bound) = (1.0, 0.01, 0.11);
         // Held up by the machine from 1.05 s to 1.16 s: its first state after is failsafe.
         let stalled = recording_of(&commands, &[(1.04, false), (1.05, false), (1.16, true)]);
-        let late = time_to_failsafe(&stalled, t0, period).unwrap();
+        let late = time_to_failsafe(&stalled, t0, t0 + 10.0, period).unwrap();
         assert!((late - 0.16).abs() < 1e-9, "{late}");
         assert_eq!(stale_states(&stalled, t0, period, bound), 0);
         // Stepping on time but acting on the old command past the bound.
@@ -541,5 +642,13 @@ mod tests {
             2,
             "1.12 and 1.13 s"
         );
+        // Slowed down (a CPU hog) but still commanding within the bound: nothing stale,
+        // and no failsafe to time.
+        let steady: Vec<f64> = (0..120).map(|k| 0.9 + 0.01 * k as f64).collect();
+        let states: Vec<(f64, bool)> = steady.iter().map(|&t| (t + 0.005, false)).collect();
+        let slowed = recording_of(&steady, &states);
+        assert_eq!(stale_states_running(&slowed, t0, t0 + 10.0, bound), 0);
+        assert_eq!(stale_states_running(&acting, t0, t0 + 10.0, bound), 2);
+        assert_eq!(time_to_failsafe(&slowed, t0, t0 + 10.0, period), None);
     }
 }

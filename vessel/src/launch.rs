@@ -17,6 +17,7 @@ use crate::lock::NamespaceLock;
 use crate::recorder::{
     planned_path, Heartbeats, MissionInfo, RecordSummary, Recorder, RecorderPlacement,
 };
+use crate::resume::ResumeFile;
 
 /// A lockstep set silent this long is stuck.
 const NO_PROGRESS: Duration = Duration::from_secs(30);
@@ -42,6 +43,9 @@ pub struct LaunchOptions {
     pub record: Option<PathBuf>,
     /// Let the children's log lines through (off: only warnings and errors).
     pub verbose_children: bool,
+    /// Append each child's log (stderr) to `<dir>/<binary>.log` instead of the
+    /// launcher's stderr.
+    pub child_logs: Option<PathBuf>,
     /// Faults to inject, at mission times (the kill campaign and its tests).
     pub faults: Vec<Fault>,
     /// The controller's and the plant's loop timing to files at exit (latency-bench).
@@ -89,6 +93,31 @@ pub enum FaultKind {
     /// SIGSTOP for this many wall seconds, then SIGCONT: a hang. One longer than the
     /// hang timeout is caught by the launcher and ends in a restart.
     Stop { wall_s: f64 },
+    /// A busy thread on the process's CPUs (its `[scheduling]` table's) for this many
+    /// wall seconds, at the same priority: a runaway neighbour.
+    Hog { wall_s: f64 },
+    /// Its checkpoint spoiled, then SIGKILL: the restarted process must refuse the file
+    /// (garbage, or a valid one of another mission's epoch if `foreign`) and start
+    /// without it.
+    Checkpoint { foreign: bool },
+}
+
+impl FaultKind {
+    /// The process dies of it (and is restarted).
+    pub fn kills(&self) -> bool {
+        matches!(self, Self::Kill | Self::Checkpoint { .. })
+    }
+
+    /// Its name in tables.
+    pub fn label(&self) -> &'static str {
+        match self {
+            Self::Kill => "kill",
+            Self::Stop { .. } => "hang",
+            Self::Hog { .. } => "cpu hog",
+            Self::Checkpoint { foreign: false } => "corrupt checkpoint",
+            Self::Checkpoint { foreign: true } => "foreign checkpoint",
+        }
+    }
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
@@ -158,6 +187,8 @@ struct Supervised {
     /// Beside the set (the shore link): restarted when it dies, never hang-checked, and
     /// the mission neither waits for it nor fails with it.
     auxiliary: bool,
+    /// Spoil its checkpoint (foreign or garbage) before the next start: a fault.
+    spoil_checkpoint: Option<bool>,
 }
 
 /// Reaps a child that has exited, with its exit status and exact CPU time (wait4's
@@ -214,12 +245,39 @@ impl Supervised {
             quick_deaths: 0,
             resume_at: None,
             auxiliary: false,
+            spoil_checkpoint: None,
         }
     }
 
-    fn spawn(&mut self, verbose: bool) -> Result<()> {
+    fn spawn(&mut self, verbose: bool, logs: Option<&Path>) -> Result<()> {
         let mut command = Command::new(&self.binary);
         command.args(&self.args).stdin(Stdio::null());
+        let launcher = std::process::id();
+        // SAFETY: between fork and exec only async-signal-safe calls (prctl, getppid,
+        // _exit), no allocation. A launcher that dies takes its set down cleanly: each
+        // child gets SIGTERM (its clean stop), so none is orphaned; one whose launcher
+        // died before the prctl took effect exits at once.
+        unsafe {
+            use std::os::unix::process::CommandExt;
+            command.pre_exec(move || {
+                if libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM) != 0 {
+                    return Err(std::io::Error::last_os_error());
+                }
+                if libc::getppid() as u32 != launcher {
+                    libc::_exit(1);
+                }
+                Ok(())
+            });
+        }
+        if let Some(dir) = logs {
+            let path = dir.join(format!("{}.log", self.binary_name()));
+            let file = std::fs::OpenOptions::new()
+                .create(true)
+                .append(true)
+                .open(&path)
+                .with_context(|| format!("cannot open {}", path.display()))?;
+            command.stderr(file);
+        }
         if !verbose {
             command.env(
                 "RUST_LOG",
@@ -334,6 +392,16 @@ impl Supervisor<'_> {
                     c.signal(libc::SIGSTOP);
                     c.resume_at = Some(Instant::now() + Duration::from_secs_f64(wall_s));
                 }
+                FaultKind::Checkpoint { foreign } => {
+                    // Spoiled between its death and its restart, so that no save of
+                    // its own can overwrite the spoiled file first.
+                    c.spoil_checkpoint = Some(foreign);
+                    c.signal(libc::SIGKILL);
+                }
+                FaultKind::Hog { wall_s } => {
+                    let cpus = self.mission.scheduling.of(fault.process).cpus.clone();
+                    hog(cpus, Duration::from_secs_f64(wall_s));
+                }
             }
             info!(
                 "fault: {:?} {} at mission time {now:.2} s",
@@ -407,11 +475,16 @@ impl Supervisor<'_> {
     fn reap_and_restart(&mut self) {
         let supervisor = &self.mission.supervisor;
         let verbose = self.options.verbose_children;
+        let logs = self.options.child_logs.as_deref();
+        let (namespace, epoch_ns) = (&self.mission.namespace, self.clock.epoch_ns);
         for c in self.children.iter_mut().filter(|c| !c.done) {
             if let Some(at) = c.restart_at {
                 if Instant::now() >= at {
                     c.restart_at = None;
-                    if let Err(e) = c.spawn(verbose) {
+                    if let Some(foreign) = c.spoil_checkpoint.take() {
+                        spoil_checkpoint(namespace, c.process, epoch_ns, foreign);
+                    }
+                    if let Err(e) = c.spawn(verbose, logs) {
                         self.failure = Some(format!("{e:#}"));
                     }
                 }
@@ -627,11 +700,39 @@ impl<'a> Supervisor<'a> {
     }
 }
 
+/// The mission clock's epoch: that of the same mission if its launcher died before its
+/// end (the processes then resume from their checkpoints), else mission time 0 a moment
+/// from now, so every process is up before the first tick.
+fn mission_epoch(mission: &MissionConfig, resume: &ResumeFile) -> Result<u64> {
+    let now = runtime::clock::monotonic_ns();
+    if let Some(epoch_ns) = resume.unfinished(mission, now) {
+        let at = (now - epoch_ns) as f64 * 1e-9 * mission.time_scale;
+        warn!(
+            "mission `{}` was left unfinished at about {at:.1} s of mission time by a launcher that died; resuming it from the checkpoints",
+            mission.name
+        );
+        return Ok(epoch_ns);
+    }
+    let names = ServiceNames::new(&mission.namespace)?;
+    // What another mission left is refused by the processes anyway; not kept either.
+    runtime::process::remove_checkpoints(&runtime::process::default_state_dir(&names));
+    let epoch_ns = match mission.mode {
+        Mode::Lockstep => now,
+        Mode::Realtime => {
+            let epoch_ns = now + 500_000_000;
+            resume.write(mission, epoch_ns)?;
+            epoch_ns
+        }
+    };
+    Ok(epoch_ns)
+}
+
 /// Runs a mission to its end (or to a stop request) and reports how it went.
 pub fn launch(options: &LaunchOptions, shutdown: &Shutdown) -> Result<LaunchOutcome> {
     let mission = load_mission(options)?;
     let names = ServiceNames::new(&mission.namespace)?;
     let _lock = NamespaceLock::acquire(&mission.namespace)?;
+    runtime::ipc::check_shared_memory(runtime::ipc::SET_SHARED_MEMORY_BYTES)?;
     let bin_dir = binaries(options, &mission)?;
     let record_path = options
         .record
@@ -656,25 +757,25 @@ pub fn launch(options: &LaunchOptions, shutdown: &Shutdown) -> Result<LaunchOutc
     if let (Some(port), Some(tell)) = (recorder.live_port, &options.live_port) {
         let _ = tell.send(port);
     }
-    // Mission time 0 a moment from now, so every process is up before the first tick.
-    let start_delay = match mission.mode {
-        Mode::Lockstep => 0,
-        Mode::Realtime => 500_000_000,
-    };
-    let epoch_ns = runtime::clock::monotonic_ns() + start_delay;
+    let resume = ResumeFile::of(&names);
+    let epoch_ns = mission_epoch(&mission, &resume)?;
     let mut supervisor = Supervisor::new(&mission, options, &bin_dir, epoch_ns)?;
     info!(
         "launching mission `{}` ({:?}, {} s, time scale {}) in namespace `{}`",
         mission.name, mission.mode, mission.duration, mission.time_scale, mission.namespace
     );
+    if let Some(dir) = &options.child_logs {
+        std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    }
     for child in &mut supervisor.children {
-        if let Err(e) = child.spawn(options.verbose_children) {
+        if let Err(e) = child.spawn(options.verbose_children, options.child_logs.as_deref()) {
             supervisor.failure = Some(format!("{e:#}"));
             break;
         }
     }
     supervisor.supervise(&recorder, shutdown);
     stop_all(&mut supervisor.children);
+    resume.remove();
     runtime::process::remove_checkpoints(&runtime::process::default_state_dir(&names));
     let record = recorder.finish()?;
     let leftover_files = settle_leftovers(&names);
@@ -698,6 +799,50 @@ pub fn launch(options: &LaunchOptions, shutdown: &Shutdown) -> Result<LaunchOutc
         faults: supervisor.injected,
         hangs_detected: supervisor.hangs_detected,
     })
+}
+
+/// A busy thread on `cpus` (anywhere, if None) for `length`: the CPU-hog fault.
+fn hog(cpus: Option<Vec<usize>>, length: Duration) {
+    let spawned = std::thread::Builder::new()
+        .name("fault-hog".into())
+        .spawn(move || {
+            if let Some(cpus) = &cpus {
+                if let Err(e) = runtime::rt::set_affinity(cpus) {
+                    warn!("CPU hog: affinity {cpus:?} refused ({e}); it runs anywhere");
+                }
+            }
+            let end = Instant::now() + length;
+            while Instant::now() < end {
+                std::hint::spin_loop();
+            }
+        });
+    if let Err(e) = spawned {
+        warn!("CPU hog not started: {e}");
+    }
+}
+
+/// Overwrites `process`'s checkpoint: with bytes that do not parse, or (`foreign`) with
+/// the same checkpoint carrying another mission's epoch.
+fn spoil_checkpoint(namespace: &str, process: ProcessId, epoch_ns: u64, foreign: bool) {
+    let Ok(names) = ServiceNames::new(namespace) else {
+        return;
+    };
+    let dir = runtime::process::default_state_dir(&names);
+    let file = runtime::checkpoint::CheckpointFile::new(&dir, process.name(), epoch_ns);
+    let text = if foreign {
+        let mut envelope = std::fs::read_to_string(file.path())
+            .ok()
+            .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+            .unwrap_or_else(|| serde_json::json!({"mission_time": 0.0, "data": {}}));
+        envelope["epoch_ns"] = (epoch_ns ^ 0x5a5a).into();
+        envelope.to_string()
+    } else {
+        "{\"epoch_ns\": 12, \"mission_ti\u{0}".to_owned()
+    };
+    match std::fs::write(file.path(), text) {
+        Ok(()) => info!("fault: {} spoiled", file.path().display()),
+        Err(e) => warn!("fault: cannot spoil {}: {e}", file.path().display()),
+    }
 }
 
 /// SIGTERM, a grace period, then SIGKILL for any process still running.

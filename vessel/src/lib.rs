@@ -11,6 +11,7 @@ pub mod output;
 pub mod plots;
 pub mod recorder;
 pub mod report;
+pub mod resume;
 pub mod scenario;
 pub mod shore_record;
 pub mod sim;

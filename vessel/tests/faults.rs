@@ -20,6 +20,9 @@ fn every_process_killed_once_and_one_hung_recovers_without_leaks() {
         spacing: 25.0,
         hang_fraction: 0.0,
         max_hang_wall_s: 0.0,
+        hog_fraction: 0.0,
+        max_hog_wall_s: 0.0,
+        checkpoint_fraction: 0.0,
     };
     let at = |i: usize| plan.warmup + (i as f64 + 0.3) * plan.spacing;
     let faults = vec![
@@ -55,6 +58,7 @@ fn every_process_killed_once_and_one_hung_recovers_without_leaks() {
         bin_dir: None,
         record: Some(dir.join("run.mcap")),
         verbose_children: false,
+        child_logs: None,
         zenoh: None,
         live: None,
         live_port: None,
@@ -89,4 +93,72 @@ fn every_process_killed_once_and_one_hung_recovers_without_leaks() {
             p.name
         );
     }
+}
+
+/// A CPU hog on the controller's CPU, then its checkpoint spoiled twice (garbage, then a
+/// valid file of another mission) before a kill: the set recovers from each, and the
+/// restarted controller refuses both files with a warning and never warm starts from them.
+#[test]
+fn a_cpu_hog_and_spoiled_checkpoints_are_survived_and_the_files_refused() {
+    let dir = std::env::temp_dir()
+        .join("vessel-tests")
+        .join(format!("faults-kinds-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let plan = CampaignPlan {
+        faults: 3,
+        seed: 0,
+        warmup: 30.0,
+        spacing: 25.0,
+        hang_fraction: 0.0,
+        max_hang_wall_s: 0.0,
+        hog_fraction: 0.0,
+        max_hog_wall_s: 0.0,
+        checkpoint_fraction: 0.0,
+    };
+    let at = |i: usize| plan.warmup + (i as f64 + 0.3) * plan.spacing;
+    let kinds = [
+        FaultKind::Hog { wall_s: 3.0 },
+        FaultKind::Checkpoint { foreign: false },
+        FaultKind::Checkpoint { foreign: true },
+    ];
+    let faults = kinds
+        .iter()
+        .enumerate()
+        .map(|(i, &kind)| Fault {
+            at: at(i),
+            process: ProcessId::Controller,
+            kind,
+        })
+        .collect();
+    let logs = dir.join("logs");
+    let options = LaunchOptions {
+        namespace: Some(format!("it-kinds-{}", std::process::id())),
+        time_scale: Some(5.0),
+        record: Some(dir.join("run.mcap")),
+        child_logs: Some(logs.clone()),
+        ..LaunchOptions::default()
+    };
+    let report = run_campaign(&options, plan, Some(faults), &Shutdown::never()).unwrap();
+    for r in &report.results {
+        println!("{r:?}");
+    }
+    assert!(report.passed, "{:?}", report.problems);
+    assert_eq!(report.kinds.len(), 3, "{:?}", report.kinds);
+    let log = std::fs::read_to_string(logs.join("controller-proc.log")).unwrap();
+    println!("{log}");
+    assert!(
+        log.contains("is unreadable"),
+        "the garbage checkpoint must be refused"
+    );
+    assert!(
+        log.contains("belongs to another mission"),
+        "the foreign one too"
+    );
+    assert!(
+        !log.contains("integrators from the checkpoint"),
+        "a spoiled checkpoint was applied"
+    );
+    assert!(report.outcome.leftover_files.is_empty());
+    std::fs::remove_dir_all(&dir).unwrap();
 }

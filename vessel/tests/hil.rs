@@ -45,6 +45,7 @@ fn the_whole_chain_runs_and_tracks_on_the_estimate() {
         bin_dir: Some(vessel::launch::default_bin_dir().unwrap()),
         record: None,
         verbose_children: false,
+        child_logs: None,
         zenoh: None,
         live: None,
         live_port: None,

@@ -30,6 +30,14 @@ pub struct FaultsArgs {
     /// Share of faults that are hangs (SIGSTOP for up to 3 s wall) instead of kills.
     #[arg(long, default_value_t = 0.2)]
     hang_fraction: f64,
+    /// Share of faults that are CPU hogs on the controller's CPUs (a busy thread for up
+    /// to 3 s wall).
+    #[arg(long, default_value_t = 0.1)]
+    hog_fraction: f64,
+    /// Share of faults that spoil the controller's checkpoint (garbage or another
+    /// mission's) and kill it; the restart must refuse the file.
+    #[arg(long, default_value_t = 0.1)]
+    checkpoint_fraction: f64,
     /// Service namespace (overrides the mission's).
     #[arg(long, value_name = "NAME")]
     namespace: Option<String>,
@@ -41,12 +49,23 @@ pub struct FaultsArgs {
     record: Option<PathBuf>,
 }
 
-pub fn run(args: FaultsArgs) -> Result<()> {
-    if !(0.0..=1.0).contains(&args.hang_fraction) {
-        bail!(
-            "--hang-fraction must be in [0, 1], got {}",
-            args.hang_fraction
-        );
+/// The options' bounds, each refusal naming its limit.
+fn check(args: &FaultsArgs) -> Result<()> {
+    let shares = args.hang_fraction + args.hog_fraction + args.checkpoint_fraction;
+    for (flag, share) in [
+        ("--hang-fraction", args.hang_fraction),
+        ("--hog-fraction", args.hog_fraction),
+        ("--checkpoint-fraction", args.checkpoint_fraction),
+    ] {
+        if !(0.0..=1.0).contains(&share) {
+            bail!("{flag} must be in [0, 1], got {share}");
+        }
+    }
+    if shares > 1.0 {
+        bail!("the hang, hog and checkpoint fractions add up to {shares}; at most 1");
+    }
+    if !(1..=100_000).contains(&args.kills) {
+        bail!("--kills must be in 1..=100000, got {}", args.kills);
     }
     if !(args.spacing.is_finite() && args.spacing >= 10.0) {
         bail!(
@@ -54,6 +73,11 @@ pub fn run(args: FaultsArgs) -> Result<()> {
             args.spacing
         );
     }
+    Ok(())
+}
+
+pub fn run(args: FaultsArgs) -> Result<()> {
+    check(&args)?;
     let shutdown = runtime::shutdown::Shutdown::install().context("installing signal handlers")?;
     let plan = vessel::faults::CampaignPlan {
         faults: args.kills,
@@ -62,6 +86,9 @@ pub fn run(args: FaultsArgs) -> Result<()> {
         spacing: args.spacing,
         hang_fraction: args.hang_fraction,
         max_hang_wall_s: 3.0,
+        hog_fraction: args.hog_fraction,
+        max_hog_wall_s: 3.0,
+        checkpoint_fraction: args.checkpoint_fraction,
     };
     let options = vessel::launch::LaunchOptions {
         mission_file: args.mission.clone(),
@@ -77,6 +104,7 @@ pub fn run(args: FaultsArgs) -> Result<()> {
                 .unwrap_or_else(|| PathBuf::from("out/faults/run.mcap")),
         ),
         verbose_children: false,
+        child_logs: None,
         zenoh: None,
         live: None,
         live_port: None,
@@ -94,6 +122,7 @@ pub fn run(args: FaultsArgs) -> Result<()> {
     let report = vessel::faults::run_campaign(&options, plan, None, &shutdown)?;
     print_faults(&report);
     print_summary(&report);
+    print_kinds(&report);
     println!(
         "iceoryx2 files left behind after the set stopped: {}",
         report.outcome.leftover_files.len()
@@ -118,13 +147,16 @@ fn print_faults(report: &vessel::faults::CampaignReport) {
     println!("fault  process          kind           at [s]  down [s]  failsafe [s]  stale  recovery [s]  bound [m]  max |y_b| [m]  x_b then [m]  lost");
     for (i, r) in report.results.iter().enumerate() {
         let kind = match r.kind {
-            vessel::launch::FaultKind::Kill => "kill".to_owned(),
             vessel::launch::FaultKind::Stop { wall_s } => {
                 format!(
                     "hang {wall_s:.1}s{}",
                     if r.hang_detected { "*" } else { "" }
                 )
             }
+            vessel::launch::FaultKind::Hog { wall_s } => format!("hog {wall_s:.1}s"),
+            vessel::launch::FaultKind::Checkpoint { foreign: true } => "ckpt foreign".into(),
+            vessel::launch::FaultKind::Checkpoint { foreign: false } => "ckpt corrupt".into(),
+            vessel::launch::FaultKind::Kill => "kill".into(),
         };
         let opt = |v: Option<f64>| v.map_or("-".to_owned(), |v| format!("{v:.3}"));
         println!(
@@ -167,6 +199,24 @@ fn print_summary(report: &vessel::faults::CampaignReport) {
             s.worst_recovery_s,
             s.worst_cross_track_m,
             s.samples_lost
+        );
+    }
+}
+
+/// One line per kind of fault: the table of the README.
+fn print_kinds(report: &vessel::faults::CampaignReport) {
+    println!("\nkind                 faults  recovered  worst failsafe [s] (bound {:.3})  worst |y_b| [m]  worst recovery [s]  lost", report.failsafe_bound_s);
+    for k in &report.kinds {
+        println!(
+            "{:<20} {:>6}  {:>9}  {:>32}  {:>15.3}  {:>18.2}  {:>4}",
+            k.kind,
+            k.faults,
+            k.recovered,
+            k.worst_time_to_failsafe_s
+                .map_or("-".to_owned(), |v| format!("{v:.3}")),
+            k.worst_cross_track_m,
+            k.worst_recovery_s,
+            k.samples_lost
         );
     }
 }

@@ -40,6 +40,9 @@ pub struct LaunchArgs {
     /// Show the processes' info logs, not only their warnings.
     #[arg(long)]
     verbose: bool,
+    /// Append each process's log to DIR/<binary>.log instead of this terminal.
+    #[arg(long, value_name = "DIR")]
+    log_dir: Option<PathBuf>,
     /// Skip the PNG plots.
     #[arg(long)]
     no_plots: bool,
@@ -82,6 +85,7 @@ pub fn run(args: LaunchArgs) -> Result<()> {
         bin_dir: args.bin_dir.clone(),
         record: args.record.clone(),
         verbose_children: args.verbose,
+        child_logs: args.log_dir.clone(),
         zenoh: args.zenoh.clone(),
         live: args.live.clone(),
         live_port: None,

@@ -58,6 +58,7 @@ pub fn run(args: RecordArgs) -> Result<()> {
         bin_dir: None,
         record: None,
         verbose_children: false,
+        child_logs: None,
         zenoh: None,
         live: None,
         live_port: None,

@@ -268,7 +268,13 @@ fn samples_lost(recording: &Recording, faulted: ProcessId, t0: f64, end: f64) ->
 }
 
 /// What one fault did, from the recording.
-fn analyse_fault(recording: &Recording, f: &InjectedFault, judge: &Judging) -> FaultResult {
+/// `next`: when the next fault came; what happens after it is that fault's.
+fn analyse_fault(
+    recording: &Recording,
+    f: &InjectedFault,
+    next: Option<f64>,
+    judge: &Judging,
+) -> FaultResult {
     let Judging {
         band,
         window,
@@ -295,6 +301,8 @@ fn analyse_fault(recording: &Recording, f: &InjectedFault, judge: &Judging) -> F
         .fold(0.0f64, f64::max);
     let recovery_bound_m = band.y_b.max(pre_fault + BAND_MARGIN_M);
     let recovered = recovered_at(recording, back, t0 + window, recovery_bound_m);
+    // A failsafe or a stale state after the next fault is that fault's, not this one's.
+    let until = next.map_or(t0 + window, |n| n.min(t0 + window));
     let end = recovered.unwrap_or(t0 + window);
     FaultResult {
         process,
@@ -303,11 +311,11 @@ fn analyse_fault(recording: &Recording, f: &InjectedFault, judge: &Judging) -> F
         hang_detected: f.hang_detected,
         downtime_s,
         time_to_failsafe_s: (process == ProcessId::Controller)
-            .then(|| time_to_failsafe(recording, t0, t0 + window, period))
+            .then(|| time_to_failsafe(recording, t0, until, period))
             .flatten(),
         stale_states: match (process, f.fault.kind) {
             (ProcessId::Controller, FaultKind::Hog { .. }) => {
-                stale_states_running(recording, t0, t0 + window, failsafe_bound_s)
+                stale_states_running(recording, t0, until, failsafe_bound_s)
             }
             (ProcessId::Controller, _) => stale_states(recording, t0, period, failsafe_bound_s),
             _ => 0,
@@ -347,7 +355,11 @@ pub fn analyse(
 ) -> Vec<FaultResult> {
     faults
         .iter()
-        .map(|f| analyse_fault(recording, f, judge))
+        .enumerate()
+        .map(|(i, f)| {
+            let next = faults.get(i + 1).map(|n| n.injected_at);
+            analyse_fault(recording, f, next, judge)
+        })
         .collect()
 }
 

@@ -6,15 +6,10 @@ use services::ProcessId;
 use vessel::faults::{run_campaign, CampaignPlan};
 use vessel::launch::{Fault, FaultKind, LaunchOptions};
 
-#[test]
-fn every_process_killed_once_and_one_hung_recovers_without_leaks() {
-    let dir = std::env::temp_dir()
-        .join("vessel-tests")
-        .join(format!("faults-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let namespace = format!("it-faults-{}", std::process::id());
-    let plan = CampaignPlan {
-        faults: 4,
+/// The campaign of `n` faults given by the test (the plan's own draws unused).
+fn given_faults(n: usize) -> CampaignPlan {
+    CampaignPlan {
+        faults: n,
         seed: 0,
         warmup: 30.0,
         spacing: 25.0,
@@ -23,7 +18,17 @@ fn every_process_killed_once_and_one_hung_recovers_without_leaks() {
         hog_fraction: 0.0,
         max_hog_wall_s: 0.0,
         checkpoint_fraction: 0.0,
-    };
+    }
+}
+
+#[test]
+fn every_process_killed_once_and_one_hung_recovers_without_leaks() {
+    let dir = std::env::temp_dir()
+        .join("vessel-tests")
+        .join(format!("faults-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let namespace = format!("it-faults-{}", std::process::id());
+    let plan = given_faults(4);
     let at = |i: usize| plan.warmup + (i as f64 + 0.3) * plan.spacing;
     let faults = vec![
         Fault {
@@ -105,17 +110,7 @@ fn a_cpu_hog_and_spoiled_checkpoints_are_survived_and_the_files_refused() {
         .join(format!("faults-kinds-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
-    let plan = CampaignPlan {
-        faults: 3,
-        seed: 0,
-        warmup: 30.0,
-        spacing: 25.0,
-        hang_fraction: 0.0,
-        max_hang_wall_s: 0.0,
-        hog_fraction: 0.0,
-        max_hog_wall_s: 0.0,
-        checkpoint_fraction: 0.0,
-    };
+    let plan = given_faults(3);
     let at = |i: usize| plan.warmup + (i as f64 + 0.3) * plan.spacing;
     let kinds = [
         FaultKind::Hog { wall_s: 3.0 },

@@ -115,6 +115,26 @@ fn actuator_commands() {
     assert!(tally.accepted > 0 && tally.refused_total() > 0, "{tally:?}");
 }
 
+/// A good state: the boat under way at 0.1 m/s.
+fn boat_at(header: Header) -> VesselState {
+    VesselState {
+        header,
+        u: 0.1,
+        ..Default::default()
+    }
+}
+
+/// A good reference: due north at the paper's 0.13 m/s.
+fn northward_reference_at(header: Header) -> ReferenceSample {
+    let t = header.mission_time_s;
+    ReferenceSample {
+        header,
+        x: 0.13 * t,
+        x_dot: 0.13,
+        ..Default::default()
+    }
+}
+
 /// States and references into the controller: whatever arrives, its command is valid
 /// and inside the actuator limits, and what it refused it counted.
 #[test]
@@ -136,17 +156,8 @@ fn states_and_references() {
                 let now = 0.01 * k as f64;
                 (seq[0], seq[1]) = (ss.apply(seq[0]), rs.apply(seq[1]));
                 (ts, tr) = (st.apply(ts, 0.01), rt.apply(tr, 0.01));
-                let state = VesselState {
-                    header: Header::new(seq[0], ts),
-                    u: 0.1,
-                    ..Default::default()
-                };
-                let reference = ReferenceSample {
-                    header: Header::new(seq[1], tr),
-                    x: 0.13 * tr,
-                    x_dot: 0.13,
-                    ..Default::default()
-                };
+                let state = boat_at(Header::new(seq[0], ts));
+                let reference = northward_reference_at(Header::new(seq[1], tr));
                 let state = s_spoil.map_or(state, |c| corrupt(state, &c));
                 let reference = r_spoil.map_or(reference, |c| corrupt(reference, &c));
                 match node.offer_state(&state) {
@@ -411,17 +422,8 @@ fn controller_files() {
         let mut node = ControllerNode::new(controller, 0.03);
         for k in 0..50u64 {
             let t = 0.01 * k as f64;
-            let state = VesselState {
-                header: Header::new(k, t),
-                u: 0.1,
-                ..Default::default()
-            };
-            let reference = ReferenceSample {
-                header: Header::new(k, t),
-                x: 0.13 * t,
-                x_dot: 0.13,
-                ..Default::default()
-            };
+            let state = boat_at(Header::new(k, t));
+            let reference = northward_reference_at(Header::new(k, t));
             let command = match node.cycle_guarded(t, Some(&state), Some(&reference), 0.03, 0.01) {
                 Guarded::Tracking(o) => o.command,
                 Guarded::Degraded(c) => c,

@@ -45,7 +45,8 @@ fn run(cli: Cli) -> Result<()> {
             .controller_config()
             .context("controller configuration")?,
     )?;
-    let mut node = ControllerNode::new(controller, mission.stale_after());
+    let mut node = ControllerNode::new(controller, mission.stale_after())
+        .with_reference_coast(mission.reference_coast());
     if mission.mode == Mode::Lockstep {
         node = node.in_lockstep();
     }

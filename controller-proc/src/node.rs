@@ -44,6 +44,9 @@ pub struct ControllerNode {
     pub inputs: Inputs,
     /// Inputs older than this (mission s) put the controller in degraded mode.
     stale_after: f64,
+    /// A reference older than `stale_after` but no older than this (mission s) is
+    /// coasted on its constant turn instead (docs/controller.md C26); 0: never.
+    reference_coast: f64,
     sequence: u64,
     /// The telemetry's own count: a degraded cycle publishes a command but no
     /// telemetry, and every publisher's sequence goes up by one per sample, so a gap in
@@ -64,6 +67,8 @@ pub struct ControllerNode {
     pub degraded_cycles: u64,
     /// Cycles whose command came out invalid from valid inputs (published degraded).
     pub invalid_outputs: u64,
+    /// Cycles run on a coasted reference.
+    pub coasting_cycles: u64,
 }
 
 /// What a guarded cycle did.
@@ -99,6 +104,7 @@ impl ControllerNode {
             controller,
             inputs: Inputs::default(),
             stale_after,
+            reference_coast: 0.0,
             sequence: 0,
             telemetry_sequence: 0,
             degraded: None,
@@ -109,7 +115,15 @@ impl ControllerNode {
             pending_warm_start: None,
             degraded_cycles: 0,
             invalid_outputs: 0,
+            coasting_cycles: 0,
         }
+    }
+
+    /// Coasts a lost reference for up to `seconds` of mission time (docs/controller.md
+    /// C26) before the outage degrades the controller.
+    pub fn with_reference_coast(mut self, seconds: f64) -> Self {
+        self.reference_coast = seconds;
+        self
     }
 
     /// A received state: kept if it validates, counted if not.
@@ -143,7 +157,8 @@ impl ControllerNode {
     /// nothing is integrated or filtered. When fresh inputs return, the filters are
     /// initialised from the measured state and the reference (what they held belongs to
     /// the past) and the integrators kept (frozen, so nothing wound up): tracking resumes
-    /// without a kick.
+    /// without a kick. A reference lost for no longer than the coast is carried on its
+    /// constant turn meanwhile (docs/controller.md C26), and tracking goes on.
     pub fn cycle_guarded(
         &mut self,
         t: f64,
@@ -153,10 +168,12 @@ impl ControllerNode {
         dt: f64,
     ) -> Guarded {
         let fresh = |time: f64| t - time <= max_age && time <= t + max_age;
-        match (state, reference) {
-            (Some(s), Some(r))
-                if fresh(s.header.mission_time_s) && fresh(r.header.mission_time_s) =>
-            {
+        let fresh_state = state.filter(|s| fresh(s.header.mission_time_s));
+        match (
+            fresh_state,
+            reference.and_then(|r| self.usable_reference(t, r, max_age)),
+        ) {
+            (Some(s), Some((r, coasting))) => {
                 // Cycles missed to a late wake-up: the loops are discretised for a fixed
                 // step, so they catch up over the gap, on the reference carried back to
                 // each missed instant along its own velocity and acceleration. Fed the
@@ -165,13 +182,16 @@ impl ControllerNode {
                     .last_tracking
                     .map_or(0, |last| ((t - last) / dt).round().max(1.0) as u64 - 1);
                 let (reference, measured) = (reference_of(r), measurement_of(s));
+                let carried = |at: f64| match coasting {
+                    true => reference.coasted_to(at),
+                    false => reference.extrapolated_to(at),
+                };
                 let long_gap = missed > MAX_CATCH_UP;
                 if (1..=MAX_CATCH_UP).contains(&missed) && self.degraded.is_none() {
                     let last = self.last_tracking.unwrap_or(t);
                     for i in 1..=missed {
                         let at = last + i as f64 * dt;
-                        self.controller
-                            .step(&reference.extrapolated_to(at), &measured);
+                        self.controller.step(&carried(at), &measured);
                     }
                 }
                 // After an outage the filters' state is from the past: warm start.
@@ -184,13 +204,14 @@ impl ControllerNode {
                     .or_else(|| outage.then(|| self.controller.integrators()));
                 if let Some(integrators) = resume {
                     self.controller
-                        .warm_start(&reference, &measured, integrators);
+                        .warm_start(&carried(t), &measured, integrators);
                 }
                 self.degraded_since = None;
                 self.last_tracking = Some(t);
                 // The reference runs on its own clock, at its own rate: carried to this
                 // cycle's instant (exact when they coincide, as in lockstep).
-                let out = self.cycle_on(t, s, r.header.sequence, &reference.extrapolated_to(t));
+                self.coasting_cycles += u64::from(coasting);
+                let out = self.cycle_on(t, s, r.header.sequence, &carried(t));
                 if out.command.validate().is_ok() && out.telemetry.validate().is_ok() {
                     return Guarded::Tracking(out);
                 }
@@ -202,6 +223,28 @@ impl ControllerNode {
                 Guarded::Degraded(self.degraded_command(t, Some(s), dt))
             }
             _ => Guarded::Degraded(self.degraded_command(t, state, dt)),
+        }
+    }
+
+    /// The reference to track at `t`: fresh, or lost for no longer than the coast
+    /// (then carried on its constant turn: `true`); None once it is too old.
+    fn usable_reference<'a>(
+        &self,
+        t: f64,
+        r: &'a ReferenceSample,
+        max_age: f64,
+    ) -> Option<(&'a ReferenceSample, bool)> {
+        let time = r.header.mission_time_s;
+        if time > t + max_age {
+            return None;
+        }
+        let age = t - time;
+        if age <= max_age {
+            Some((r, false))
+        } else if age <= self.reference_coast && self.degraded.is_none() {
+            Some((r, true))
+        } else {
+            None
         }
     }
 
@@ -414,5 +457,47 @@ mod tests {
         };
         assert!(out.command.validate().is_ok());
         assert_eq!(out.command.mode, ControllerMode::Tracking as u32);
+    }
+
+    #[test]
+    fn a_lost_reference_is_coasted_for_its_coast_then_degrades() {
+        let config = ControllerConfig::default();
+        let mut fed = ControllerNode::new(MnlTlc::new(config).unwrap(), 0.03);
+        let mut lost =
+            ControllerNode::new(MnlTlc::new(config).unwrap(), 0.03).with_reference_coast(2.0);
+        let (_, first_reference) = inputs(1.0, 100);
+        for k in 0..400 {
+            let t = 1.0 + k as f64 * 0.01;
+            let (s, r) = inputs(t, 100 + k);
+            let Guarded::Tracking(expected) = fed.cycle_guarded(t, Some(&s), Some(&r), 0.03, 0.01)
+            else {
+                panic!("fresh inputs must track");
+            };
+            // The reference of t = 1 s only: a straight line at constant speed, which
+            // coasting carries exactly.
+            match lost.cycle_guarded(t, Some(&s), Some(&first_reference), 0.03, 0.01) {
+                Guarded::Tracking(out) => {
+                    assert!(t <= 3.0 + 1e-9, "still tracking at {t} s");
+                    let (a, b) = (out.command, expected.command);
+                    assert!((a.shaft_speed - b.shaft_speed).abs() < 1e-9, "at {t} s");
+                    assert!((a.rudder_angle - b.rudder_angle).abs() < 1e-9, "at {t} s");
+                }
+                Guarded::Degraded(_) => assert!(t > 3.0 - 1e-9, "degraded at {t} s"),
+            }
+        }
+        // Older than 0.03 s and no older than 2 s: 197 cycles, one more or less as the
+        // edges round.
+        assert!(
+            (196..=198).contains(&lost.coasting_cycles),
+            "{}",
+            lost.coasting_cycles
+        );
+        assert!(lost.degraded_cycles >= 99);
+        // Once degraded, the old reference is not coasted again.
+        let (s, _) = inputs(5.0, 500);
+        assert!(matches!(
+            lost.cycle_guarded(5.0, Some(&s), Some(&first_reference), 0.03, 0.01),
+            Guarded::Degraded(_)
+        ));
     }
 }

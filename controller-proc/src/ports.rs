@@ -38,6 +38,8 @@ pub struct ControllerPorts {
     /// A state stamped within this of the tick is the tick's, mission s.
     tick_tolerance: f64,
     stale_after: f64,
+    /// The node's coasting count after the last cycle, and whether it was coasting.
+    coasted: (u64, bool),
     /// Age of the state at the release, mission s.
     state_age: Option<f64>,
     pub checkpoint: CheckpointFile,
@@ -120,6 +122,7 @@ impl ControllerPorts {
             period_ns: (period / setup.clock.time_scale * 1e9) as u64,
             tick_tolerance: 0.5 / mission.plant.rate_hz,
             stale_after: mission.stale_after(),
+            coasted: (0, false),
             state_age: None,
             checkpoint: CheckpointFile::new(
                 &setup.state_dir,
@@ -204,6 +207,28 @@ impl ControllerPorts {
         })
     }
 
+    /// Says when the reference is lost and coasted, and when it is back; a coasted
+    /// cycle counts as run on a stale input.
+    fn note_coasting(&mut self, node: &ControllerNode) {
+        let (before, was) = self.coasted;
+        let now = node.coasting_cycles > before;
+        if now {
+            self.timing.stale_inputs += 1;
+        }
+        match (was, now) {
+            (false, true) => warn!(
+                "reference lost (older than {} s): tracking it coasted on its constant turn",
+                self.stale_after
+            ),
+            (true, false) => info!(
+                "reference back: {} cycles coasted so far",
+                node.coasting_cycles
+            ),
+            _ => {}
+        }
+        self.coasted = (node.coasting_cycles, now);
+    }
+
     /// What the controller logs when it stops; the last status; the timing file.
     pub fn finish(
         &mut self,
@@ -217,12 +242,13 @@ impl ControllerPorts {
         self.publish_status(node, t, node.mode() as u32)?;
         let inputs = &node.inputs;
         info!(
-            "controller-proc stopping; {} rejected samples, {} sequence gaps, {} duplicates, {} publisher restarts, {} degraded cycles\n{}",
+            "controller-proc stopping; {} rejected samples, {} sequence gaps, {} duplicates, {} publisher restarts, {} degraded cycles, {} coasted\n{}",
             inputs.rejected,
             inputs.gaps(),
             inputs.duplicates(),
             inputs.restarts(),
             node.degraded_cycles,
+            node.coasting_cycles,
             self.timing.summary()
         );
         if let Some(path) = timing_out {
@@ -254,6 +280,7 @@ impl Ports<ControllerNode> for ControllerPorts {
     ) -> Result<(), IpcError> {
         match out {
             Guarded::Tracking(out) => {
+                self.note_coasting(node);
                 self.commands.publish(out.command)?;
                 self.wake_plant.notify();
                 self.telemetry.publish(out.telemetry)?;

@@ -110,6 +110,10 @@ pub struct ControllerSection {
     /// Inputs older than this (s of mission time) put the controller in degraded mode;
     /// none: 3 controller periods.
     pub stale_after: Option<f64>,
+    /// A reference lost for up to this long (s of mission time) is coasted on its
+    /// constant turn and tracking goes on (docs/controller.md C26); 0: degrade at once.
+    /// None: 20 s, or 4 s of wall time where the time scale makes that longer.
+    pub reference_coast: Option<f64>,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -519,6 +523,14 @@ impl MissionConfig {
             .unwrap_or((3.0 * self.controller_step()).max(MIN_TIMEOUT_WALL_S * self.time_scale))
     }
 
+    /// How long a lost reference is coasted, s of mission time: long enough to ride out
+    /// a reference process's restart (about 2 s of wall time).
+    pub fn reference_coast(&self) -> f64 {
+        self.controller
+            .reference_coast
+            .unwrap_or((20.0f64).max(4.0 * self.time_scale))
+    }
+
     /// Number of controller steps in the mission (lockstep: the plant's step count).
     pub fn steps(&self) -> u64 {
         (self.duration / self.controller_step()).round() as u64
@@ -648,6 +660,9 @@ impl MissionConfig {
         }
         if let Some(t) = c.stale_after {
             positive("controller.stale_after", t)?;
+        }
+        if let Some(t) = c.reference_coast {
+            within("controller.reference_coast", t, 0.0, 3600.0, "s")?;
         }
         Ok(())
     }

@@ -42,6 +42,8 @@ pub struct SimConfig {
     pub plant_step: f64,
     /// The controller's staleness bound and the plant's watchdog, as in the processes.
     pub stale_after: f64,
+    /// How long the controller coasts a lost reference (never lost in process).
+    pub reference_coast: f64,
     pub watchdog: WatchdogConfig,
 }
 
@@ -83,6 +85,7 @@ impl SimConfig {
             duration: mission.steps() as f64 * mission.controller_step(),
             plant_step: mission.plant.integration_step,
             stale_after: mission.stale_after(),
+            reference_coast: mission.reference_coast(),
             watchdog: WatchdogConfig::of(mission),
         })
     }
@@ -107,6 +110,7 @@ impl SimConfig {
             duration,
             plant_step: mission.plant.integration_step,
             stale_after: mission.stale_after(),
+            reference_coast: mission.reference_coast(),
             watchdog: WatchdogConfig::of(&mission),
         }
     }
@@ -181,7 +185,8 @@ impl InProcess {
         let controller = MnlTlc::new(config.controller)?;
         Ok(Self {
             reference: ReferenceNode::new(trajectory),
-            controller: ControllerNode::new(controller, config.stale_after),
+            controller: ControllerNode::new(controller, config.stale_after)
+                .with_reference_coast(config.reference_coast),
             plant,
         })
     }

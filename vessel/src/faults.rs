@@ -39,6 +39,8 @@ pub struct CampaignPlan {
     /// Share of faults that open a publisher of another sample layout on a process's
     /// output service (it must be refused).
     pub foreign_fraction: f64,
+    /// Share of faults that kill the recorder.
+    pub recorder_fraction: f64,
 }
 
 impl CampaignPlan {
@@ -70,6 +72,14 @@ impl CampaignPlan {
                     }
                 } else if draw < hog + self.checkpoint_fraction + self.foreign_fraction {
                     FaultKind::ForeignLayout
+                } else if draw
+                    < hog
+                        + self.checkpoint_fraction
+                        + self.foreign_fraction
+                        + self.recorder_fraction
+                {
+                    process = ProcessId::Plant;
+                    FaultKind::RecorderKill
                 } else {
                     FaultKind::Kill
                 };
@@ -111,6 +121,9 @@ pub struct FaultResult {
     /// Samples missing by sequence number on the other processes' streams (lost in
     /// transport) between the fault and the recovery.
     pub samples_lost: u64,
+    /// A recorder fault: samples published while no recorder ran (the recording's own
+    /// gap); 0 for the others.
+    pub unrecorded: u64,
     /// A foreign-layout fault: the refusal, as the set reports it.
     pub refusal: Option<String>,
 }
@@ -118,8 +131,13 @@ pub struct FaultResult {
 impl FaultResult {
     /// Back to tracking, and a foreign layout refused.
     pub fn recovered(&self) -> bool {
-        self.recovery_s.is_some()
-            && (self.kind != FaultKind::ForeignLayout || self.refusal.is_some())
+        let judged = match self.kind {
+            FaultKind::ForeignLayout => self.refusal.is_some(),
+            // The recording went on after it.
+            FaultKind::RecorderKill => self.downtime_s.is_finite(),
+            _ => true,
+        };
+        self.recovery_s.is_some() && judged
     }
 }
 
@@ -250,8 +268,9 @@ fn recovered_at(recording: &Recording, back: f64, until: f64, bound: f64) -> Opt
     None
 }
 
-/// Samples missing by sequence number on the other processes' streams in `[t0, end]`.
-fn samples_lost(recording: &Recording, faulted: ProcessId, t0: f64, end: f64) -> u64 {
+/// Samples missing by sequence number in `[t0, end]` on the streams of every process
+/// but the faulted one.
+fn samples_lost(recording: &Recording, faulted: Option<ProcessId>, t0: f64, end: f64) -> u64 {
     let in_window = |t: f64| t >= t0 && t <= end;
     let stream = |p: ProcessId| -> Vec<u64> {
         match p {
@@ -277,7 +296,7 @@ fn samples_lost(recording: &Recording, faulted: ProcessId, t0: f64, end: f64) ->
     };
     ProcessId::ALL
         .into_iter()
-        .filter(|&p| p != faulted)
+        .filter(|&p| Some(p) != faulted)
         .map(|p| gaps_in(stream(p).into_iter()))
         .sum()
 }
@@ -339,6 +358,7 @@ fn analyse_fault(
     // A failsafe or a stale state after the next fault is that fault's, not this one's.
     let until = next.map_or(t0 + window, |n| n.min(t0 + window));
     let end = recovered.unwrap_or(t0 + window);
+    let (samples_lost, unrecorded) = losses(recording, f, before, back, end);
     FaultResult {
         process,
         kind: f.fault.kind,
@@ -360,8 +380,28 @@ fn analyse_fault(
             .filter(|r| r.t >= t0 && r.t <= end)
             .map(|r| r.e_yb.abs())
             .fold(0.0, f64::max),
-        samples_lost: samples_lost(recording, process, t0, end),
+        samples_lost,
+        unrecorded,
         refusal: f.refusal.clone(),
+    }
+}
+
+/// Samples lost between the processes, and samples the recording lacks. A fault on the
+/// recorder stops no process: what it did not record while it was down (`before` to
+/// `back`) is its own gap, and a loss is one after it came back.
+fn losses(
+    recording: &Recording,
+    f: &InjectedFault,
+    before: f64,
+    back: f64,
+    end: f64,
+) -> (u64, u64) {
+    if f.fault.kind == FaultKind::RecorderKill {
+        let unrecorded = samples_lost(recording, None, before, back);
+        (samples_lost(recording, None, back, end), unrecorded)
+    } else {
+        let lost = samples_lost(recording, Some(f.fault.process), f.injected_at, end);
+        (lost, 0)
     }
 }
 
@@ -412,7 +452,11 @@ pub fn summarise(results: &[FaultResult]) -> Vec<ProcessSummary> {
     ProcessId::ALL
         .into_iter()
         .map(|process| {
-            let mine: Vec<&FaultResult> = results.iter().filter(|r| r.process == process).collect();
+            // A recorder fault is no process's: it has its own line in the kinds table.
+            let mine: Vec<&FaultResult> = results
+                .iter()
+                .filter(|r| r.process == process && r.kind != FaultKind::RecorderKill)
+                .collect();
             let worst =
                 |f: &dyn Fn(&FaultResult) -> f64| mine.iter().map(|r| f(r)).fold(0.0, f64::max);
             ProcessSummary {
@@ -447,6 +491,8 @@ pub struct KindSummary {
     pub worst_cross_track_m: f64,
     pub worst_recovery_s: f64,
     pub samples_lost: u64,
+    /// Samples the recording lacks (recorder faults).
+    pub unrecorded: u64,
 }
 
 pub fn summarise_kinds(results: &[FaultResult]) -> Vec<KindSummary> {
@@ -471,6 +517,7 @@ pub fn summarise_kinds(results: &[FaultResult]) -> Vec<KindSummary> {
                 worst_cross_track_m: worst(&|r| r.max_cross_track_m),
                 worst_recovery_s: worst(&|r| r.recovery_s.unwrap_or(f64::INFINITY)),
                 samples_lost: mine.iter().map(|r| r.samples_lost).sum(),
+                unrecorded: mine.iter().map(|r| r.unrecorded).sum(),
             }
         })
         .collect()
@@ -622,6 +669,7 @@ mod tests {
             max_hog_wall_s: 3.0,
             checkpoint_fraction: 0.2,
             foreign_fraction: 0.1,
+            recorder_fraction: 0.1,
         };
         let a = plan.schedule();
         let on_controller = |f: &&Fault| f.process == ProcessId::Controller;
@@ -635,6 +683,7 @@ mod tests {
             .collect();
         assert!(!hogs.is_empty() && hogs.iter().all(on_controller));
         assert!(!spoils.is_empty() && spoils.iter().all(on_controller));
+        assert!(a.iter().any(|f| f.kind == FaultKind::RecorderKill));
         assert_eq!(a, plan.schedule());
         assert_ne!(a, CampaignPlan { seed: 8, ..plan }.schedule());
         for (i, f) in a.iter().enumerate() {

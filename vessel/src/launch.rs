@@ -4,6 +4,7 @@
 
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitStatus, Stdio};
+use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
 use anyhow::{bail, Context, Result};
@@ -15,10 +16,10 @@ use services::{ProcessId, ServiceNames};
 use tracing::{info, warn};
 
 use crate::lock::NamespaceLock;
-use crate::recorder::{
-    planned_path, Heartbeats, MissionInfo, RecordSummary, Recorder, RecorderPlacement,
-};
+use crate::recorder::RecordSummary;
 use crate::resume::ResumeFile;
+use crate::segments::{segment, summary_file};
+use crate::watch::{Heartbeats, Watch};
 
 /// A lockstep set silent this long is stuck.
 const NO_PROGRESS: Duration = Duration::from_secs(30);
@@ -135,6 +136,10 @@ pub enum FaultKind {
     /// layout, as a process built from another version would: it must be refused, with
     /// the service and the layout named, and the set go on untouched.
     ForeignLayout,
+    /// SIGKILL of the recorder (the fault's process is the plant, whose recorded states
+    /// show the recording's gap): the recording so far must stay readable, the mission
+    /// go on, and a restarted recorder record the rest.
+    RecorderKill,
 }
 
 impl FaultKind {
@@ -152,6 +157,7 @@ impl FaultKind {
             Self::Checkpoint { foreign: false } => "corrupt checkpoint",
             Self::Checkpoint { foreign: true } => "foreign checkpoint",
             Self::ForeignLayout => "foreign layout",
+            Self::RecorderKill => "recorder kill",
         }
     }
 }
@@ -223,11 +229,16 @@ struct Supervised {
     quick_deaths: u32,
     /// A SIGSTOPped process to be continued at this instant.
     resume_at: Option<Instant>,
-    /// Beside the set (the shore link): restarted when it dies, never hang-checked, and
-    /// the mission neither waits for it nor fails with it.
+    /// Beside the set (the shore link, the recorder): restarted when it dies, never
+    /// hang-checked, and the mission neither waits for it nor fails with it.
     auxiliary: bool,
+    /// The recorder: the recording it writes, and how many lives it has had (each
+    /// writes a segment of its own).
+    recorder: Option<(PathBuf, u32)>,
     /// Spoil its checkpoint (foreign or garbage) before the next start: a fault.
     spoil_checkpoint: Option<bool>,
+    /// The recorder's stdout, line by line, from its latest start.
+    said: Option<mpsc::Receiver<String>>,
 }
 
 /// Reaps a child that has exited, with its exit status and exact CPU time (wait4's
@@ -263,6 +274,9 @@ fn cpu_seconds(pid: u32) -> Option<f64> {
 
 impl Supervised {
     fn binary_name(&self) -> String {
+        if self.recorder.is_some() {
+            return "recorder".into();
+        }
         self.binary.file_name().map_or_else(
             || self.process.binary().into(),
             |n| n.to_string_lossy().into_owned(),
@@ -284,13 +298,25 @@ impl Supervised {
             quick_deaths: 0,
             resume_at: None,
             auxiliary: false,
+            recorder: None,
             spoil_checkpoint: None,
+            said: None,
         }
     }
 
     fn spawn(&mut self, verbose: bool, logs: Option<&Path>) -> Result<()> {
         let mut command = Command::new(&self.binary);
         command.args(&self.args).stdin(Stdio::null());
+        if let Some((base, lives)) = &mut self.recorder {
+            let (file, summary) = (segment(base, *lives), summary_file(base, *lives));
+            command
+                .arg("--file")
+                .arg(file)
+                .arg("--summary")
+                .arg(summary);
+            command.stdout(Stdio::piped());
+            *lives += 1;
+        }
         let launcher = std::process::id();
         // SAFETY: between fork and exec only async-signal-safe calls (prctl, getppid,
         // _exit), no allocation. A launcher that dies takes its set down cleanly: each
@@ -323,10 +349,11 @@ impl Supervised {
                 std::env::var("RUST_LOG").unwrap_or_else(|_| "warn".into()),
             );
         }
-        let child = command
+        let mut child = command
             .spawn()
             .with_context(|| format!("cannot start {}", self.binary.display()))?;
         info!("started {} (pid {})", self.binary_name(), child.id());
+        self.said = child.stdout.take().map(read_lines);
         self.child = Some(child);
         self.spawned_at = Instant::now();
         self.resume_at = None;
@@ -339,6 +366,59 @@ impl Supervised {
             unsafe { libc::kill(child.id() as i32, signal) };
         }
     }
+}
+
+/// The lines a child writes to its stdout, read by a thread of their own until it
+/// closes (a reader that stopped would leave the child blocked on a full pipe).
+fn read_lines(stdout: std::process::ChildStdout) -> mpsc::Receiver<String> {
+    use std::io::BufRead;
+    let (tx, rx) = mpsc::channel();
+    std::thread::spawn(move || {
+        for line in std::io::BufReader::new(stdout).lines() {
+            let Ok(line) = line else { break };
+            if tx.send(line).is_err() {
+                break;
+            }
+        }
+    });
+    rx
+}
+
+/// How long a recorder may take to subscribe to every service.
+const RECORDER_START: Duration = Duration::from_secs(30);
+
+/// Waits for a just started recorder's `ready`: every subscription in place, so no
+/// sample the set publishes from now on is missed. Its live view's port, if it serves
+/// one; a later life serves it on the same port.
+fn await_recorder(c: &mut Supervised) -> Result<Option<u16>> {
+    let said = c
+        .said
+        .take()
+        .context("the recorder's output is not connected")?;
+    let deadline = Instant::now() + RECORDER_START;
+    let mut port = None;
+    loop {
+        match said.recv_timeout(Duration::from_millis(50)) {
+            Ok(line) if line == "ready" => break,
+            Ok(line) => port = line.strip_prefix("live ").and_then(|p| p.parse().ok()),
+            Err(mpsc::RecvTimeoutError::Disconnected) => {
+                let status = c.child.as_mut().map(|ch| ch.wait()).transpose()?;
+                bail!(
+                    "the recorder stopped before it was ready ({})",
+                    status.map_or_else(|| "not running".into(), describe)
+                );
+            }
+            Err(_) if Instant::now() > deadline => {
+                bail!("the recorder was not ready after {RECORDER_START:?}")
+            }
+            Err(_) => {}
+        }
+    }
+    if let (Some(port), Some(i)) = (port, c.args.iter().position(|a| a == "--live")) {
+        let host = c.args[i + 1].rsplit_once(':').map_or("127.0.0.1", |h| h.0);
+        c.args[i + 1] = format!("{host}:{port}");
+    }
+    Ok(port)
 }
 
 /// Where the process binaries are: beside this executable (cargo puts every workspace
@@ -404,6 +484,10 @@ impl Supervisor<'_> {
         &mut self.children[process.index()]
     }
 
+    fn recorder(&mut self) -> Option<&mut Supervised> {
+        self.children.iter_mut().find(|c| c.recorder.is_some())
+    }
+
     fn sample_cpu(&mut self) {
         for c in self.children.iter_mut() {
             if let Some(cpu) = c.child.as_ref().and_then(|ch| cpu_seconds(ch.id())) {
@@ -416,7 +500,17 @@ impl Supervisor<'_> {
         let now = self.clock.now();
         while self.pending_faults.last().is_some_and(|f| f.at <= now) {
             let fault = self.pending_faults.pop().expect("checked");
-            let c = self.child(fault.process);
+            let c = match fault.kind {
+                FaultKind::RecorderKill => self.recorder(),
+                _ => Some(self.child(fault.process)),
+            };
+            let Some(c) = c else {
+                warn!(
+                    "fault at {:.1} s skipped: this launch has no recorder",
+                    fault.at
+                );
+                continue;
+            };
             if c.child.is_none() || c.resume_at.is_some() {
                 warn!(
                     "fault at {:.1} s skipped: {} is not running",
@@ -442,13 +536,18 @@ impl Supervisor<'_> {
                     hog(cpus, Duration::from_secs_f64(wall_s));
                 }
                 FaultKind::ForeignLayout => {}
+                FaultKind::RecorderKill => c.signal(libc::SIGKILL),
             }
             let refusal = (fault.kind == FaultKind::ForeignLayout)
                 .then(|| foreign_publisher(&self.mission.namespace, fault.process))
                 .and_then(|r| r.inspect_err(|e| warn!("foreign layout: {e}")).ok());
+            let target = match fault.kind {
+                FaultKind::RecorderKill => "the recorder".to_owned(),
+                _ => fault.process.to_string(),
+            };
             info!(
-                "fault: {:?} {} at mission time {now:.2} s",
-                fault.kind, fault.process
+                "fault: {:?} {target} at mission time {now:.2} s",
+                fault.kind
             );
             self.injected.push(InjectedFault {
                 fault,
@@ -580,8 +679,25 @@ impl Supervisor<'_> {
         }
     }
 
+    /// Starts the recorder and waits until it is ready (`await_recorder`), telling the
+    /// launch's caller the live view's port.
+    fn start_recorder(&mut self) -> Result<()> {
+        let (verbose, logs) = (
+            self.options.verbose_children,
+            self.options.child_logs.clone(),
+        );
+        let tell = self.options.live_port.clone();
+        let recorder = self.recorder().context("no recorder")?;
+        recorder.spawn(verbose, logs.as_deref())?;
+        let port = await_recorder(recorder)?;
+        if let (Some(port), Some(tell)) = (port, tell) {
+            let _ = tell.send(port);
+        }
+        Ok(())
+    }
+
     /// Supervises until every process finished, one failed for good, or a stop request.
-    fn supervise(&mut self, recorder: &Recorder, shutdown: &Shutdown) {
+    fn supervise(&mut self, watch: &Watch, shutdown: &Shutdown) {
         let mut last_cpu_sample = Instant::now();
         let set_done = |children: &[Supervised]| children.iter().all(|c| c.done || c.auxiliary);
         while self.failure.is_none() && !set_done(&self.children) {
@@ -594,13 +710,14 @@ impl Supervisor<'_> {
                 break;
             }
             self.inject_due_faults();
-            if self.lockstep_stuck(&recorder.heartbeats) {
+            watch.poll();
+            if self.lockstep_stuck(&watch.beats) {
                 self.failure = Some(format!(
                     "no progress for {NO_PROGRESS:?}: the lockstep set is stuck"
                 ));
                 break;
             }
-            self.handle_hangs(&recorder.heartbeats);
+            self.handle_hangs(&watch.beats);
             self.reap_and_restart();
             std::thread::sleep(Duration::from_millis(10));
         }
@@ -629,7 +746,7 @@ fn binaries(options: &LaunchOptions, mission: &MissionConfig) -> Result<PathBuf>
         Some(dir) => dir.clone(),
         None => default_bin_dir()?,
     };
-    for name in mission.binaries() {
+    for name in mission.binaries().into_iter().chain([RECORDER_BINARY]) {
         let binary = bin_dir.join(name);
         if !binary.exists() {
             bail!(
@@ -674,6 +791,36 @@ fn common_args(
     Ok(args)
 }
 
+/// The recorder is `vessel record`, run by the launcher as a process of its own.
+const RECORDER_BINARY: &str = "vessel";
+
+/// The recorder's command line: the mission and the launch's overrides of it.
+fn recorder_args(options: &LaunchOptions) -> Result<Vec<String>> {
+    let mut args = vec!["record".to_owned(), "--ready".to_owned()];
+    if let Some(file) = &options.mission_file {
+        let absolute = std::fs::canonicalize(file)
+            .with_context(|| format!("cannot resolve {}", file.display()))?;
+        args.extend(["--mission".to_owned(), absolute.display().to_string()]);
+    }
+    let mode = options.mode.map(|m| match m {
+        Mode::Lockstep => "lockstep".to_owned(),
+        Mode::Realtime => "realtime".to_owned(),
+    });
+    let overrides = [
+        ("--namespace", options.namespace.clone()),
+        ("--mode", mode),
+        ("--time-scale", options.time_scale.map(|x| x.to_string())),
+        ("--duration", options.duration.map(|x| x.to_string())),
+        ("--live", options.live.clone()),
+    ];
+    for (flag, value) in overrides {
+        if let Some(value) = value {
+            args.extend([flag.to_owned(), value]);
+        }
+    }
+    Ok(args)
+}
+
 /// The launcher (and what it starts without a placement of its own) stays off the
 /// controller's CPUs, on `cpus`.
 fn keep_off_the_controller(cpus: Option<&[usize]>) {
@@ -690,6 +837,7 @@ impl<'a> Supervisor<'a> {
         mission: &'a MissionConfig,
         options: &'a LaunchOptions,
         bin_dir: &Path,
+        record_path: &Path,
         epoch_ns: u64,
     ) -> Result<Self> {
         let args = common_args(mission, options, epoch_ns)?;
@@ -727,6 +875,12 @@ impl<'a> Supervisor<'a> {
             link.auxiliary = true;
             children.push(link);
         }
+        // Last: it is started first and stopped last (`launch`).
+        let binary = bin_dir.join(RECORDER_BINARY);
+        let mut recorder = Supervised::new(ProcessId::Plant, binary, recorder_args(options)?);
+        recorder.auxiliary = true;
+        recorder.recorder = Some((record_path.to_owned(), 0));
+        children.push(recorder);
         Ok(Self {
             mission,
             options,
@@ -782,50 +936,55 @@ pub fn launch(options: &LaunchOptions, shutdown: &Shutdown) -> Result<LaunchOutc
         .record
         .clone()
         .unwrap_or_else(|| mission.record_path());
-    let info = MissionInfo::of(&mission)?;
+    // The recorder's own check, before anything starts: a mission it cannot describe.
+    crate::recorder::MissionInfo::of(&mission)?;
     if let Some(timing) = &options.timing {
         // Made here: a process finding no folder at its exit would fail and be restarted.
         std::fs::create_dir_all(&timing.dir)
             .with_context(|| format!("cannot create {}", timing.dir.display()))?;
     }
-    let placement = RecorderPlacement::of(&mission);
-    keep_off_the_controller(placement.cpus.as_deref());
-    let recorder = Recorder::start(
-        &names,
-        &record_path,
-        &info,
-        planned_path(&mission)?,
-        placement,
-        options.live.clone(),
-    )?;
-    if let (Some(port), Some(tell)) = (recorder.live_port, &options.live_port) {
-        let _ = tell.send(port);
+    if let Some(dir) = &options.child_logs {
+        std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     }
+    keep_off_the_controller(
+        crate::recorder::RecorderPlacement::of(&mission)
+            .cpus
+            .as_deref(),
+    );
+    let watch = Watch::open(&names)?;
     let resume = ResumeFile::of(&names);
     let epoch_ns = mission_epoch(&mission, &resume)?;
-    let mut supervisor = Supervisor::new(&mission, options, &bin_dir, epoch_ns)?;
+    let mut supervisor = Supervisor::new(&mission, options, &bin_dir, &record_path, epoch_ns)?;
+    supervisor.start_recorder()?;
+    // The mission's wall time starts with the set, as it did when the recorder was a
+    // thread started before the supervisor.
+    supervisor.started = Instant::now();
     info!(
         "launching mission `{}` ({:?}, {} s, time scale {}) in namespace `{}`",
         mission.name, mission.mode, mission.duration, mission.time_scale, mission.namespace
     );
-    if let Some(dir) = &options.child_logs {
-        std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
-    }
-    for child in &mut supervisor.children {
+    for child in supervisor.children.iter_mut().filter(|c| c.child.is_none()) {
         if let Err(e) = child.spawn(options.verbose_children, options.child_logs.as_deref()) {
             supervisor.failure = Some(format!("{e:#}"));
             break;
         }
     }
-    supervisor.supervise(&recorder, shutdown);
-    stop_all(&mut supervisor.children);
+    supervisor.supervise(&watch, shutdown);
+    drop(watch);
+    // The set first, then the recorder: it records the set's last samples.
+    let set = supervisor.children.len() - 1;
+    stop_all(&mut supervisor.children[..set]);
+    stop_all(&mut supervisor.children[set..]);
     resume.remove();
     runtime::process::remove_checkpoints(&runtime::process::default_state_dir(&names));
-    let record = recorder.finish()?;
+    let recorder = &supervisor.children[set];
+    let lives = recorder.recorder.as_ref().map_or(0, |r| r.1);
+    let mut record = crate::segments::finish(&record_path, lives)?;
+    record.cpu_s = recorder.cpu_past + recorder.cpu_now;
     let leftover_files = settle_leftovers(&names);
     let wall_s = supervisor.started.elapsed().as_secs_f64();
     let recorder_cpu_s = record.cpu_s;
-    let launcher_cpu_s = (runtime::rt::process_cpu_seconds() - recorder_cpu_s).max(0.0);
+    let launcher_cpu_s = runtime::rt::process_cpu_seconds();
     Ok(LaunchOutcome {
         success: supervisor.failure.is_none(),
         processes: supervisor.reports(wall_s),

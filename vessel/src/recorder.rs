@@ -1,6 +1,6 @@
 //! The recorder: subscribes to every service of a set and writes the run to an MCAP file
-//! (the format Foxglove and other robotics tools open). Messages are JSON, one channel
-//! per service, each with a JSON Schema naming every field; the vessel, the reference,
+//! (the format Foxglove and other robotics tools open). Samples are CDR, one channel per
+//! service, each with a ros2msg schema naming every field; the vessel, the reference,
 //! the planned path and the wake also go out in Foxglove's well-known schemas for the 3D
 //! panel. Chunked, zstd-compressed and indexed (a viewer seeks without loading it all);
 //! log time is when the recorder received a message (wall clock), publish time the
@@ -23,7 +23,7 @@ use runtime::ipc::{create_node, Inlet};
 use serde::Serialize;
 use services::{
     ActuatorCommand, ControllerStatus, ControllerTelemetry, GnssSample, Header, HeadingSample,
-    PlantStatus, ProcessId, ReferenceSample, ServiceNames, VesselState,
+    PlantStatus, ReferenceSample, ServiceNames, VesselState,
 };
 
 /// A chunk closes at this size (uncompressed) or at the next flush.
@@ -129,7 +129,7 @@ pub fn planned_path(mission: &runtime::MissionConfig) -> Result<Vec<[f64; 2]>> {
 }
 
 /// What the recorder saw, per service.
-#[derive(Debug, Clone, Default, Serialize)]
+#[derive(Debug, Clone, Default, Serialize, serde::Deserialize)]
 pub struct RecordSummary {
     pub path: PathBuf,
     pub messages: BTreeMap<String, u64>,
@@ -141,48 +141,21 @@ pub struct RecordSummary {
     pub cpu_s: f64,
     /// Messages the live view handed to its viewers.
     pub live_messages: u64,
+    /// Recorders that wrote the file: 1, or more where one died and was restarted
+    /// (their segments joined, docs/architecture.md "The recorder").
+    #[serde(default)]
+    pub lives: u32,
+    /// Samples published while no recorder ran, by sequence number: the recording's
+    /// own gap, not a loss between processes.
+    #[serde(default)]
+    pub unrecorded: BTreeMap<String, u64>,
 }
 
 pub struct Recorder {
     stop: Arc<AtomicBool>,
     handle: JoinHandle<Result<RecordSummary>>,
-    pub heartbeats: Arc<Heartbeats>,
     /// The live view's port, when one is served.
     pub live_port: Option<u16>,
-}
-
-/// When each process's output was last seen, for hang detection: the reference's
-/// samples, the controller's commands, the plant's states.
-pub struct Heartbeats {
-    started: Instant,
-    last_ms: [std::sync::atomic::AtomicU64; 3],
-}
-
-impl Heartbeats {
-    fn new() -> Self {
-        Self {
-            started: Instant::now(),
-            last_ms: std::array::from_fn(|_| std::sync::atomic::AtomicU64::new(u64::MAX)),
-        }
-    }
-
-    fn beat(&self, process: ProcessId) {
-        let now = self.started.elapsed().as_millis() as u64;
-        self.last_ms[process.index()].store(now, Ordering::Relaxed);
-    }
-
-    /// How long `process` has been silent; None if it never spoke.
-    pub fn silent_for(&self, process: ProcessId) -> Option<Duration> {
-        let last = self.last_ms[process.index()].load(Ordering::Relaxed);
-        if last == u64::MAX {
-            return None;
-        }
-        Some(
-            self.started
-                .elapsed()
-                .saturating_sub(Duration::from_millis(last)),
-        )
-    }
 }
 
 /// A sample type the recorder writes: its header, and what it shows in the 3D panel.
@@ -510,6 +483,21 @@ fn mission_ns(t: f64) -> u64 {
     (t.max(0.0) * 1e9) as u64
 }
 
+/// How every recording is written: chunked, zstd level 1.
+pub fn write_options() -> mcap::WriteOptions {
+    // Compression in the calling thread, never in a pool: the mcap crate's default
+    // starts a zstd worker per physical CPU, created here at normal priority on any
+    // CPU, and each chunk then ran 2-4.5 ms bursts there, which delayed the plant's
+    // ticks (traced with sched_switch; 65-94 controller deadline misses in 15 s at
+    // 1 kHz against about 10 without). The recorder thread sets its own priority.
+    mcap::WriteOptions::new()
+        .compression(Some(mcap::Compression::Zstd))
+        .compression_threads(0)
+        .compression_level(1)
+        .chunk_size(Some(CHUNK_BYTES))
+        .library("vessel-tlc recorder")
+}
+
 /// Where recorded messages go: the file, what was seen, and the 3D panel's state.
 pub struct Sink {
     out: Outputs,
@@ -532,18 +520,7 @@ impl Sink {
         }
         let file = File::create(path)
             .with_context(|| format!("cannot create recording {}", path.display()))?;
-        // Compression in the calling thread, never in a pool: the mcap crate's default
-        // starts a zstd worker per physical CPU, created here at normal priority on any
-        // CPU, and each chunk then ran 2-4.5 ms bursts there, which delayed the plant's
-        // ticks (traced with sched_switch; 65-94 controller deadline misses in 15 s at
-        // 1 kHz against about 10 without). The recorder thread sets its own priority.
-        let options = mcap::WriteOptions::new()
-            .compression(Some(mcap::Compression::Zstd))
-            .compression_threads(0)
-            .compression_level(1)
-            .chunk_size(Some(CHUNK_BYTES))
-            .library("vessel-tlc recorder");
-        let mut writer = options.create(BufWriter::new(file))?;
+        let mut writer = write_options().create(BufWriter::new(file))?;
         write_mission(&mut writer, mission)?;
         let mut out = Outputs {
             writer,
@@ -555,6 +532,7 @@ impl Sink {
             out,
             summary: RecordSummary {
                 path: path.to_owned(),
+                lives: 1,
                 ..Default::default()
             },
             visuals,
@@ -663,8 +641,6 @@ impl<T: Recorded> ChannelLog<T> {
 struct Channel<T: Recorded> {
     inlet: Inlet<T>,
     log: ChannelLog<T>,
-    /// The process whose liveness this channel shows.
-    heartbeat: Option<ProcessId>,
 }
 
 type Writer = mcap::Writer<BufWriter<File>>;
@@ -673,7 +649,6 @@ type Writer = mcap::Writer<BufWriter<File>>;
 trait Pump {
     /// Writes what arrived; the number of samples.
     fn pump(&mut self, sink: &mut Sink) -> Result<usize>;
-    fn heartbeat(&self) -> Option<ProcessId>;
 }
 
 impl<T: Recorded> Channel<T> {
@@ -681,12 +656,10 @@ impl<T: Recorded> Channel<T> {
         node: &iceoryx2::prelude::Node<iceoryx2::prelude::ipc::Service>,
         sink: &mut Sink,
         service: String,
-        heartbeat: Option<ProcessId>,
     ) -> Result<Box<dyn Pump>> {
         Ok(Box::new(Self {
             log: ChannelLog::open(sink, &service, true)?,
             inlet: Inlet::with_buffer(node, &service, runtime::ipc::RECORDER_BUFFER)?,
-            heartbeat,
         }))
     }
 
@@ -699,16 +672,11 @@ impl<T: Recorded> Channel<T> {
         Ok(Box::new(Self {
             log: ChannelLog::open(sink, &service, false)?,
             inlet: Inlet::with_buffer(node, &service, runtime::ipc::RECORDER_BUFFER)?,
-            heartbeat: None,
         }))
     }
 }
 
 impl<T: Recorded> Pump for Channel<T> {
-    fn heartbeat(&self) -> Option<ProcessId> {
-        self.heartbeat
-    }
-
     fn pump(&mut self, sink: &mut Sink) -> Result<usize> {
         let mut batch = Vec::new();
         self.inlet.drain(|s| batch.push(*s))?;
@@ -751,18 +719,13 @@ fn open_channels(
     names: &ServiceNames,
     mission: &MissionInfo,
 ) -> Result<Vec<Box<dyn Pump>>> {
-    let (reference, controller, plant) = (
-        Some(ProcessId::Reference),
-        Some(ProcessId::Controller),
-        Some(ProcessId::Plant),
-    );
     let mut channels = vec![
-        Channel::<VesselState>::open(node, sink, names.vessel_state(), plant)?,
-        Channel::<ReferenceSample>::open(node, sink, names.reference(), reference)?,
-        Channel::<ActuatorCommand>::open(node, sink, names.actuator_command(), controller)?,
-        Channel::<ControllerStatus>::open(node, sink, names.controller_status(), None)?,
-        Channel::<ControllerTelemetry>::open(node, sink, names.controller_telemetry(), None)?,
-        Channel::<PlantStatus>::open(node, sink, names.plant_status(), None)?,
+        Channel::<VesselState>::open(node, sink, names.vessel_state())?,
+        Channel::<ReferenceSample>::open(node, sink, names.reference())?,
+        Channel::<ActuatorCommand>::open(node, sink, names.actuator_command())?,
+        Channel::<ControllerStatus>::open(node, sink, names.controller_status())?,
+        Channel::<ControllerTelemetry>::open(node, sink, names.controller_telemetry())?,
+        Channel::<PlantStatus>::open(node, sink, names.plant_status())?,
     ];
     if mission.estimated {
         channels.extend([
@@ -781,18 +744,13 @@ fn record(
     mut sink: Sink,
     mut channels: Vec<Box<dyn Pump>>,
     stop: &AtomicBool,
-    beats: &Heartbeats,
 ) -> Result<RecordSummary> {
     let mut last_flush = Instant::now();
     loop {
         let stopping = stop.load(Ordering::Relaxed);
         let mut n = 0;
         for channel in channels.iter_mut() {
-            let count = channel.pump(&mut sink)?;
-            if let (true, Some(p)) = (count > 0, channel.heartbeat()) {
-                beats.beat(p);
-            }
-            n += count;
+            n += channel.pump(&mut sink)?;
         }
         if last_flush.elapsed() > FLUSH_EVERY {
             sink.flush()?;
@@ -825,11 +783,10 @@ impl Recorder {
     ) -> Result<Self> {
         let mut sink = Sink::create(path, names, mission, &planned_path)?;
         let stop = Arc::new(AtomicBool::new(false));
-        let heartbeats = Arc::new(Heartbeats::new());
         let (ready_tx, ready_rx) = mpsc::channel::<Result<Option<u16>>>();
         let names = names.clone();
         let mission = mission.clone();
-        let (stop_flag, beats) = (Arc::clone(&stop), Arc::clone(&heartbeats));
+        let stop_flag = Arc::clone(&stop);
         let thread = move || -> Result<RecordSummary> {
             let cpus = placement.cpus.as_deref();
             if placement.idle {
@@ -855,7 +812,7 @@ impl Recorder {
                     return Err(e);
                 }
             };
-            let summary = record(sink, channels, &stop_flag, &beats);
+            let summary = record(sink, channels, &stop_flag);
             drop(node);
             summary
         };
@@ -868,7 +825,6 @@ impl Recorder {
         Ok(Self {
             stop,
             handle,
-            heartbeats,
             live_port,
         })
     }

@@ -1,5 +1,8 @@
-//! Fault injection against the real process set: each process killed once (SIGKILL) and
-//! one hung (SIGSTOP beyond the hang timeout) during a short time-scaled mission.
+//! Fault injection against the real process set: each process killed once (SIGKILL),
+//! one hung (SIGSTOP beyond the hang timeout) and the recorder killed during a short
+//! time-scaled mission.
+
+mod common;
 
 use runtime::shutdown::Shutdown;
 use services::ProcessId;
@@ -19,6 +22,7 @@ fn given_faults(n: usize) -> CampaignPlan {
         max_hog_wall_s: 0.0,
         checkpoint_fraction: 0.0,
         foreign_fraction: 0.0,
+        recorder_fraction: 0.0,
     }
 }
 
@@ -29,7 +33,7 @@ fn every_process_killed_once_and_one_hung_recovers_without_leaks() {
         .join(format!("faults-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let namespace = format!("it-faults-{}", std::process::id());
-    let plan = given_faults(4);
+    let plan = given_faults(5);
     let at = |i: usize| plan.warmup + (i as f64 + 0.3) * plan.spacing;
     let faults = vec![
         Fault {
@@ -53,9 +57,15 @@ fn every_process_killed_once_and_one_hung_recovers_without_leaks() {
             process: ProcessId::Controller,
             kind: FaultKind::Stop { wall_s: 2.5 },
         },
+        // The recording goes on in a new segment, joined at the end.
+        Fault {
+            at: at(4),
+            process: ProcessId::Plant,
+            kind: FaultKind::RecorderKill,
+        },
     ];
     let options = LaunchOptions {
-        namespace: Some(namespace),
+        namespace: Some(namespace.clone()),
         time_scale: Some(5.0),
         record: Some(dir.join("run.mcap")),
         ..LaunchOptions::default()
@@ -65,7 +75,7 @@ fn every_process_killed_once_and_one_hung_recovers_without_leaks() {
         println!("{r:?}");
     }
     assert!(report.passed, "{:?}", report.problems);
-    assert_eq!(report.results.len(), 4);
+    assert_eq!(report.results.len(), 5);
     // Controller loss: a failsafe, and no plant state stamped beyond the timeout plus
     // one period still acting on the lost controller's command. Judged on time stamps:
     // how late the failsafe sample comes in wall time depends on the machine's load.
@@ -76,6 +86,17 @@ fn every_process_killed_once_and_one_hung_recovers_without_leaks() {
     );
     assert_eq!(controller_kill.stale_states, 0, "{controller_kill:?}");
     assert!(report.results[3].hang_detected, "the hang must be detected");
+    // The recorder's gap is its own, counted, and not a loss between processes.
+    let record = &report.outcome.record;
+    assert_eq!(record.lives, 2, "{record:?}");
+    assert!(record.unrecorded.values().sum::<u64>() > 0, "{record:?}");
+    assert_eq!(report.results[4].samples_lost, 0);
+    assert!(report.results[4].unrecorded > 0);
+    assert!(
+        !dir.join("run.part1.mcap").exists(),
+        "the segments are joined"
+    );
+    common::check_recording(&dir.join("run.mcap"), &namespace, false);
     assert!(
         report.outcome.leftover_files.is_empty(),
         "{:?}",

@@ -80,7 +80,9 @@ fn a_killed_launcher_takes_its_set_down_and_a_new_launch_resumes_the_mission() {
         "first launch recorded up to {left_at:.1} s (truncated: {})",
         so_far.truncated
     );
-    assert!(so_far.truncated && left_at > 10.0);
+    // The recorder is a process of its own: its launcher's death sent it SIGTERM, like
+    // the set's, and it closed the file.
+    assert!(!so_far.truncated && left_at > 10.0);
 
     let mut again = launch(&namespace, &second, &dir.join("second.log"));
     let status = again.wait().unwrap();

@@ -42,6 +42,10 @@ pub struct FaultsArgs {
     /// output service; it must be refused, the service and the layout named.
     #[arg(long, default_value_t = 0.05)]
     foreign_fraction: f64,
+    /// Share of faults that kill the recorder (a process of its own); the recording so
+    /// far must stay readable and a restarted recorder record the rest.
+    #[arg(long, default_value_t = 0.05)]
+    recorder_fraction: f64,
     /// Service namespace (overrides the mission's).
     #[arg(long, value_name = "NAME")]
     namespace: Option<String>,
@@ -55,20 +59,26 @@ pub struct FaultsArgs {
 
 /// The options' bounds, each refusal naming its limit.
 fn check(args: &FaultsArgs) -> Result<()> {
-    let shares =
-        args.hang_fraction + args.hog_fraction + args.checkpoint_fraction + args.foreign_fraction;
+    let shares = args.hang_fraction
+        + args.hog_fraction
+        + args.checkpoint_fraction
+        + args.foreign_fraction
+        + args.recorder_fraction;
     for (flag, share) in [
         ("--hang-fraction", args.hang_fraction),
         ("--hog-fraction", args.hog_fraction),
         ("--checkpoint-fraction", args.checkpoint_fraction),
         ("--foreign-fraction", args.foreign_fraction),
+        ("--recorder-fraction", args.recorder_fraction),
     ] {
         if !(0.0..=1.0).contains(&share) {
             bail!("{flag} must be in [0, 1], got {share}");
         }
     }
     if shares > 1.0 {
-        bail!("the hang, hog, checkpoint and foreign fractions add up to {shares}; at most 1");
+        bail!(
+            "the hang, hog, checkpoint, foreign and recorder fractions add up to {shares}; at most 1"
+        );
     }
     if !(1..=100_000).contains(&args.kills) {
         bail!("--kills must be in 1..=100000, got {}", args.kills);
@@ -96,6 +106,7 @@ pub fn run(args: FaultsArgs) -> Result<()> {
         max_hog_wall_s: 3.0,
         checkpoint_fraction: args.checkpoint_fraction,
         foreign_fraction: args.foreign_fraction,
+        recorder_fraction: args.recorder_fraction,
     };
     let options = vessel::launch::LaunchOptions {
         mission_file: args.mission.clone(),
@@ -151,7 +162,7 @@ pub fn run(args: FaultsArgs) -> Result<()> {
 
 /// One line per fault.
 fn print_faults(report: &vessel::faults::CampaignReport) {
-    println!("fault  process          kind           at [s]  down [s]  failsafe [s]  stale  recovery [s]  bound [m]  max |y_b| [m]  x_b then [m]  lost");
+    println!("fault  process          kind           at [s]  down [s]  failsafe [s]  stale  recovery [s]  bound [m]  max |y_b| [m]  x_b then [m]  lost  unrecorded");
     for (i, r) in report.results.iter().enumerate() {
         let kind = match r.kind {
             vessel::launch::FaultKind::Stop { wall_s } => {
@@ -168,12 +179,17 @@ fn print_faults(report: &vessel::faults::CampaignReport) {
                 "layout refused".into()
             }
             vessel::launch::FaultKind::ForeignLayout => "layout LET IN".into(),
+            vessel::launch::FaultKind::RecorderKill => "kill".into(),
+        };
+        let target = match r.kind {
+            vessel::launch::FaultKind::RecorderKill => "recorder".to_owned(),
+            _ => r.process.to_string(),
         };
         let opt = |v: Option<f64>| v.map_or("-".to_owned(), |v| format!("{v:.3}"));
         println!(
-            "{:>5}  {:<16} {:<12} {:>8.1} {:>9.2} {:>13} {:>6} {:>13} {:>10.3} {:>14.3} {:>13} {:>5}",
+            "{:>5}  {:<16} {:<12} {:>8.1} {:>9.2} {:>13} {:>6} {:>13} {:>10.3} {:>14.3} {:>13} {:>5} {:>11}",
             i + 1,
-            r.process,
+            target,
             kind,
             r.injected_at,
             r.downtime_s,
@@ -183,10 +199,11 @@ fn print_faults(report: &vessel::faults::CampaignReport) {
             r.recovery_bound_m,
             r.max_cross_track_m,
             opt(r.along_track_at_recovery_m),
-            r.samples_lost
+            r.samples_lost,
+            r.unrecorded
         );
     }
-    println!("(* hang detected by the launcher and ended with a restart)");
+    println!("(* hang detected by the launcher and ended with a restart; a recorder's down time is the recording's gap, unrecorded the samples in it)");
     println!(
         "\nno-fault band (vessel sim of the same mission after the warm-up, + 0.1 m): |y_b| <= {:.3} m judges recovery (|x_b| <= {:.3} m for reference), or the boat's own |y_b| in the 5 s before the fault + 0.1 m where that is larger (the bound column); failsafe bound {:.3} s (watchdog timeout + one plant period; stale: plant states stamped beyond it that still acted on the lost controller's command, which must be 0; a failsafe later than the bound with none stale is the plant itself held up by the machine)",
         report.band.y_b, report.band.x_b, report.failsafe_bound_s
@@ -216,10 +233,10 @@ fn print_summary(report: &vessel::faults::CampaignReport) {
 
 /// One line per kind of fault: the table of the README.
 fn print_kinds(report: &vessel::faults::CampaignReport) {
-    println!("\nkind                 faults  recovered  worst failsafe [s] (bound {:.3})  worst |y_b| [m]  worst recovery [s]  lost", report.failsafe_bound_s);
+    println!("\nkind                 faults  recovered  worst failsafe [s] (bound {:.3})  worst |y_b| [m]  worst recovery [s]  lost  unrecorded", report.failsafe_bound_s);
     for k in &report.kinds {
         println!(
-            "{:<20} {:>6}  {:>9}  {:>32}  {:>15.3}  {:>18.2}  {:>4}",
+            "{:<20} {:>6}  {:>9}  {:>32}  {:>15.3}  {:>18.2}  {:>4}  {:>10}",
             k.kind,
             k.faults,
             k.recovered,
@@ -227,7 +244,8 @@ fn print_kinds(report: &vessel::faults::CampaignReport) {
                 .map_or("-".to_owned(), |v| format!("{v:.3}")),
             k.worst_cross_track_m,
             k.worst_recovery_s,
-            k.samples_lost
+            k.samples_lost,
+            k.unrecorded
         );
     }
 }

@@ -115,14 +115,19 @@ pub fn run(args: LaunchArgs) -> Result<()> {
             p.name, p.restarts, p.exit_ok, p.cpu_s, p.cpu_percent
         );
     }
-    let share = |cpu: f64| 100.0 * cpu / outcome.wall_s.max(1e-9);
-    let (launcher, recorder) = (outcome.launcher_cpu_s, outcome.recorder_cpu_s);
+    let launcher = outcome.launcher_cpu_s;
     println!(
-        "  {:<16} CPU {launcher:.2} s ({:.1} % of a core); its recorder thread CPU {recorder:.2} s ({:.1} %)",
+        "  {:<16} CPU {launcher:.2} s ({:.1} % of a core)",
         "launcher",
-        share(launcher),
-        share(recorder)
+        100.0 * launcher / outcome.wall_s.max(1e-9)
     );
+    if outcome.record.lives > 1 {
+        let unrecorded: u64 = outcome.record.unrecorded.values().sum();
+        println!(
+            "  the recording was written by {} recorder lives, joined; {unrecorded} samples were published while none ran",
+            outcome.record.lives
+        );
+    }
     for (topic, n) in &outcome.record.messages {
         let gaps = outcome.record.gaps.get(topic).copied().unwrap_or(0);
         println!("  recorded {n:>8} samples on {topic} ({gaps} missing by sequence)");

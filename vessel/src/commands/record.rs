@@ -18,6 +18,26 @@ pub struct RecordArgs {
     /// Folder for the recording; the file is named after the mission and the start time.
     #[arg(long, value_name = "DIR", default_value = "out/records")]
     out: PathBuf,
+    /// Record to this file instead of a named one in --out.
+    #[arg(long, value_name = "FILE")]
+    file: Option<PathBuf>,
+    /// lockstep or realtime (overrides the mission's).
+    #[arg(long, value_name = "MODE", value_parser = runtime::mission::parse_enum::<runtime::Mode>)]
+    mode: Option<runtime::Mode>,
+    /// Mission seconds per wall second (overrides the mission's).
+    #[arg(long, value_name = "X", allow_negative_numbers = true)]
+    time_scale: Option<f64>,
+    /// Mission length, s (overrides the mission's).
+    #[arg(long, value_name = "S", allow_negative_numbers = true)]
+    duration: Option<f64>,
+    /// The launcher's recorder: at a clean stop, what was recorded goes to this file as
+    /// JSON.
+    #[arg(long, value_name = "FILE", hide = true)]
+    summary: Option<PathBuf>,
+    /// The launcher's recorder: says `live <port>` (when serving the live view) and then
+    /// `ready` on stdout once every subscription is in place, and nothing else there.
+    #[arg(long, hide = true)]
+    ready: bool,
     /// Record from the shore: the vessel's shore-link endpoint, e.g. tcp/10.0.0.2:7447.
     #[arg(long, value_name = "ENDPOINT", value_parser = endpoint)]
     zenoh: Option<String>,
@@ -51,9 +71,9 @@ pub fn run(args: RecordArgs) -> Result<()> {
     let options = vessel::launch::LaunchOptions {
         mission_file: args.mission.clone(),
         namespace: args.namespace.clone(),
-        mode: None,
-        time_scale: None,
-        duration: None,
+        mode: args.mode,
+        time_scale: args.time_scale,
+        duration: args.duration,
         max_restarts: None,
         bin_dir: None,
         record: None,
@@ -69,7 +89,10 @@ pub fn run(args: RecordArgs) -> Result<()> {
     let names = services::ServiceNames::new(&mission.namespace)?;
     let info = vessel::recorder::MissionInfo::of(&mission)?;
     let stamp = vessel::recorder::utc_stamp(std::time::SystemTime::now());
-    let path = args.out.join(format!("{}-{stamp}.mcap", mission.name));
+    let path = args
+        .file
+        .clone()
+        .unwrap_or_else(|| args.out.join(format!("{}-{stamp}.mcap", mission.name)));
     let planned = vessel::recorder::planned_path(&mission)?;
     if let Some(endpoint) = &args.zenoh {
         return record_from_shore(&args, endpoint, &names, &path, &info, &planned, &shutdown);
@@ -83,6 +106,9 @@ pub fn run(args: RecordArgs) -> Result<()> {
         placement,
         args.live.clone(),
     )?;
+    if args.ready {
+        say_ready(recorder.live_port);
+    }
     info!(
         "recording namespace `{}` to {} until SIGINT or SIGTERM",
         mission.namespace,
@@ -93,14 +119,32 @@ pub fn run(args: RecordArgs) -> Result<()> {
     notifier.ready();
     while !shutdown.requested() {
         notifier.kick();
-        std::thread::sleep(std::time::Duration::from_millis(100));
+        std::thread::sleep(std::time::Duration::from_millis(10));
     }
     notifier.stopping();
     let summary = recorder.finish()?;
-    for (topic, n) in &summary.messages {
-        println!("recorded {n} samples on {topic}");
+    if let Some(file) = &args.summary {
+        let text = serde_json::to_string(&summary)?;
+        std::fs::write(file, text).with_context(|| format!("cannot write {}", file.display()))?;
+    }
+    if !args.ready {
+        for (topic, n) in &summary.messages {
+            println!("recorded {n} samples on {topic}");
+        }
     }
     Ok(())
+}
+
+/// The launcher's handshake. Written without println!, which panics on a closed pipe:
+/// a launcher that stopped reading must not take its recorder down.
+fn say_ready(live_port: Option<u16>) {
+    use std::io::Write;
+    let mut out = std::io::stdout().lock();
+    if let Some(port) = live_port {
+        let _ = writeln!(out, "live {port}");
+    }
+    let _ = writeln!(out, "ready");
+    let _ = out.flush();
 }
 
 fn record_from_shore(

@@ -60,6 +60,19 @@ fn loop_targets(rows: &[Row], l: &LoopFigures, payloads: &[&str]) -> Vec<Target>
     if (l.rate_hz - 1000.0).abs() >= 1e-9 {
         return targets;
     }
+    targets.extend(s2a.and_then(|s2a| against_parts(rows, l, s2a)));
+    for p in payloads {
+        if let (Some(s2a), Some(uds)) = (s2a, find_row(rows, Mechanism::Uds.label(), p)) {
+            let (a, b) = (s2a.latency.p99_ns, uds.latency.p50_ns);
+            targets.push(Target {
+                what: format!(
+                    "sensor to actuator p99 at 1 kHz at or below the UDS one-way p50 ({p})"
+                ),
+                measured: format!("{:.1} us vs {:.1} us ({:.2}x)", us(a), us(b), ratio(a, b)),
+                met: a <= b,
+            });
+        }
+    }
     if let Some(b) = l.baseline_lateness {
         let a = l.wakeup_lateness.p99_ns;
         targets.push(Target {
@@ -74,6 +87,30 @@ fn loop_targets(rows: &[Row], l: &LoopFigures, payloads: &[&str]) -> Vec<Target>
         met: l.controller_spin_share <= 0.05,
     });
     targets
+}
+
+/// Sensor to actuator against the sum of its parts in this run: the state's busy-poll
+/// hop, the controller's compute and the command's hop (p50 each). What is left over is
+/// the wait on both sides and the bookkeeping around the step.
+fn against_parts(rows: &[Row], l: &LoopFigures, s2a: &Row) -> Option<Target> {
+    let hop = |payload: &str| find_row(rows, Mechanism::IoxPoll.label(), payload);
+    let (state, command) = (hop("VesselState")?, hop("ActuatorCommand")?);
+    let parts = state.latency.p50_ns + l.compute_time.p50_ns + command.latency.p50_ns;
+    let a = s2a.latency.p50_ns;
+    let us = |ns: u64| ns as f64 / 1e3;
+    Some(Target {
+        what: "sensor to actuator p50 at 1 kHz within 1.5x of its parts (state hop + controller compute + command hop, p50 each)".into(),
+        measured: format!(
+            "{:.2} us vs {:.2} + {:.2} + {:.2} = {:.2} us ({:.2}x)",
+            us(a),
+            us(state.latency.p50_ns),
+            us(l.compute_time.p50_ns),
+            us(command.latency.p50_ns),
+            us(parts),
+            ratio(a, parts)
+        ),
+        met: a as f64 <= 1.5 * parts as f64,
+    })
 }
 
 fn lost_at_1khz(rows: &[Row]) -> Option<Target> {

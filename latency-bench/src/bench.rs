@@ -526,6 +526,12 @@ fn closed_loop_rows(
             base,
             cycles,
         ),
+        row(
+            format!("plant {rate} Hz: state sent, controller's wake-up called"),
+            "hand-off (sensor to actuator's first part)",
+            &p.handoff.to_histogram(),
+            p.ticks,
+        ),
     ];
     let plant_running = (p.ticks as f64 / rate * 1e9).max(1.0);
     let figures = LoopFigures {

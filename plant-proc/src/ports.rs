@@ -7,7 +7,7 @@ use runtime::checkpoint::CheckpointFile;
 use runtime::clock::{monotonic_ns, sleep_until_ns};
 use runtime::driver::{Ports, Release, StepTimes, Tick};
 use runtime::ipc::{create_node, Inbox, Inlet, IpcError, Outlet, Wakeup};
-use runtime::plant_timing::PlantTiming;
+use runtime::plant_timing::{PlantTiming, TickTimes};
 use runtime::process::Setup;
 use runtime::schedule::{AdaptiveLead, TimeTriggered, WaitHooks};
 use runtime::Mode;
@@ -68,6 +68,11 @@ pub struct PlantPorts {
     /// Realtime: spin to each tick from an adaptive lead, then hold the answer.
     tick_lead: AdaptiveLead,
     answer_wait: TimeTriggered,
+    /// Wall ns to wait for the answer before calling the controller's wake-up; 0: call
+    /// it with the state.
+    wake_controller_after_ns: u64,
+    /// The state is out and the controller's wake-up not yet called.
+    wake_pending: bool,
     period_ns: u64,
     timing_warmup: f64,
     pub timing: PlantTiming,
@@ -121,6 +126,9 @@ impl PlantPorts {
                 spin_window_ns: mission.wall_budget_ns(mission.plant.answer_spin_us),
                 relax: setup.spin_relax(ProcessId::Controller),
             },
+            wake_controller_after_ns: mission
+                .wall_budget_ns(mission.plant.wake_controller_after_us),
+            wake_pending: false,
             period_ns: (period / setup.clock.time_scale * 1e9) as u64,
             timing_warmup,
             timing: PlantTiming::default(),
@@ -248,7 +256,10 @@ impl Ports<PlantNode> for PlantPorts {
     ) -> Result<(), PlantError> {
         let out = out.as_ref().map_err(|e| e.clone())?;
         self.states.publish(out.state)?;
-        self.wake_controller.notify();
+        self.wake_pending = !self.lockstep && self.wake_controller_after_ns > 0;
+        if !self.wake_pending {
+            self.wake_controller.notify();
+        }
         // In realtime the reference runs on its own clock; only lockstep wakes it.
         if self.lockstep {
             self.wake_reference.notify();
@@ -280,23 +291,46 @@ impl Ports<PlantNode> for PlantPorts {
             error: None,
         };
         let give_up = (tick_ns + self.period_ns).saturating_sub(self.period_ns / 10);
-        let out = self
-            .answer_wait
-            .wait(times.computed_ns, give_up, &mut hooks);
+        // Measured in one run, states taking turns (1 kHz, 3 x 5000 each): waiting
+        // first took sensor to actuator p50 from 5.2-6.9 to 5.0-6.6 us and p99 from
+        // 16-25 to 15-20 us (docs/latency.md, "The controller's wake-up call").
+        let (mut answered_early, mut early_spin_ns) = (None, 0);
+        if std::mem::take(&mut self.wake_pending) {
+            let until = times.computed_ns + self.wake_controller_after_ns;
+            let early = TimeTriggered {
+                spin_window_ns: self.wake_controller_after_ns,
+                ..self.answer_wait
+            }
+            .wait(times.computed_ns, until.min(give_up), &mut hooks);
+            match early.arrived {
+                true => answered_early = Some(early),
+                false => {
+                    early_spin_ns = early.spin_ns;
+                    self.wake_controller.notify();
+                }
+            }
+        }
+        let out = match answered_early {
+            Some(early) => early,
+            None => self
+                .answer_wait
+                .wait(times.computed_ns, give_up, &mut hooks),
+        };
         let answered_ns = hooks.answered_ns;
         if let Some(e) = hooks.error {
             return Err(e.into());
         }
         self.housekeeping(node, tick)?;
         if tick.t >= self.timing_warmup {
-            self.timing.record_tick(
+            self.timing.record_tick(&TickTimes {
                 tick_ns,
-                times.release.woke_ns,
-                times.computed_ns,
+                woke_ns: times.release.woke_ns,
+                published_ns: times.computed_ns,
+                handed_ns: times.published_ns,
                 answered_ns,
-                times.release.spin_ns + out.spin_ns,
-                out.done_ns,
-            );
+                spin_ns: times.release.spin_ns + early_spin_ns + out.spin_ns,
+                done_ns: out.done_ns,
+            });
         }
         Ok(())
     }

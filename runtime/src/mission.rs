@@ -162,6 +162,12 @@ pub struct PlantSection {
     /// command before blocking on the controller's wake-up (sensor-to-actuator figure).
     #[serde(default = "default_answer_spin")]
     pub answer_spin_us: f64,
+    /// Realtime: the plant first waits this long (wall us) for the answer before it
+    /// calls the controller's wake-up: a spinning controller, the usual case, answers
+    /// sooner and the call (a system call) stays off the sensor-to-actuator path; a
+    /// blocked one is woken this much later. 0 = call it with every state.
+    #[serde(default = "default_wake_controller_after")]
+    pub wake_controller_after_us: f64,
     /// Realtime: the longest lead (wall us) by which the plant wakes before each tick to
     /// spin to it, so states go out on the tick despite the wake-up lateness; the lead
     /// follows the measured lateness as the controller's does; 0 = plain absolute sleep.
@@ -346,6 +352,9 @@ fn default_spin_past_due() -> f64 {
 }
 fn default_answer_spin() -> f64 {
     50.0
+}
+fn default_wake_controller_after() -> f64 {
+    20.0
 }
 fn yes() -> bool {
     true
@@ -638,6 +647,10 @@ impl MissionConfig {
             ("controller.max_wake_lead_us", c.max_wake_lead_us),
             ("controller.spin_past_due_us", c.spin_past_due_us),
             ("plant.answer_spin_us", self.plant.answer_spin_us),
+            (
+                "plant.wake_controller_after_us",
+                self.plant.wake_controller_after_us,
+            ),
             ("plant.max_tick_lead_us", self.plant.max_tick_lead_us),
         ] {
             if !(v.is_finite() && v >= 0.0) {

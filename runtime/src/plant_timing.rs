@@ -6,12 +6,32 @@ use hdrhistogram::Histogram;
 use serde::{Deserialize, Serialize};
 use services::TimingFigures;
 
+/// One realtime tick of the plant, monotonic ns.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct TickTimes {
+    /// The tick's scheduled instant.
+    pub tick_ns: u64,
+    pub woke_ns: u64,
+    /// The state computed, about to be published: sensor to actuator starts here.
+    pub published_ns: u64,
+    /// The state sent and the controller's wake-up call made.
+    pub handed_ns: u64,
+    /// The answer held (None: none in time).
+    pub answered_ns: Option<u64>,
+    /// Spun for the tick and the answer.
+    pub spin_ns: u64,
+    pub done_ns: u64,
+}
+
 /// Per-tick timing of the realtime plant, ns.
 pub struct PlantTiming {
     /// Tick wake-up minus the tick's scheduled instant.
     pub lateness: Histogram<u64>,
     /// State published to answering command received.
     pub sensor_to_actuator: Histogram<u64>,
+    /// Its first part, the plant's own: the state sent and the controller's wake-up
+    /// call made, until the plant starts waiting for the answer.
+    pub handoff: Histogram<u64>,
     /// Time spent spinning for the answer, per tick.
     pub answer_spin: Histogram<u64>,
     pub ticks: u64,
@@ -27,6 +47,7 @@ impl Default for PlantTiming {
         Self {
             lateness: new_ns(),
             sensor_to_actuator: new_ns(),
+            handoff: new_ns(),
             answer_spin: new_ns(),
             ticks: 0,
             unanswered: 0,
@@ -38,25 +59,25 @@ impl Default for PlantTiming {
 }
 
 impl PlantTiming {
-    /// One tick: scheduled at `tick_ns`, woke at `woke_ns`, published its state at
-    /// `published_ns`, and held the answer at `answered_ns` (None: no answer in time).
-    pub fn record_tick(
-        &mut self,
-        tick_ns: u64,
-        woke_ns: u64,
-        published_ns: u64,
-        answered_ns: Option<u64>,
-        spin_ns: u64,
-        done_ns: u64,
-    ) {
+    /// One tick's instants (see [`TickTimes`]).
+    pub fn record_tick(&mut self, t: &TickTimes) {
         self.ticks += 1;
-        self.first_tick_ns.get_or_insert(tick_ns);
-        self.last_ns = self.last_ns.max(done_ns);
-        record(&mut self.lateness, woke_ns.saturating_sub(tick_ns));
-        record(&mut self.answer_spin, spin_ns);
-        self.spin_ns_total += spin_ns;
-        match answered_ns {
-            Some(a) => record(&mut self.sensor_to_actuator, a.saturating_sub(published_ns)),
+        self.first_tick_ns.get_or_insert(t.tick_ns);
+        self.last_ns = self.last_ns.max(t.done_ns);
+        record(&mut self.lateness, t.woke_ns.saturating_sub(t.tick_ns));
+        record(&mut self.answer_spin, t.spin_ns);
+        self.spin_ns_total += t.spin_ns;
+        match t.answered_ns {
+            Some(a) => {
+                record(
+                    &mut self.sensor_to_actuator,
+                    a.saturating_sub(t.published_ns),
+                );
+                record(
+                    &mut self.handoff,
+                    t.handed_ns.saturating_sub(t.published_ns),
+                );
+            }
             None => self.unanswered += 1,
         }
     }
@@ -87,6 +108,7 @@ impl PlantTiming {
         head + &table_us(&[
             ("tick lateness", &self.lateness),
             ("sensor to actuator", &self.sensor_to_actuator),
+            ("  of it, the hand-off", &self.handoff),
             ("spin (tick and answer)", &self.answer_spin),
         ])
     }
@@ -98,6 +120,7 @@ impl PlantTiming {
             spin_ns_total: self.spin_ns_total,
             lateness: HistogramDump::of(&self.lateness),
             sensor_to_actuator: HistogramDump::of(&self.sensor_to_actuator),
+            handoff: HistogramDump::of(&self.handoff),
             answer_spin: HistogramDump::of(&self.answer_spin),
             command_gaps: 0,
         }
@@ -112,6 +135,9 @@ pub struct PlantTimingDump {
     pub spin_ns_total: u64,
     pub lateness: HistogramDump,
     pub sensor_to_actuator: HistogramDump,
+    /// The plant's hand-off, the first part of sensor to actuator.
+    #[serde(default)]
+    pub handoff: HistogramDump,
     pub answer_spin: HistogramDump,
     /// Commands missing from their sequence numbers (lost).
     pub command_gaps: u64,
@@ -126,6 +152,7 @@ impl PlantTimingDump {
         self.command_gaps += o.command_gaps;
         self.lateness.absorb(&o.lateness);
         self.sensor_to_actuator.absorb(&o.sensor_to_actuator);
+        self.handoff.absorb(&o.handoff);
         self.answer_spin.absorb(&o.answer_spin);
     }
 }
@@ -137,11 +164,21 @@ mod tests {
     #[test]
     fn answers_and_misses_are_counted() {
         let mut t = PlantTiming::default();
-        t.record_tick(1_000, 1_040, 1_050, Some(1_080), 30, 1_080);
-        t.record_tick(2_000, 2_010, 2_020, None, 200, 2_900);
+        let tick = |tick_ns, woke_ns, published_ns, answered_ns, spin_ns, done_ns| TickTimes {
+            tick_ns,
+            woke_ns,
+            published_ns,
+            handed_ns: published_ns + 5,
+            answered_ns,
+            spin_ns,
+            done_ns,
+        };
+        t.record_tick(&tick(1_000, 1_040, 1_050, Some(1_080), 30, 1_080));
+        t.record_tick(&tick(2_000, 2_010, 2_020, None, 200, 2_900));
         assert_eq!((t.ticks, t.unanswered), (2, 1));
         assert_eq!(t.sensor_to_actuator.len(), 1);
         assert_eq!(t.sensor_to_actuator_figures().max_ns, 30);
+        assert_eq!(t.handoff.max(), 5);
         assert!((t.spin_share() - 230.0 / 1_900.0).abs() < 1e-12);
         assert_eq!(t.dump().lateness.to_histogram().max(), 40);
     }

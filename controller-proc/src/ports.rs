@@ -40,6 +40,8 @@ pub struct ControllerPorts {
     stale_after: f64,
     /// The node's coasting count after the last cycle, and whether it was coasting.
     coasted: (u64, bool),
+    /// When this cycle's tracking command went out (its turnaround's end).
+    command_sent_ns: Option<u64>,
     /// Age of the state at the release, mission s.
     state_age: Option<f64>,
     pub checkpoint: CheckpointFile,
@@ -123,6 +125,7 @@ impl ControllerPorts {
             tick_tolerance: 0.5 / mission.plant.rate_hz,
             stale_after: mission.stale_after(),
             coasted: (0, false),
+            command_sent_ns: None,
             state_age: None,
             checkpoint: CheckpointFile::new(
                 &setup.state_dir,
@@ -181,6 +184,7 @@ impl ControllerPorts {
         release_ns: u64,
     ) -> Result<Release, IpcError> {
         let lead_ns = self.lead.lead_ns();
+        self.commands.loan_ahead();
         let wait = TimeTriggered {
             lead_ns,
             spin_window_ns: lead_ns + self.spin_past_due_ns,
@@ -282,6 +286,7 @@ impl Ports<ControllerNode> for ControllerPorts {
             Guarded::Tracking(out) => {
                 self.note_coasting(node);
                 self.commands.publish(out.command)?;
+                self.command_sent_ns = Some(monotonic_ns());
                 self.wake_plant.notify();
                 self.telemetry.publish(out.telemetry)?;
             }
@@ -322,6 +327,8 @@ impl Ports<ControllerNode> for ControllerPorts {
             state_age_ns: self
                 .state_age
                 .map(|a| (a.max(0.0) / self.clock.time_scale * 1e9) as u64),
+            command_sent_ns: self.command_sent_ns.take(),
+            started_ns: times.started_ns,
         });
         if self.timing.cycles.is_multiple_of(self.status_every) {
             let mode = match out {

@@ -527,6 +527,12 @@ fn closed_loop_rows(
             cycles,
         ),
         row(
+            format!("controller {rate} Hz: state seen to command sent"),
+            "turnaround (sensor to actuator's middle part)",
+            &c.turnaround.to_histogram(),
+            c.cycles,
+        ),
+        row(
             format!("plant {rate} Hz: state sent, controller's wake-up called"),
             "hand-off (sensor to actuator's first part)",
             &p.handoff.to_histogram(),

@@ -356,6 +356,7 @@ impl Ports<PlantNode> for PlantPorts {
         tick_ns: u64,
     ) -> Result<Release, PlantError> {
         let lead_ns = self.tick_lead.lead_ns();
+        self.states.loan_ahead();
         // Nothing produces the tick, but the controller is the one that may need this CPU.
         let wait = TimeTriggered {
             lead_ns,

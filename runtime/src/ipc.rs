@@ -331,7 +331,12 @@ fn port_error(service: &str) -> impl Fn(String) -> IpcError + '_ {
 pub struct Outlet<T: ZeroCopySend + Debug + Copy + 'static> {
     publisher: Publisher<ipc::Service, T, ()>,
     service: String,
+    /// A sample loaned ahead of the publish that will fill it ([`Outlet::loan_ahead`]).
+    spare: std::cell::RefCell<Option<Spare<T>>>,
 }
+
+type Spare<T> =
+    iceoryx2::sample_mut_uninit::SampleMutUninit<ipc::Service, std::mem::MaybeUninit<T>, ()>;
 
 impl<T: ZeroCopySend + Debug + Copy + 'static> Outlet<T> {
     pub fn new(node: &Node<ipc::Service>, service: &str) -> Result<Self, IpcError> {
@@ -343,7 +348,18 @@ impl<T: ZeroCopySend + Debug + Copy + 'static> Outlet<T> {
         Ok(Self {
             publisher,
             service: service.to_owned(),
+            spare: std::cell::RefCell::new(None),
         })
+    }
+
+    /// Loans the next sample now, off the path of the publish that will fill it: a loan
+    /// takes back what the subscribers released and finds a free slot, cache lines the
+    /// other processes wrote since the last publish (measured: docs/latency.md).
+    pub fn loan_ahead(&self) {
+        let mut spare = self.spare.borrow_mut();
+        if spare.is_none() {
+            *spare = self.publisher.loan_uninit().ok();
+        }
     }
 
     /// Loans a sample, writes `value` into shared memory, sends it.
@@ -358,10 +374,14 @@ impl<T: ZeroCopySend + Debug + Copy + 'static> Outlet<T> {
             service: self.service.clone(),
             reason,
         };
-        let sample = self
-            .publisher
-            .loan_uninit()
-            .map_err(|e| fail(format!("{e:?}")))?;
+        let spare = self.spare.borrow_mut().take();
+        let sample = match spare {
+            Some(sample) => sample,
+            None => self
+                .publisher
+                .loan_uninit()
+                .map_err(|e| fail(format!("{e:?}")))?,
+        };
         let sample = sample.write_payload(make());
         sample.send().map_err(|e| fail(format!("{e:?}")))?;
         Ok(())

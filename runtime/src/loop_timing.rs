@@ -19,6 +19,13 @@ pub struct LoopTiming {
     pub publish_offset: Histogram<u64>,
     /// Time spent spinning for the state, per cycle.
     pub spin: Histogram<u64>,
+    /// The controller's turnaround: from seeing the state (its spin ended) to the
+    /// command sent, cycles that did not block only.
+    pub turnaround: Histogram<u64>,
+    /// Its parts either side of the step: state seen to step started, and step done to
+    /// command sent (the exit log shows them).
+    pub pre_step: Histogram<u64>,
+    pub post_step: Histogram<u64>,
     /// The sleep's own lateness, against the early wake-up it asked for (what a plain
     /// `clock_nanosleep` loop sees; the lead is there to absorb it).
     pub sleep_lateness: Histogram<u64>,
@@ -40,6 +47,9 @@ impl Default for LoopTiming {
             state_age: new_ns(),
             publish_offset: new_ns(),
             spin: new_ns(),
+            turnaround: new_ns(),
+            pre_step: new_ns(),
+            post_step: new_ns(),
             sleep_lateness: new_ns(),
             cycles: 0,
             deadline_misses: 0,
@@ -68,6 +78,10 @@ pub struct CycleTimes {
     pub publish_ns: u64,
     pub period_ns: u64,
     pub state_age_ns: Option<u64>,
+    /// When the command went out (before the wake-up call and the telemetry).
+    pub command_sent_ns: Option<u64>,
+    /// When the step began (its end is this plus `compute_ns`).
+    pub started_ns: u64,
 }
 
 impl LoopTiming {
@@ -83,6 +97,15 @@ impl LoopTiming {
         record(&mut self.spin, c.spin_ns);
         self.spin_ns_total += c.spin_ns;
         self.blocked_waits += u64::from(c.blocked);
+        if let (Some(sent), false) = (c.command_sent_ns, c.blocked) {
+            let seen = c.woke_ns + c.spin_ns;
+            record(&mut self.turnaround, sent.saturating_sub(seen));
+            record(&mut self.pre_step, c.started_ns.saturating_sub(seen));
+            record(
+                &mut self.post_step,
+                sent.saturating_sub(c.started_ns + c.compute_ns),
+            );
+        }
         let offset = c.publish_ns.saturating_sub(c.release_ns);
         record(&mut self.publish_offset, offset);
         if offset > c.period_ns {
@@ -122,6 +145,9 @@ impl LoopTiming {
             ("sleep lateness", &self.sleep_lateness),
             ("spin time", &self.spin),
             ("compute time", &self.compute),
+            ("state seen to command sent", &self.turnaround),
+            ("  seen to step", &self.pre_step),
+            ("  step to sent", &self.post_step),
             ("state age at use", &self.state_age),
             ("publish after release", &self.publish_offset),
         ])
@@ -138,6 +164,7 @@ impl LoopTiming {
             running_ns: self.running_ns(),
             lateness: HistogramDump::of(&self.lateness),
             spin: HistogramDump::of(&self.spin),
+            turnaround: HistogramDump::of(&self.turnaround),
             sleep_lateness: HistogramDump::of(&self.sleep_lateness),
             compute: HistogramDump::of(&self.compute),
             state_age: HistogramDump::of(&self.state_age),
@@ -158,6 +185,9 @@ pub struct TimingDump {
     pub running_ns: u64,
     pub lateness: HistogramDump,
     pub spin: HistogramDump,
+    /// State seen to command sent (see [`LoopTiming::turnaround`]).
+    #[serde(default)]
+    pub turnaround: HistogramDump,
     pub sleep_lateness: HistogramDump,
     pub compute: HistogramDump,
     pub state_age: HistogramDump,
@@ -178,6 +208,7 @@ impl TimingDump {
         self.input_gaps += o.input_gaps;
         self.lateness.absorb(&o.lateness);
         self.spin.absorb(&o.spin);
+        self.turnaround.absorb(&o.turnaround);
         self.sleep_lateness.absorb(&o.sleep_lateness);
         self.compute.absorb(&o.compute);
         self.state_age.absorb(&o.state_age);
@@ -200,8 +231,11 @@ mod tests {
             publish_ns: 1_500,
             period_ns: 10_000,
             state_age_ns: Some(2_000),
+            command_sent_ns: Some(1_480),
             ..CycleTimes::default()
         });
+        // Seen when the spin ended (1 050 + 400), sent 30 ns later.
+        assert_eq!(t.turnaround.max(), 30);
         t.record(&CycleTimes {
             release_ns: 11_000,
             // Woke ahead of the release: lateness 0, recorded as the 1 ns floor.
@@ -214,7 +248,11 @@ mod tests {
             publish_ns: 22_000,
             period_ns: 10_000,
             state_age_ns: None,
+            // Blocked: no turnaround recorded.
+            command_sent_ns: Some(21_900),
+            started_ns: 21_000,
         });
+        assert_eq!(t.turnaround.len(), 1);
         assert_eq!((t.cycles, t.deadline_misses, t.blocked_waits), (2, 1, 1));
         assert_eq!(figures(&t.lateness).max_ns, 50);
         assert_eq!(t.lateness.min(), 1);

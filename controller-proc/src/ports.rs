@@ -284,9 +284,9 @@ impl Ports<ControllerNode> for ControllerPorts {
     ) -> Result<(), IpcError> {
         match out {
             Guarded::Tracking(out) => {
-                self.note_coasting(node);
                 self.commands.publish(out.command)?;
                 self.command_sent_ns = Some(monotonic_ns());
+                self.note_coasting(node);
                 self.wake_plant.notify();
                 self.telemetry.publish(out.telemetry)?;
             }

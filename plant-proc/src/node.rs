@@ -130,10 +130,13 @@ impl PlantNode {
 
     /// Realtime, after a restart: the boat coasted, actuators at rest, from the
     /// checkpoint's time to `now`; so does the simulation.
+    /// The `RESUMED` flag then lasts from the end of the coast: from the first state
+    /// the restarted plant publishes, however long the restart took.
     pub fn coast(&mut self, duration: f64) -> Result<(), ModelError> {
         if duration > 0.0 {
             let rest = vessel_model::ActuatorInput::default();
             self.vessel.advance(rest, duration, self.integration_step)?;
+            self.resumed_until += duration;
         }
         Ok(())
     }

@@ -66,12 +66,22 @@ impl CheckpointFile {
         };
         let text = serde_json::to_string(&envelope).expect("checkpoints serialise");
         let tmp = self.path.with_extension("tmp");
-        std::fs::write(&tmp, text)
-            .and_then(|_| std::fs::rename(&tmp, &self.path))
-            .map_err(|source| CheckpointError::Write {
-                path: self.path.clone(),
-                source,
-            })
+        let write = || std::fs::write(&tmp, &text).and_then(|_| std::fs::rename(&tmp, &self.path));
+        let result = match write() {
+            // A peer that ended removed the folder while it was empty: make it again.
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => self
+                .path
+                .parent()
+                .map_or(Ok(()), |dir| {
+                    crate::process::create_private_dir(dir).map_err(std::io::Error::other)
+                })
+                .and_then(|_| write()),
+            other => other,
+        };
+        result.map_err(|source| CheckpointError::Write {
+            path: self.path.clone(),
+            source,
+        })
     }
 
     /// The checkpoint's mission time and data, if it belongs to this mission.
@@ -156,5 +166,16 @@ mod tests {
             Err(CheckpointError::Missing(_))
         ));
         std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn a_folder_removed_by_a_peer_that_ended_is_made_again() {
+        let dir = std::env::temp_dir().join(format!("ckpt-gone-{}", std::process::id()));
+        let file = CheckpointFile::new(&dir, "plant", 7);
+        let state = State { x: 1.0, y: 2.0 };
+        file.save(1.5, &state).unwrap();
+        assert_eq!(file.load::<State>().unwrap(), (1.5, state));
+        crate::process::remove_checkpoint_of(&dir, services::ProcessId::Plant);
+        assert!(!dir.exists(), "the emptied folder goes with the checkpoint");
     }
 }

@@ -296,6 +296,12 @@ pub fn run<N: Node, P: Ports<N>>(
         }
     };
     notifier.stopping();
+    // A mission run to its end leaves nothing to resume: a process started alone (by
+    // systemd, say) takes its checkpoint and the empty folder with it. Stopped by a
+    // signal or an error, it keeps them for the next start.
+    if result.is_ok() && !shutdown.requested() {
+        crate::process::remove_checkpoint_of(&setup.state_dir, process);
+    }
     result
 }
 

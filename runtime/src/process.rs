@@ -63,6 +63,14 @@ pub struct Setup {
     pub rt: crate::rt::RtReport,
 }
 
+/// The checkpoint folder is not left behind empty, however the process ends (an error
+/// at start, a signal before the first checkpoint); one with checkpoints stays.
+impl Drop for Setup {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir(&self.state_dir);
+    }
+}
+
 impl Setup {
     /// How this process's spin waits for `producer`: without yielding only when both
     /// are pinned to CPUs that do not overlap (this process's actual affinity, the
@@ -195,8 +203,13 @@ pub fn default_state_dir(names: &ServiceNames) -> PathBuf {
 /// behind then means a mission that did not end (and the next one says so).
 pub fn remove_checkpoints(state_dir: &std::path::Path) {
     for process in [ProcessId::Plant, ProcessId::Controller] {
-        crate::checkpoint::CheckpointFile::new(state_dir, process.name(), 0).remove();
+        remove_checkpoint_of(state_dir, process);
     }
+}
+
+/// Removes one process's checkpoint, and the folder once nothing else is in it.
+pub fn remove_checkpoint_of(state_dir: &std::path::Path, process: ProcessId) {
+    crate::checkpoint::CheckpointFile::new(state_dir, process.name(), 0).remove();
     let _ = std::fs::remove_dir(state_dir);
 }
 

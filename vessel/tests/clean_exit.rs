@@ -1,7 +1,8 @@
 //! Every process alone, in the states it can be found in without its peers, stops
 //! within 1 s of SIGINT or SIGTERM with exit 0 and leaves no iceoryx2 file behind:
 //! lockstep waiting for its peers; realtime with nobody answering (the controller
-//! degraded, the plant in failsafe, the reference publishing to nobody).
+//! degraded, the plant in failsafe, the reference publishing to nobody); only a
+//! checkpoint may stay in its state folder.
 
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
@@ -56,8 +57,31 @@ fn stop_alone(binary: &str, mode: &str, signal: i32, tag: &str) -> Duration {
     let names = services::ServiceNames::new(&namespace).unwrap();
     let left = runtime::ipc::leftover_files(&names);
     assert!(left.is_empty(), "{binary} ({mode}) left {left:?}");
+    assert_state_folder_tidy(&state, binary, mode);
     let _ = std::fs::remove_dir_all(&state);
     took
+}
+
+/// A stopped process keeps its checkpoint for the next start, and nothing else; one
+/// that has none (the controller and the reference here) leaves not even the folder.
+fn assert_state_folder_tidy(state: &std::path::Path, binary: &str, mode: &str) {
+    let names: Vec<String> = std::fs::read_dir(state)
+        .into_iter()
+        .flatten()
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .collect();
+    let others: Vec<_> = names
+        .iter()
+        .filter(|n| !n.ends_with(".checkpoint"))
+        .collect();
+    assert!(others.is_empty(), "{binary} ({mode}) left {others:?}");
+    if names.is_empty() {
+        assert!(
+            !state.exists(),
+            "{binary} ({mode}) left its empty state folder"
+        );
+    }
 }
 
 #[test]

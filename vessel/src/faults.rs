@@ -222,22 +222,29 @@ fn stale_states(recording: &Recording, t0: f64, period: f64, bound: f64) -> u64 
         .count() as u64
 }
 
-/// States in [`t0`, `until`] stamped beyond the newest command before them plus `bound`
-/// that are not flagged failsafe: a controller slowed down (a CPU hog) yet never
-/// restarted. (After a restart the recorder meets the new publisher a sample or two
-/// late, so there the first commands can be missing from the recording and
-/// [`stale_states`] judges instead.)
+/// States in [`t0`, `until`] not flagged failsafe for which no command could have been
+/// fresh: a controller slowed down (a CPU hog) yet never restarted. A command counts
+/// for a state if it answers an earlier state and is stamped within `bound` of it, on
+/// either side: a plant catching up after the machine held it computes its states
+/// late, and then rightly applies a command stamped after them (seen in the 1000-fault
+/// run: state 39992.79 s on command 39992.80 s, which answered 39992.78 s). (After a
+/// restart the recorder meets the new publisher a sample or two late, so there the
+/// first commands can be missing from the recording and [`stale_states`] judges.)
 fn stale_states_running(recording: &Recording, t0: f64, until: f64, bound: f64) -> u64 {
-    let mut commands: Vec<f64> = recording.commands.iter().map(|c| c.0).collect();
-    commands.sort_by(f64::total_cmp);
+    let mut commands: Vec<(f64, u64)> = recording.commands.iter().map(|c| (c.0, c.3)).collect();
+    commands.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let fresh_for = |s: &(f64, u64, u32)| {
+        let from = commands.partition_point(|c| c.0 < s.0 - bound - 1e-6);
+        commands[from..]
+            .iter()
+            .take_while(|c| c.0 <= s.0 + bound + 1e-6)
+            .any(|c| c.1 < s.1)
+    };
     recording
         .states
         .iter()
         .filter(|s| s.0 >= t0 && s.0 <= until && s.2 & state_flags::FAILSAFE == 0)
-        .filter(|s| {
-            let newer = commands.partition_point(|&c| c <= s.0);
-            newer == 0 || s.0 > commands[newer - 1] + bound + 1e-6
-        })
+        .filter(|s| !fresh_for(s))
         .count() as u64
 }
 
@@ -699,18 +706,37 @@ mod tests {
         }
     }
 
+    /// States numbered from 100; each command answers the newest state stamped at or
+    /// before it (99: one before the recording).
     fn recording_of(commands: &[f64], states: &[(f64, bool)]) -> Recording {
+        let answering: Vec<(f64, u64)> = commands
+            .iter()
+            .map(|&t| {
+                (
+                    t,
+                    99 + states.iter().filter(|s| s.0 <= t + 1e-9).count() as u64,
+                )
+            })
+            .collect();
+        recording_answering(&answering, states)
+    }
+
+    /// Commands as (mission time, state answered).
+    fn recording_answering(commands: &[(f64, u64)], states: &[(f64, bool)]) -> Recording {
         Recording {
             rows: Vec::new(),
             states: states
                 .iter()
                 .enumerate()
-                .map(|(i, &(t, fs))| (t, i as u64, if fs { state_flags::FAILSAFE } else { 0 }))
+                .map(|(i, &(t, fs))| {
+                    let flags = if fs { state_flags::FAILSAFE } else { 0 };
+                    (t, 100 + i as u64, flags)
+                })
                 .collect(),
             commands: commands
                 .iter()
                 .enumerate()
-                .map(|(i, &t)| (t, i as u64, 0))
+                .map(|(i, &(t, answers))| (t, i as u64, 0, answers))
                 .collect(),
             references: Vec::new(),
             last_status: None,
@@ -780,5 +806,32 @@ mod tests {
         assert_eq!(stale_states_running(&slowed, t0, t0 + 10.0, bound), 0);
         assert_eq!(stale_states_running(&acting, t0, t0 + 10.0, bound), 2);
         assert_eq!(time_to_failsafe(&slowed, t0, t0 + 10.0, period), None);
+    }
+
+    /// The 1000-fault run's one problem, as recorded: held up together for 0.45 s of
+    /// mission time, the plant's first state after is failsafe (39992.78 s); its next
+    /// (39992.79 s) applies the controller's first command after, stamped 39992.80 s
+    /// and answering 39992.78 s. Not stale; silence past the bound still is.
+    #[test]
+    fn a_plant_catching_up_may_apply_a_command_stamped_after_its_state() {
+        let (t0, bound) = (39959.1, 0.11);
+        let mut states: Vec<(f64, bool)> = (0..=10)
+            .map(|k| (39992.21 + 0.01 * k as f64, false))
+            .collect();
+        states.push((39992.78, true));
+        states.extend((0..5).map(|k| (39992.79 + 0.01 * k as f64, false)));
+        // Before the stall each command answers the state before its instant (99: one
+        // before the recording; the last two, 39992.32 and .33 s, the state of .31 s);
+        // after it, the controller's first answers the failsafe state.
+        let mut commands: Vec<(f64, u64)> = (0..=12)
+            .map(|k| (39992.21 + 0.01 * k as f64, 99 + k.min(11)))
+            .collect();
+        commands.extend((0..5).map(|k| (39992.80 + 0.01 * k as f64, 111 + k)));
+        let caught_up = recording_answering(&commands, &states);
+        assert_eq!(stale_states_running(&caught_up, t0, t0 + 40.0, bound), 0);
+        // The same plant left without commands after 39992.33 s: its unflagged states
+        // from 39992.79 s on acted on a stale one.
+        let silent = recording_answering(&commands[..13], &states);
+        assert_eq!(stale_states_running(&silent, t0, t0 + 40.0, bound), 5);
     }
 }

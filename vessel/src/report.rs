@@ -14,8 +14,9 @@ pub struct Recording {
     pub rows: Vec<TraceRow>,
     /// (mission time, sequence, flags) of every vessel state.
     pub states: Vec<(f64, u64, u32)>,
-    /// (mission time, sequence, mode) of every actuator command.
-    pub commands: Vec<(f64, u64, u32)>,
+    /// (mission time, sequence, mode, sequence of the state it answers) of every
+    /// actuator command.
+    pub commands: Vec<(f64, u64, u32, u64)>,
     /// (mission time, sequence) of every reference sample.
     pub references: Vec<(f64, u64)>,
     pub last_status: Option<ControllerStatus>,
@@ -88,7 +89,12 @@ pub fn read(path: &Path) -> Result<Recording> {
             }
         } else if topic.ends_with("/actuator_command") {
             if let Ok(c) = decode_sample::<services::ActuatorCommand>(&message) {
-                commands.push((c.header.mission_time_s, c.header.sequence, c.mode));
+                commands.push((
+                    c.header.mission_time_s,
+                    c.header.sequence,
+                    c.mode,
+                    c.state_sequence,
+                ));
             }
         } else if topic.ends_with("/reference") && !topic.contains("/foxglove/") {
             if let Ok(r) = decode_sample::<services::ReferenceSample>(&message) {

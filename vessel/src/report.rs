@@ -30,6 +30,12 @@ pub struct Recording {
     pub with_truth: bool,
 }
 
+/// What the judging keeps of a command: (mission time, sequence, mode, state answered).
+fn command_row(c: &services::ActuatorCommand) -> (f64, u64, u32, u64) {
+    let h = &c.header;
+    (h.mission_time_s, h.sequence, c.mode, c.state_sequence)
+}
+
 /// The first bytes of every MCAP file.
 const MCAP_MAGIC: &[u8] = b"\x89MCAP0\r\n";
 
@@ -89,12 +95,7 @@ pub fn read(path: &Path) -> Result<Recording> {
             }
         } else if topic.ends_with("/actuator_command") {
             if let Ok(c) = decode_sample::<services::ActuatorCommand>(&message) {
-                commands.push((
-                    c.header.mission_time_s,
-                    c.header.sequence,
-                    c.mode,
-                    c.state_sequence,
-                ));
+                commands.push(command_row(&c));
             }
         } else if topic.ends_with("/reference") && !topic.contains("/foxglove/") {
             if let Ok(r) = decode_sample::<services::ReferenceSample>(&message) {

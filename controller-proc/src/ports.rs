@@ -53,20 +53,21 @@ pub struct ControllerPorts {
 }
 
 /// Drains both input streams into the node; rejected samples are logged (and counted
-/// by the node).
+/// by the node). The states last: the poll that finds the due state then ends at once,
+/// and that state is handed back only after the command is sent (`release_held`).
 fn take_inputs(
     states: &Inlet<VesselState>,
     references: &Inlet<ReferenceSample>,
     node: &mut ControllerNode,
 ) -> Result<(), IpcError> {
-    states.drain(|s| {
-        if let Err(e) = node.offer_state(s) {
-            warn!("rejected vessel state: {e}");
-        }
-    })?;
     references.drain(|r| {
         if let Err(e) = node.offer_reference(r) {
             warn!("rejected reference: {e}");
+        }
+    })?;
+    states.drain_held(|s| {
+        if let Err(e) = node.offer_state(s) {
+            warn!("rejected vessel state: {e}");
         }
     })?;
     Ok(())
@@ -286,6 +287,7 @@ impl Ports<ControllerNode> for ControllerPorts {
             Guarded::Tracking(out) => {
                 self.commands.publish(out.command)?;
                 self.command_sent_ns = Some(monotonic_ns());
+                self.states.release_held();
                 self.note_coasting(node);
                 self.wake_plant.notify();
                 self.telemetry.publish(out.telemetry)?;
@@ -300,6 +302,7 @@ impl Ports<ControllerNode> for ControllerPorts {
                     );
                 }
                 self.commands.publish(*command)?;
+                self.states.release_held();
                 self.wake_plant.notify();
             }
         }

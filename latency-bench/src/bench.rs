@@ -533,6 +533,18 @@ fn closed_loop_rows(
             c.cycles,
         ),
         row(
+            format!("controller {rate} Hz: state seen to step"),
+            "turnaround's first part",
+            &c.pre_step.to_histogram(),
+            c.cycles,
+        ),
+        row(
+            format!("controller {rate} Hz: step done to command sent"),
+            "turnaround's last part",
+            &c.post_step.to_histogram(),
+            c.cycles,
+        ),
+        row(
             format!("plant {rate} Hz: state sent, controller's wake-up called"),
             "hand-off (sensor to actuator's first part)",
             &p.handoff.to_histogram(),

@@ -182,14 +182,15 @@ pub fn take_shore_orders(
 }
 
 /// Drains the command stream into the watchdog; true if the answer to the newest state
-/// is among what came.
+/// is among what came. The newest command is handed back to the controller after the
+/// answer wait (`release_held`), off the sensor-to-actuator path.
 fn take_commands(
     commands: &Inlet<ActuatorCommand>,
     node: &mut PlantNode,
 ) -> Result<bool, IpcError> {
     let newest = node.newest_state();
     let mut answered = false;
-    commands.drain(|c| match node.offer_command(c) {
+    commands.drain_held(|c| match node.offer_command(c) {
         Ok(()) => answered |= c.state_sequence == newest,
         Err(why) => warn!("rejected command {}: {why:?}", c.header.sequence),
     })?;
@@ -317,6 +318,7 @@ impl Ports<PlantNode> for PlantPorts {
                 .wait(times.computed_ns, give_up, &mut hooks),
         };
         let answered_ns = hooks.answered_ns;
+        self.commands.release_held();
         if let Some(e) = hooks.error {
             return Err(e.into());
         }

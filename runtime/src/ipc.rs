@@ -20,6 +20,7 @@ use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::port::update_connections::UpdateConnections;
 use iceoryx2::prelude::*;
+use iceoryx2::sample::Sample;
 use iceoryx2::service::builder::publish_subscribe::{
     PublishSubscribeOpenError, PublishSubscribeOpenOrCreateError,
 };
@@ -355,10 +356,16 @@ impl<T: ZeroCopySend + Debug + Copy + 'static> Outlet<T> {
     /// Loans the next sample now, off the path of the publish that will fill it: a loan
     /// takes back what the subscribers released and finds a free slot, cache lines the
     /// other processes wrote since the last publish (measured: docs/latency.md).
+    ///
+    /// The loaned payload is zeroed at once: its cache lines were last read by the
+    /// subscribers' CPUs, and writing them here takes them over before the publish.
     pub fn loan_ahead(&self) {
         let mut spare = self.spare.borrow_mut();
         if spare.is_none() {
-            *spare = self.publisher.loan_uninit().ok();
+            *spare = self.publisher.loan_uninit().ok().map(|mut sample| {
+                *sample.payload_mut() = std::mem::MaybeUninit::zeroed();
+                sample
+            });
         }
     }
 
@@ -398,6 +405,8 @@ impl<T: ZeroCopySend + Debug + Copy + 'static> Outlet<T> {
 pub struct Inlet<T: ZeroCopySend + Debug + Copy + 'static> {
     subscriber: Subscriber<ipc::Service, T, ()>,
     service: String,
+    /// The newest sample of a [`Inlet::drain_held`], still borrowed from its publisher.
+    held: std::cell::RefCell<Option<Sample<ipc::Service, T, ()>>>,
 }
 
 impl<T: ZeroCopySend + Debug + Copy + 'static> Inlet<T> {
@@ -420,7 +429,41 @@ impl<T: ZeroCopySend + Debug + Copy + 'static> Inlet<T> {
         Ok(Self {
             subscriber,
             service: service.to_owned(),
+            held: std::cell::RefCell::new(None),
         })
+    }
+
+    /// Like [`Inlet::drain`], but the newest sample stays borrowed until
+    /// [`Inlet::release_held`] or the next drain: handing a sample back writes to a
+    /// queue the publisher reads (a cache line of the other CPU), and a loop with a
+    /// deadline does that after it has answered, not before (docs/latency.md). At most
+    /// one sample is held between calls, two during a receive: within iceoryx2's
+    /// default of two borrowed samples per subscriber.
+    pub fn drain_held(&self, mut f: impl FnMut(&T)) -> Result<usize, IpcError> {
+        let mut count = 0;
+        loop {
+            match self.subscriber.receive() {
+                Ok(Some(sample)) => {
+                    f(sample.payload());
+                    count += 1;
+                    drop(self.held.borrow_mut().replace(sample));
+                }
+                Ok(None) => return Ok(count),
+                Err(e) => return Err(self.receive_error(e)),
+            }
+        }
+    }
+
+    /// Hands the sample kept by [`Inlet::drain_held`] back to its publisher.
+    pub fn release_held(&self) {
+        drop(self.held.borrow_mut().take());
+    }
+
+    fn receive_error(&self, e: impl Debug) -> IpcError {
+        IpcError::Receive {
+            service: self.service.clone(),
+            reason: format!("{e:?}"),
+        }
     }
 
     /// Hands every waiting sample, oldest first, to `f`.
@@ -433,12 +476,7 @@ impl<T: ZeroCopySend + Debug + Copy + 'static> Inlet<T> {
                     count += 1;
                 }
                 Ok(None) => return Ok(count),
-                Err(e) => {
-                    return Err(IpcError::Receive {
-                        service: self.service.clone(),
-                        reason: format!("{e:?}"),
-                    })
-                }
+                Err(e) => return Err(self.receive_error(e)),
             }
         }
     }
@@ -569,6 +607,36 @@ mod tests {
         let mut got = Vec::new();
         inlet.drain(|s| got.push(*s)).unwrap();
         assert_eq!(got, vec![state]);
+    }
+
+    /// A held sample goes back at the next drain: held samples never pile up to the
+    /// subscriber's borrow limit (a receive would then fail), even without
+    /// `release_held`, and a loaned-ahead sample is sent with the value given.
+    #[test]
+    fn held_samples_go_back_and_never_pile_up() {
+        let names = test_names("held");
+        let node = create_node(&names, "test").unwrap();
+        let outlet = Outlet::<VesselState>::new(&node, &names.vessel_state()).unwrap();
+        let inlet = Inlet::<VesselState>::new(&node, &names.vessel_state()).unwrap();
+        let mut got = Vec::new();
+        for k in 0..50 {
+            outlet.loan_ahead();
+            let state = VesselState {
+                x: k as f64,
+                ..Default::default()
+            };
+            outlet.publish(state).unwrap();
+            if k % 10 == 0 {
+                outlet.publish(state).unwrap();
+            }
+            inlet.drain_held(|s| got.push(s.x)).unwrap();
+            if k % 2 == 0 {
+                inlet.release_held();
+            }
+        }
+        assert_eq!(got.len(), 55);
+        assert_eq!(got.last(), Some(&49.0));
+        assert!(got.windows(2).all(|w| w[0] <= w[1]), "{got:?}");
     }
 
     #[test]

@@ -165,6 +165,8 @@ impl LoopTiming {
             lateness: HistogramDump::of(&self.lateness),
             spin: HistogramDump::of(&self.spin),
             turnaround: HistogramDump::of(&self.turnaround),
+            pre_step: HistogramDump::of(&self.pre_step),
+            post_step: HistogramDump::of(&self.post_step),
             sleep_lateness: HistogramDump::of(&self.sleep_lateness),
             compute: HistogramDump::of(&self.compute),
             state_age: HistogramDump::of(&self.state_age),
@@ -188,6 +190,12 @@ pub struct TimingDump {
     /// State seen to command sent (see [`LoopTiming::turnaround`]).
     #[serde(default)]
     pub turnaround: HistogramDump,
+    /// The turnaround's first part: state seen to the step's start.
+    #[serde(default)]
+    pub pre_step: HistogramDump,
+    /// The turnaround's last part: the step's end to the command sent.
+    #[serde(default)]
+    pub post_step: HistogramDump,
     pub sleep_lateness: HistogramDump,
     pub compute: HistogramDump,
     pub state_age: HistogramDump,
@@ -209,6 +217,8 @@ impl TimingDump {
         self.lateness.absorb(&o.lateness);
         self.spin.absorb(&o.spin);
         self.turnaround.absorb(&o.turnaround);
+        self.pre_step.absorb(&o.pre_step);
+        self.post_step.absorb(&o.post_step);
         self.sleep_lateness.absorb(&o.sleep_lateness);
         self.compute.absorb(&o.compute);
         self.state_age.absorb(&o.state_age);

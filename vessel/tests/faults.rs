@@ -28,10 +28,7 @@ fn given_faults(n: usize) -> CampaignPlan {
 
 #[test]
 fn every_process_killed_once_and_one_hung_recovers_without_leaks() {
-    let dir = std::env::temp_dir()
-        .join("vessel-tests")
-        .join(format!("faults-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = common::TestDir::new("faults");
     let namespace = format!("it-faults-{}", std::process::id());
     let plan = given_faults(5);
     let at = |i: usize| plan.warmup + (i as f64 + 0.3) * plan.spacing;
@@ -117,11 +114,7 @@ fn every_process_killed_once_and_one_hung_recovers_without_leaks() {
 /// files with a warning and never warm starts from them, and the layout is refused.
 #[test]
 fn a_cpu_hog_and_spoiled_checkpoints_are_survived_and_the_files_refused() {
-    let dir = std::env::temp_dir()
-        .join("vessel-tests")
-        .join(format!("faults-kinds-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = common::TestDir::new("faults-kinds");
     let plan = given_faults(4);
     let at = |i: usize| plan.warmup + (i as f64 + 0.3) * plan.spacing;
     let kinds = [
@@ -179,5 +172,4 @@ fn a_cpu_hog_and_spoiled_checkpoints_are_survived_and_the_files_refused() {
         "a spoiled checkpoint was applied"
     );
     assert!(report.outcome.leftover_files.is_empty());
-    std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -11,10 +11,7 @@ use vessel::launch::{launch, LaunchOptions};
 
 #[test]
 fn the_whole_chain_runs_and_tracks_on_the_estimate() {
-    let dir = std::env::temp_dir()
-        .join("vessel-tests")
-        .join(format!("hil-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = common::TestDir::new("hil");
     let shipped =
         std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../config/missions/hil-circle.toml");
     let record = dir.join("run.mcap");

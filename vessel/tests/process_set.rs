@@ -9,14 +9,6 @@ use runtime::shutdown::Shutdown;
 use vessel::launch::{launch, LaunchOptions, LaunchOutcome};
 use vessel::sim::{simulate, SimConfig};
 
-fn workdir(tag: &str) -> PathBuf {
-    let dir = std::env::temp_dir()
-        .join("vessel-tests")
-        .join(format!("{tag}-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
-
 fn bin_dir() -> PathBuf {
     let dir = vessel::launch::default_bin_dir().unwrap();
     for name in services::ProcessId::ALL.map(|p| p.binary()) {
@@ -29,8 +21,9 @@ fn bin_dir() -> PathBuf {
     dir
 }
 
-fn write_mission(tag: &str, body: &str) -> (PathBuf, PathBuf) {
-    let dir = workdir(tag);
+/// The test's folder (removed when it passes), its mission file and its recording.
+fn write_mission(tag: &str, body: &str) -> (common::TestDir, PathBuf, PathBuf) {
+    let dir = common::TestDir::new(tag);
     let mission = dir.join("mission.toml");
     let record = dir.join("run.mcap");
     let namespace = format!("it-{tag}-{}", std::process::id());
@@ -42,7 +35,7 @@ fn write_mission(tag: &str, body: &str) -> (PathBuf, PathBuf) {
         ),
     )
     .unwrap();
-    (mission, record)
+    (dir, mission, record)
 }
 
 /// The process-set tests each start a whole set; on a 2-core machine two at once starve
@@ -93,7 +86,7 @@ fn independent_reader_accepts(record: &std::path::Path, namespace: &str) {
 #[test]
 fn lockstep_reproduces_vessel_sim_bit_for_bit() {
     let _turn = serial();
-    let (mission_path, record) = write_mission(
+    let (_dir, mission_path, record) = write_mission(
         "lockstep",
         "mode = \"lockstep\"\nduration = 40.0\n[reference]\nscenario = \"circle\"\n[controller]\n[plant]\n",
     );
@@ -137,7 +130,7 @@ fn lockstep_reproduces_vessel_sim_bit_for_bit() {
 #[test]
 fn lockstep_with_sensors_reproduces_vessel_sim_bit_for_bit() {
     let _turn = serial();
-    let (mission_path, record) = write_mission(
+    let (_dir, mission_path, record) = write_mission(
         "lockstep-rtk",
         "mode = \"lockstep\"\nduration = 20.0\n[reference]\nscenario = \"sine\"\n[controller]\n[plant]\nsensors = \"rtk\"\nsensor_seed = 4\n",
     );
@@ -160,11 +153,12 @@ fn lockstep_with_sensors_reproduces_vessel_sim_bit_for_bit() {
 #[test]
 fn realtime_at_high_time_scale_tracks_the_circle() {
     let _turn = serial();
-    let (mission_path, record) = write_mission(
+    let (_dir, mission_path, record) = write_mission(
         "realtime",
         "mode = \"realtime\"\nduration = 150.0\ntime_scale = 10.0\n[reference]\nscenario = \"circle\"\n[controller]\n[plant]\n",
     );
     // While it runs, a second launch on the same namespace must refuse.
+    let second_dir = common::TestDir::new("realtime-second");
     let path = mission_path.clone();
     let first = std::thread::spawn(move || run(&path));
     std::thread::sleep(std::time::Duration::from_millis(1500));
@@ -177,7 +171,7 @@ fn realtime_at_high_time_scale_tracks_the_circle() {
             duration: None,
             max_restarts: None,
             bin_dir: Some(bin_dir()),
-            record: Some(workdir("realtime-second").join("run.mcap")),
+            record: Some(second_dir.join("run.mcap")),
             verbose_children: false,
             child_logs: None,
             zenoh: None,
@@ -212,7 +206,7 @@ fn realtime_at_high_time_scale_tracks_the_circle() {
 #[test]
 fn bad_input_gives_one_clear_error_line() {
     let vessel = env!("CARGO_BIN_EXE_vessel");
-    let dir = workdir("badinput");
+    let dir = common::TestDir::new("badinput");
     let cases = [
         ("missing.toml", None, "cannot read mission file"),
         ("unknown.toml", Some("name = \"x\"\nduration = 10.0\nspeed = 3\n[reference]\n[controller]\n[plant]\n"), "unknown field `speed`"),

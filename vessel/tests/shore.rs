@@ -114,8 +114,7 @@ fn decimated(times: &[u64], period: f64) -> Vec<u64> {
 
 #[test]
 fn the_shore_records_every_forwarded_sample_and_another_language_reads_the_link() {
-    let dir = std::env::temp_dir().join(format!("vessel-shore-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = common::TestDir::new("shore");
     let namespace = format!("shore{}", std::process::id());
     let endpoint = free_endpoint();
     let mission_file = mission(&dir, &namespace, &endpoint);
@@ -194,5 +193,4 @@ fn the_shore_records_every_forwarded_sample_and_another_language_reads_the_link(
         );
     }
     let _ = zenoh::Wait::wait(session.close());
-    std::fs::remove_dir_all(&dir).unwrap();
 }

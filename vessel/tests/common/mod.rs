@@ -1,6 +1,43 @@
 //! What several end-to-end tests share.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
+
+/// A test's own folder, `vessel-tests/<tag>-<pid>` in the system's temp folder: removed
+/// when the test passes, kept (and named on stderr) when it fails, for a look at what the
+/// run left there.
+pub struct TestDir(PathBuf);
+
+impl TestDir {
+    pub fn new(tag: &str) -> Self {
+        let dir = std::env::temp_dir()
+            .join("vessel-tests")
+            .join(format!("{tag}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        Self(dir)
+    }
+}
+
+impl std::ops::Deref for TestDir {
+    type Target = Path;
+    fn deref(&self) -> &Path {
+        &self.0
+    }
+}
+
+impl Drop for TestDir {
+    fn drop(&mut self) {
+        if std::thread::panicking() {
+            eprintln!("kept for inspection: {}", self.0.display());
+            return;
+        }
+        let _ = std::fs::remove_dir_all(&self.0);
+        // The shared parent goes too once the last test's folder is gone.
+        if let Some(parent) = self.0.parent() {
+            let _ = std::fs::remove_dir(parent);
+        }
+    }
+}
 
 /// Python 3 can import `modules` (.ci/run installs tools/requirements.txt; a newcomer's
 /// machine may not have them, and is told so).

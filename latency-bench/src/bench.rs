@@ -551,13 +551,24 @@ fn closed_loop_rows(
             p.ticks,
         ),
     ];
+    (rows, loop_figures(rate, result, base, controller_spin))
+}
+
+/// The controller's figures of one closed loop, against its baseline.
+fn loop_figures(
+    rate: f64,
+    result: &closed_loop::LoopResult,
+    base: &hdrhistogram::Histogram<u64>,
+    controller_spin: f64,
+) -> LoopFigures {
+    let (c, p) = (&result.controller, &result.plant);
     let plant_running = (p.ticks as f64 / rate * 1e9).max(1.0);
-    let figures = LoopFigures {
+    LoopFigures {
         rate_hz: rate,
         cycles: c.cycles,
         deadline_misses: c.deadline_misses,
         blocked_waits: c.blocked_waits,
-        wakeup_lateness: Percentiles::of(&lateness),
+        wakeup_lateness: Percentiles::of(&c.lateness.to_histogram()),
         baseline_lateness: Some(Percentiles::of(base)),
         spin_time: Percentiles::of(&c.spin.to_histogram()),
         compute_time: Percentiles::of(&c.compute.to_histogram()),
@@ -566,8 +577,7 @@ fn closed_loop_rows(
         unanswered_states: p.unanswered,
         recorded: result.recorded,
         misses_per_run: result.misses_per_run.clone(),
-    };
-    (rows, figures)
+    }
 }
 
 /// The table, the controller's loops against their baselines, and the targets.

@@ -430,12 +430,23 @@ pub fn analyse(
     faults: &[InjectedFault],
     judge: &Judging,
 ) -> Vec<FaultResult> {
+    let started = std::time::Instant::now();
     faults
         .iter()
         .enumerate()
         .map(|(i, f)| {
             let next = faults.get(i + 1).map(|n| n.injected_at);
-            analyse_fault(recording, f, next, judge)
+            let result = analyse_fault(recording, f, next, judge);
+            // Each fault scans the whole recording: minutes for a 1000-fault run.
+            if (i + 1) % 50 == 0 {
+                tracing::info!(
+                    "judged {} of {} faults ({:.0} s)",
+                    i + 1,
+                    faults.len(),
+                    started.elapsed().as_secs_f64()
+                );
+            }
+            result
         })
         .collect()
 }
@@ -575,6 +586,12 @@ pub fn run_campaign(
     };
 
     let outcome = launch(&options, shutdown)?;
+    let size = std::fs::metadata(&outcome.record.path).map_or(0, |m| m.len());
+    tracing::info!(
+        "mission over; reading the recording back ({:.1} MB) to judge {} faults",
+        size as f64 / 1e6,
+        outcome.faults.len()
+    );
     let recording = crate::report::read(&outcome.record.path)?;
     let period = 1.0 / mission.plant.rate_hz;
     let failsafe_bound_s = mission.watchdog_timeout() + period;

@@ -14,7 +14,7 @@ use runtime::rng::SplitMix64;
 use services::ProcessId;
 
 /// How faults are spread over a mission.
-#[derive(Debug, Clone, Copy, Serialize)]
+#[derive(Debug, Clone, Copy, Serialize, serde::Deserialize)]
 pub struct CampaignPlan {
     pub faults: usize,
     pub seed: u64,
@@ -564,6 +564,53 @@ pub fn run_campaign(
     faults: Option<Vec<Fault>>,
     shutdown: &runtime::shutdown::Shutdown,
 ) -> Result<CampaignReport> {
+    let options = campaign_options(options, &plan, faults);
+    let mission = crate::launch::load_mission(&options)?;
+    let band = no_fault_band(&mission, plan.warmup)?;
+    let outcome = launch(&options, shutdown)?;
+    judge_campaign(&mission, plan, band, options.faults.len(), outcome)
+}
+
+/// A campaign's run as its `--json` report kept it: what judging it again needs.
+#[derive(Debug, Clone, serde::Deserialize)]
+pub struct RecordedCampaign {
+    pub plan: CampaignPlan,
+    pub outcome: LaunchOutcome,
+}
+
+/// Judges a campaign that already ran again, from its report (the plan, the faults as
+/// injected, how the set ended) and its recording (`recording`, or the one the report
+/// names): the same mission options, today's judging. Nothing is launched.
+pub fn judge_again(
+    options: &LaunchOptions,
+    report: &std::path::Path,
+    recording: Option<&std::path::Path>,
+) -> Result<CampaignReport> {
+    use anyhow::Context;
+    let text = std::fs::read_to_string(report)
+        .with_context(|| format!("cannot read {}", report.display()))?;
+    let mut run: RecordedCampaign = serde_json::from_str(&text).with_context(|| {
+        format!(
+            "{} is not a `vessel faults --json` report",
+            report.display()
+        )
+    })?;
+    if let Some(path) = recording {
+        run.outcome.record.path = path.to_owned();
+    }
+    let options = campaign_options(options, &run.plan, None);
+    let mission = crate::launch::load_mission(&options)?;
+    let band = no_fault_band(&mission, run.plan.warmup)?;
+    judge_campaign(&mission, run.plan, band, options.faults.len(), run.outcome)
+}
+
+/// The launch options of a campaign: realtime, long enough for the plan, its faults
+/// (the plan's schedule unless given), restarts enough for every fault.
+fn campaign_options(
+    options: &LaunchOptions,
+    plan: &CampaignPlan,
+    faults: Option<Vec<Fault>>,
+) -> LaunchOptions {
     let mut options = options.clone();
     options.mode = Some(runtime::Mode::Realtime);
     options.duration = Some(options.duration.unwrap_or(0.0).max(plan.duration()));
@@ -571,24 +618,34 @@ pub fn run_campaign(
     // Every fault may cost a restart; the mission's own limit guards against crash loops.
     let allowed = options.faults.len() as u32 + 5;
     options.max_restarts = Some(options.max_restarts.unwrap_or(allowed).max(allowed));
-    let mission = crate::launch::load_mission(&options)?;
+    options
+}
 
-    // The band a fault must return to: the no-fault run's errors after the warm-up.
-    let sim = crate::sim::SimConfig::from_mission(&mission)?;
+/// The band a fault must return to: the no-fault run's errors after the warm-up.
+fn no_fault_band(mission: &runtime::MissionConfig, warmup: f64) -> Result<Band> {
+    let sim = crate::sim::SimConfig::from_mission(mission)?;
     let rows = crate::sim::simulate(&sim, |_| {})?;
-    let after = rows.iter().filter(|r| r.t >= plan.warmup);
+    let after = rows.iter().filter(|r| r.t >= warmup);
     let (x, y) = after.fold((0.0f64, 0.0f64), |(x, y), r| {
         (x.max(r.e_xb.abs()), y.max(r.e_yb.abs()))
     });
-    let band = Band {
+    Ok(Band {
         x_b: x + BAND_MARGIN_M,
         y_b: y + BAND_MARGIN_M,
-    };
+    })
+}
 
-    let outcome = launch(&options, shutdown)?;
+/// Every fault of a finished run judged from its recording, and the verdict.
+fn judge_campaign(
+    mission: &runtime::MissionConfig,
+    plan: CampaignPlan,
+    band: Band,
+    planned: usize,
+    outcome: LaunchOutcome,
+) -> Result<CampaignReport> {
     let size = std::fs::metadata(&outcome.record.path).map_or(0, |m| m.len());
     tracing::info!(
-        "mission over; reading the recording back ({:.1} MB) to judge {} faults",
+        "reading the recording back ({:.1} MB) to judge {} faults",
         size as f64 / 1e6,
         outcome.faults.len()
     );
@@ -608,11 +665,10 @@ pub fn run_campaign(
     if !outcome.success {
         problems.push(format!("mission failed: {}", outcome.reason));
     }
-    if outcome.faults.len() != options.faults.len() {
+    if outcome.faults.len() != planned {
         problems.push(format!(
-            "{} of {} faults were injected",
+            "{} of {planned} faults were injected",
             outcome.faults.len(),
-            options.faults.len()
         ));
     }
     problems.extend(results.iter().flat_map(problems_of));

@@ -118,7 +118,7 @@ fn foreign_publisher(namespace: &str, process: ProcessId) -> Result<String, Stri
 }
 
 /// What a fault does to a process.
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub enum FaultKind {
     /// SIGKILL: a crash.
     Kill,
@@ -162,7 +162,7 @@ impl FaultKind {
     }
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Fault {
     /// Mission time of the fault, s.
     pub at: f64,
@@ -171,7 +171,7 @@ pub struct Fault {
 }
 
 /// A fault as it was carried out.
-#[derive(Debug, Clone, serde::Serialize)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct InjectedFault {
     pub fault: Fault,
     /// Mission time at which the signal was sent, s.
@@ -184,7 +184,7 @@ pub struct InjectedFault {
 }
 
 /// How one process fared.
-#[derive(Debug, Clone, Default, serde::Serialize)]
+#[derive(Debug, Clone, Default, serde::Serialize, serde::Deserialize)]
 pub struct ProcessReport {
     pub name: String,
     pub restarts: u32,
@@ -195,7 +195,7 @@ pub struct ProcessReport {
     pub cpu_percent: f64,
 }
 
-#[derive(Debug, Clone, serde::Serialize)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct LaunchOutcome {
     pub success: bool,
     pub reason: String,

@@ -94,6 +94,15 @@ fn every_process_killed_once_and_one_hung_recovers_without_leaks() {
         "the segments are joined"
     );
     common::check_recording(&dir.join("run.mcap"), &namespace, false);
+    // Judged again from its JSON report and its recording: the same figures, verdict.
+    let json = dir.join("report.json");
+    std::fs::write(&json, serde_json::to_string(&report).unwrap()).unwrap();
+    let again = vessel::faults::judge_again(&options, &json, None).unwrap();
+    assert_eq!(
+        serde_json::to_value(&again.results).unwrap(),
+        serde_json::to_value(&report.results).unwrap()
+    );
+    assert_eq!(again.problems, report.problems);
     assert!(
         report.outcome.leftover_files.is_empty(),
         "{:?}",

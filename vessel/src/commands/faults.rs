@@ -55,6 +55,12 @@ pub struct FaultsArgs {
     /// Recording path (default: out/faults/run.mcap).
     #[arg(long, value_name = "FILE")]
     record: Option<PathBuf>,
+    /// Judge a campaign that already ran again, from its `--json` report (its plan and
+    /// the faults as injected) and its recording (`--record`, or the one the report
+    /// names), with today's judging; nothing is launched. The mission options must be
+    /// those of the run.
+    #[arg(long, value_name = "REPORT")]
+    judge_again: Option<PathBuf>,
 }
 
 /// The options' bounds, each refusal naming its limit.
@@ -108,36 +114,21 @@ pub fn run(args: FaultsArgs) -> Result<()> {
         foreign_fraction: args.foreign_fraction,
         recorder_fraction: args.recorder_fraction,
     };
-    let options = vessel::launch::LaunchOptions {
-        mission_file: args.mission.clone(),
-        namespace: args.namespace.clone(),
-        mode: Some(runtime::Mode::Realtime),
-        time_scale: Some(args.time_scale),
-        duration: None,
-        max_restarts: None,
-        bin_dir: None,
-        record: Some(
-            args.record
-                .clone()
-                .unwrap_or_else(|| PathBuf::from("out/faults/run.mcap")),
-        ),
-        verbose_children: false,
-        child_logs: None,
-        zenoh: None,
-        live: None,
-        live_port: None,
-        faults: Vec::new(),
-        timing: None,
+    let options = launch_options(&args);
+    let report = match &args.judge_again {
+        Some(report) => vessel::faults::judge_again(&options, report, args.record.as_deref())?,
+        None => {
+            info!(
+                "kill campaign: {} faults, seed {}, {:.0} s of mission at x{} (about {:.0} s wall)",
+                plan.faults,
+                plan.seed,
+                plan.duration(),
+                args.time_scale,
+                plan.duration() / args.time_scale
+            );
+            vessel::faults::run_campaign(&options, plan, None, &shutdown)?
+        }
     };
-    info!(
-        "kill campaign: {} faults, seed {}, {:.0} s of mission at x{} (about {:.0} s wall)",
-        plan.faults,
-        plan.seed,
-        plan.duration(),
-        args.time_scale,
-        plan.duration() / args.time_scale
-    );
-    let report = vessel::faults::run_campaign(&options, plan, None, &shutdown)?;
     print_faults(&report);
     print_summary(&report);
     print_kinds(&report);
@@ -157,6 +148,31 @@ pub fn run(args: FaultsArgs) -> Result<()> {
             println!("problem: {p}");
         }
         bail!("kill campaign failed: {} problems", report.problems.len())
+    }
+}
+
+/// The campaign's launch: realtime, the mission and namespace given, the recording.
+fn launch_options(args: &FaultsArgs) -> vessel::launch::LaunchOptions {
+    vessel::launch::LaunchOptions {
+        mission_file: args.mission.clone(),
+        namespace: args.namespace.clone(),
+        mode: Some(runtime::Mode::Realtime),
+        time_scale: Some(args.time_scale),
+        duration: None,
+        max_restarts: None,
+        bin_dir: None,
+        record: Some(
+            args.record
+                .clone()
+                .unwrap_or_else(|| PathBuf::from("out/faults/run.mcap")),
+        ),
+        verbose_children: false,
+        child_logs: None,
+        zenoh: None,
+        live: None,
+        live_port: None,
+        faults: Vec::new(),
+        timing: None,
     }
 }
 

@@ -163,49 +163,52 @@ fn gaps_in(samples: impl Iterator<Item = u64>) -> u64 {
     monitor.gaps
 }
 
-/// Mission times of the samples `process` publishes.
-fn output_times(recording: &Recording, process: ProcessId) -> Vec<f64> {
-    match process {
-        ProcessId::Reference => recording.references.iter().map(|r| r.0).collect(),
-        ProcessId::Controller => recording.commands.iter().map(|c| c.0).collect(),
-        ProcessId::Plant => recording.states.iter().map(|s| s.0).collect(),
-    }
+/// The samples of `samples` (in time order) stamped in `[from, to]`.
+fn within<T>(samples: &[T], time: impl Fn(&T) -> f64, from: f64, to: f64) -> &[T] {
+    let start = samples.partition_point(|x| time(x) < from);
+    let end = samples.partition_point(|x| time(x) <= to);
+    &samples[start..end.max(start)]
+}
+
+/// How many of `samples` (in time order) are stamped at or before `t`.
+fn count_until<T>(samples: &[T], time: impl Fn(&T) -> f64, t: f64) -> usize {
+    samples.partition_point(|x| time(x) <= t)
+}
+
+/// The gap around `t0` in samples stamped `time` (in time order): the last sample then
+/// and the first after.
+fn outage_in<T>(samples: &[T], time: impl Fn(&T) -> f64, t0: f64, period: f64) -> (f64, f64) {
+    let k = count_until(samples, &time, t0 + 0.5 * period);
+    let before = k
+        .checked_sub(1)
+        .map_or(f64::NEG_INFINITY, |i| time(&samples[i]));
+    let after = samples.get(k).map_or(f64::INFINITY, &time);
+    (before, after)
 }
 
 /// The gap in a process's output around `t0`: its last sample then and its first after.
-fn outage(times: &[f64], t0: f64, period: f64) -> (f64, f64) {
-    let before = times
-        .iter()
-        .copied()
-        .filter(|&t| t <= t0 + 0.5 * period)
-        .fold(f64::NEG_INFINITY, f64::max);
-    let after = times
-        .iter()
-        .copied()
-        .filter(|&t| t > before)
-        .fold(f64::INFINITY, f64::min);
-    (before, after)
+fn outage(recording: &Recording, process: ProcessId, t0: f64, period: f64) -> (f64, f64) {
+    match process {
+        ProcessId::Reference => outage_in(&recording.references, |r| r.0, t0, period),
+        ProcessId::Controller => outage_in(&recording.commands, |c| c.0, t0, period),
+        ProcessId::Plant => outage_in(&recording.states, |s| s.0, t0, period),
+    }
 }
 
 /// The controller's last command at or before `t0`, s of mission time.
 fn last_command_before(recording: &Recording, t0: f64, period: f64) -> f64 {
-    recording
-        .commands
-        .iter()
-        .filter(|c| c.0 <= t0 + 0.5 * period)
-        .map(|c| c.0)
-        .fold(f64::NEG_INFINITY, f64::max)
+    outage_in(&recording.commands, |c| c.0, t0, period).0
 }
 
 /// From the controller's last command before `t0` to the first state flagged failsafe,
 /// before `until`.
 fn time_to_failsafe(recording: &Recording, t0: f64, until: f64, period: f64) -> Option<f64> {
     let last_command = last_command_before(recording, t0, period);
-    recording
-        .states
+    let states = &recording.states;
+    states[count_until(states, |s| s.0, last_command)..]
         .iter()
         .take_while(|s| s.0 <= until)
-        .find(|s| s.0 > last_command && s.2 & state_flags::FAILSAFE != 0)
+        .find(|s| s.2 & state_flags::FAILSAFE != 0)
         .map(|s| s.0 - last_command)
 }
 
@@ -214,11 +217,10 @@ fn time_to_failsafe(recording: &Recording, t0: f64, until: f64, period: f64) -> 
 /// a controller that died or hung.
 fn stale_states(recording: &Recording, t0: f64, period: f64, bound: f64) -> u64 {
     let last_command = last_command_before(recording, t0, period);
-    let late = recording
-        .states
-        .iter()
-        .filter(|s| s.0 > last_command + bound + 1e-6);
-    late.take_while(|s| s.2 & state_flags::FAILSAFE == 0)
+    let states = &recording.states;
+    let late = &states[count_until(states, |s| s.0, last_command + bound + 1e-6)..];
+    late.iter()
+        .take_while(|s| s.2 & state_flags::FAILSAFE == 0)
         .count() as u64
 }
 
@@ -231,19 +233,19 @@ fn stale_states(recording: &Recording, t0: f64, period: f64, bound: f64) -> u64 
 /// restart the recorder meets the new publisher a sample or two late, so there the
 /// first commands can be missing from the recording and [`stale_states`] judges.)
 fn stale_states_running(recording: &Recording, t0: f64, until: f64, bound: f64) -> u64 {
-    let mut commands: Vec<(f64, u64)> = recording.commands.iter().map(|c| (c.0, c.3)).collect();
-    commands.sort_by(|a, b| a.0.total_cmp(&b.0));
     let fresh_for = |s: &(f64, u64, u32)| {
-        let from = commands.partition_point(|c| c.0 < s.0 - bound - 1e-6);
-        commands[from..]
-            .iter()
-            .take_while(|c| c.0 <= s.0 + bound + 1e-6)
-            .any(|c| c.1 < s.1)
-    };
-    recording
-        .states
+        within(
+            &recording.commands,
+            |c| c.0,
+            s.0 - bound - 1e-6,
+            s.0 + bound + 1e-6,
+        )
         .iter()
-        .filter(|s| s.0 >= t0 && s.0 <= until && s.2 & state_flags::FAILSAFE == 0)
+        .any(|c| c.3 < s.1)
+    };
+    within(&recording.states, |s| s.0, t0, until)
+        .iter()
+        .filter(|s| s.2 & state_flags::FAILSAFE == 0)
         .filter(|s| !fresh_for(s))
         .count() as u64
 }
@@ -253,11 +255,7 @@ fn stale_states_running(recording: &Recording, t0: f64, until: f64, bound: f64) 
 fn recovered_at(recording: &Recording, back: f64, until: f64, bound: f64) -> Option<f64> {
     let mut run_start: Option<f64> = None;
     let mut previous_t = f64::NEG_INFINITY;
-    for r in recording
-        .rows
-        .iter()
-        .filter(|r| r.t >= back && r.t <= until)
-    {
+    for r in within(&recording.rows, |r| r.t, back, until) {
         // Telemetry comes only from tracking cycles: a hole is a degraded spell.
         if r.t - previous_t > 0.5 {
             run_start = None;
@@ -278,25 +276,18 @@ fn recovered_at(recording: &Recording, back: f64, until: f64, bound: f64) -> Opt
 /// Samples missing by sequence number in `[t0, end]` on the streams of every process
 /// but the faulted one.
 fn samples_lost(recording: &Recording, faulted: Option<ProcessId>, t0: f64, end: f64) -> u64 {
-    let in_window = |t: f64| t >= t0 && t <= end;
     let stream = |p: ProcessId| -> Vec<u64> {
         match p {
-            ProcessId::Reference => recording
-                .references
+            ProcessId::Reference => within(&recording.references, |r| r.0, t0, end)
                 .iter()
-                .filter(|r| in_window(r.0))
                 .map(|r| r.1)
                 .collect(),
-            ProcessId::Controller => recording
-                .commands
+            ProcessId::Controller => within(&recording.commands, |c| c.0, t0, end)
                 .iter()
-                .filter(|c| in_window(c.0))
                 .map(|c| c.1)
                 .collect(),
-            ProcessId::Plant => recording
-                .states
+            ProcessId::Plant => within(&recording.states, |s| s.0, t0, end)
                 .iter()
-                .filter(|s| in_window(s.0))
                 .map(|s| s.1)
                 .collect(),
         }
@@ -344,7 +335,7 @@ fn analyse_fault(
     } = *judge;
     let t0 = f.injected_at;
     let process = f.fault.process;
-    let (before, after) = outage(&output_times(recording, process), t0, period);
+    let (before, after) = outage(recording, process, t0, period);
     let downtime_s = if before.is_finite() && after.is_finite() {
         after - before
     } else {
@@ -354,10 +345,8 @@ fn analyse_fault(
     // Back to the no-fault band, or to where the boat was just before the fault when
     // something else had already pushed it out of that band: a fault is judged on what
     // it did, not on what came before it.
-    let pre_fault = recording
-        .rows
+    let pre_fault = within(&recording.rows, |r| r.t, t0 - PRE_FAULT_S, t0)
         .iter()
-        .filter(|r| r.t >= t0 - PRE_FAULT_S && r.t <= t0)
         .map(|r| r.e_yb.abs())
         .fold(0.0f64, f64::max);
     let recovery_bound_m = band.y_b.max(pre_fault + BAND_MARGIN_M);
@@ -379,12 +368,14 @@ fn analyse_fault(
         recovery_s: recovered.map(|t| t - t0),
         recovery_bound_m,
         along_track_at_recovery_m: recovered
-            .and_then(|t| recording.rows.iter().find(|r| r.t >= t))
+            .and_then(|t| {
+                recording
+                    .rows
+                    .get(recording.rows.partition_point(|r| r.t < t))
+            })
             .map(|r| r.e_xb),
-        max_cross_track_m: recording
-            .rows
+        max_cross_track_m: within(&recording.rows, |r| r.t, t0, end)
             .iter()
-            .filter(|r| r.t >= t0 && r.t <= end)
             .map(|r| r.e_yb.abs())
             .fold(0.0, f64::max),
         samples_lost,
@@ -425,6 +416,8 @@ pub struct Judging {
     pub failsafe_bound_s: f64,
 }
 
+/// Every fault judged from `recording`, whose streams must be in time order
+/// ([`Recording::sort_by_time`]): each fault looks up its windows by time.
 pub fn analyse(
     recording: &Recording,
     faults: &[InjectedFault],
@@ -649,7 +642,8 @@ fn judge_campaign(
         size as f64 / 1e6,
         outcome.faults.len()
     );
-    let recording = crate::report::read(&outcome.record.path)?;
+    let mut recording = crate::report::read(&outcome.record.path)?;
+    recording.sort_by_time();
     let period = 1.0 / mission.plant.rate_hz;
     let failsafe_bound_s = mission.watchdog_timeout() + period;
     let judge = Judging {

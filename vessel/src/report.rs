@@ -30,6 +30,17 @@ pub struct Recording {
     pub with_truth: bool,
 }
 
+impl Recording {
+    /// Every stream in mission-time order. The sort is stable: samples stamped alike keep
+    /// the order they were recorded in, and a recording already in order is unchanged.
+    pub fn sort_by_time(&mut self) {
+        self.rows.sort_by(|a, b| a.t.total_cmp(&b.t));
+        self.states.sort_by(|a, b| a.0.total_cmp(&b.0));
+        self.commands.sort_by(|a, b| a.0.total_cmp(&b.0));
+        self.references.sort_by(|a, b| a.0.total_cmp(&b.0));
+    }
+}
+
 /// What the judging keeps of a command: (mission time, sequence, mode, state answered).
 fn command_row(c: &services::ActuatorCommand) -> (f64, u64, u32, u64) {
     let h = &c.header;

@@ -439,19 +439,8 @@ impl<T: ZeroCopySend + Debug + Copy + 'static> Inlet<T> {
     /// deadline does that after it has answered, not before (docs/latency.md). At most
     /// one sample is held between calls, two during a receive: within iceoryx2's
     /// default of two borrowed samples per subscriber.
-    pub fn drain_held(&self, mut f: impl FnMut(&T)) -> Result<usize, IpcError> {
-        let mut count = 0;
-        loop {
-            match self.subscriber.receive() {
-                Ok(Some(sample)) => {
-                    f(sample.payload());
-                    count += 1;
-                    drop(self.held.borrow_mut().replace(sample));
-                }
-                Ok(None) => return Ok(count),
-                Err(e) => return Err(self.receive_error(e)),
-            }
-        }
+    pub fn drain_held(&self, f: impl FnMut(&T)) -> Result<usize, IpcError> {
+        self.receive_all(f, true)
     }
 
     /// Hands the sample kept by [`Inlet::drain_held`] back to its publisher.
@@ -467,13 +456,21 @@ impl<T: ZeroCopySend + Debug + Copy + 'static> Inlet<T> {
     }
 
     /// Hands every waiting sample, oldest first, to `f`.
-    pub fn drain(&self, mut f: impl FnMut(&T)) -> Result<usize, IpcError> {
+    pub fn drain(&self, f: impl FnMut(&T)) -> Result<usize, IpcError> {
+        self.receive_all(f, false)
+    }
+
+    /// Every waiting sample to `f`; with `hold_newest`, the newest stays borrowed.
+    fn receive_all(&self, mut f: impl FnMut(&T), hold_newest: bool) -> Result<usize, IpcError> {
         let mut count = 0;
         loop {
             match self.subscriber.receive() {
                 Ok(Some(sample)) => {
                     f(sample.payload());
                     count += 1;
+                    if hold_newest {
+                        drop(self.held.borrow_mut().replace(sample));
+                    }
                 }
                 Ok(None) => return Ok(count),
                 Err(e) => return Err(self.receive_error(e)),

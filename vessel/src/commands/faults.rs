@@ -158,21 +158,12 @@ fn launch_options(args: &FaultsArgs) -> vessel::launch::LaunchOptions {
         namespace: args.namespace.clone(),
         mode: Some(runtime::Mode::Realtime),
         time_scale: Some(args.time_scale),
-        duration: None,
-        max_restarts: None,
-        bin_dir: None,
         record: Some(
             args.record
                 .clone()
                 .unwrap_or_else(|| PathBuf::from("out/faults/run.mcap")),
         ),
-        verbose_children: false,
-        child_logs: None,
-        zenoh: None,
-        live: None,
-        live_port: None,
-        faults: Vec::new(),
-        timing: None,
+        ..Default::default()
     }
 }
 

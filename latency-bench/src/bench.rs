@@ -320,12 +320,24 @@ impl Run<'_> {
         let (args, rate) = (self.args, 100.0);
         let shores = [Shore::Watching, Shore::Stalled, Shore::Killed];
         let mut pooled: [Option<closed_loop::LoopResult>; 3] = Default::default();
+        // Each round's p99 per shore: a ratio within a round compares runs a minute apart.
+        let mut rounds: Vec<[f64; 3]> = Vec::new();
         // Interleaved, so that a noisy stretch of the machine falls on every shore alike.
         for k in 1..=args.repeat {
-            for (shore, pool) in shores.into_iter().zip(pooled.iter_mut()) {
-                Pooled::add(pool, self.shore_run(bin_dir, shore, k)?);
+            let mut round = [0.0; 3];
+            for ((shore, pool), p99) in shores.into_iter().zip(pooled.iter_mut()).zip(&mut round) {
+                let run = self.shore_run(bin_dir, shore, k)?;
+                *p99 = run
+                    .controller
+                    .lateness
+                    .to_histogram()
+                    .value_at_quantile(0.99) as f64
+                    / 1e3;
+                Pooled::add(pool, run);
             }
+            rounds.push(round);
         }
+        print_shore_rounds(&rounds);
         let cycles = (rate * args.closed_loop_seconds).round() as u64 * args.repeat;
         let base = runtime::histogram::new_ns();
         let (mut rows, mut p99) = (Vec::new(), Vec::new());
@@ -465,6 +477,33 @@ struct Pooled {
     base: runtime::histogram::HistogramDump,
     bare: Option<closed_loop::LoopResult>,
     launched: Option<closed_loop::LoopResult>,
+}
+
+/// Each round's controller p99 lateness per shore, each over its round's watching shore,
+/// and the median and range of those ratios over the rounds.
+fn print_shore_rounds(rounds: &[[f64; 3]]) {
+    let mut ratios = [Vec::new(), Vec::new()];
+    for (k, [watching, stalled, killed]) in rounds.iter().enumerate() {
+        let w = watching.max(1e-3);
+        eprintln!(
+            "shore round {}: controller p99 lateness watching {watching:.1} us, stalled {stalled:.1} us ({:.2}x), killed {killed:.1} us ({:.2}x)",
+            k + 1,
+            stalled / w,
+            killed / w
+        );
+        ratios[0].push(stalled / w);
+        ratios[1].push(killed / w);
+    }
+    for (what, mut r) in ["stalled", "killed"].into_iter().zip(ratios) {
+        r.sort_by(f64::total_cmp);
+        if let (Some(lo), Some(hi)) = (r.first(), r.last()) {
+            eprintln!(
+                "shore {what} over watching, per round: median {:.2}x, range {lo:.2}-{hi:.2}x ({} rounds)",
+                (r[(r.len() - 1) / 2] + r[r.len() / 2]) / 2.0,
+                r.len()
+            );
+        }
+    }
 }
 
 impl Pooled {

@@ -119,12 +119,16 @@ impl Scenario {
     }
 }
 
-/// The training set: calm water on both paths, a current, a mismatched hull, and a sea
-/// (so that the tuner pays for answering waves with the rudder).
+/// The training set: calm water on both paths, two currents, a mismatched hull on both
+/// paths, and a sea (so that the tuner pays for answering waves with the rudder). The
+/// current along the sine slows the hull through the water to 0.09 m/s, where faster loops
+/// first ring; the set-A hull's slower sway is what limits the sideslip lag (C22).
 pub fn training(duration: f64) -> Vec<Scenario> {
     let (circle, sine) = (TrajectoryConfig::paper_circle, TrajectoryConfig::paper_sine);
     let mut mismatched = Scenario::new("sine, damping set A", sine(), duration);
     mismatched.vessel = VesselParams::cybership2(DampingSet::A);
+    let mut mismatched_circle = Scenario::new("circle, damping set A", circle(), duration);
+    mismatched_circle.vessel = VesselParams::cybership2(DampingSet::A);
     let mut sea = Scenario::new("sine, moderate, weather from the east", sine(), duration);
     sea.environment = SeaState::Moderate.environment(1);
     sea.environment.wind.from = std::f64::consts::FRAC_PI_2;
@@ -134,7 +138,14 @@ pub fn training(duration: f64) -> Vec<Scenario> {
         Scenario::new("circle, calm", circle(), duration),
         Scenario::new("sine, calm", sine(), duration),
         Scenario::new("circle, 0.03 m/s towards 45 deg", circle(), duration).in_current(0.03, 45.0),
+        Scenario::new(
+            "sine, 0.04 m/s towards 0 deg (with the path)",
+            sine(),
+            duration,
+        )
+        .in_current(0.04, 0.0),
         mismatched,
+        mismatched_circle,
         sea,
     ]
 }
@@ -168,15 +179,22 @@ pub struct Score {
     pub y_b_rms: f64,
     pub y_b_inf: f64,
     pub x_b_rms: f64,
-    /// RMS of the actual rudder's rate, deg/s.
+    /// RMS of the actual rudder's rate over the whole run, deg/s.
     pub rudder_rate_rms_deg_s: f64,
+    /// The same after the start (100 s), where the tracking is judged, deg/s.
+    pub rudder_rate_rms_after_start_deg_s: f64,
     pub rudder_saturated_after_start_s: f64,
     pub failed: bool,
 }
 
-fn rudder_rate_rms(rows: &[TraceRow]) -> f64 {
+/// The start the sea-keeping figures leave out, s (as `metrics::compute` is told).
+const START_S: f64 = 100.0;
+
+/// RMS of the actual rudder's rate over the rows from `from` s on, deg/s.
+fn rudder_rate_rms(rows: &[TraceRow], from: f64) -> f64 {
     let rates: Vec<f64> = rows
         .windows(2)
+        .filter(|w| w[0].t >= from)
         .map(|w| (w[1].rudder_angle - w[0].rudder_angle) / (w[1].t - w[0].t))
         .collect();
     (rates.iter().map(|r| r * r).sum::<f64>() / rates.len().max(1) as f64)
@@ -195,12 +213,13 @@ pub fn score(controller: &ControllerConfig, s: &Scenario) -> Score {
     config.environment = s.environment;
     match simulate(&config, |_| {}) {
         Ok(rows) => {
-            let m = compute(&s.name, &rows, 100.0);
+            let m = compute(&s.name, &rows, START_S);
             Score {
                 y_b_rms: m.errors.y_b.rms,
                 y_b_inf: m.errors.y_b.inf,
                 x_b_rms: m.errors.x_b.rms,
-                rudder_rate_rms_deg_s: rudder_rate_rms(&rows),
+                rudder_rate_rms_deg_s: rudder_rate_rms(&rows, 0.0),
+                rudder_rate_rms_after_start_deg_s: rudder_rate_rms(&rows, START_S),
                 rudder_saturated_after_start_s: m.actuators.rudder_saturated_after_transient_s,
                 failed: m.errors.y_b.inf.is_nan() || m.errors.y_b.inf >= crate::sweep::DIVERGED_M,
             }
@@ -210,6 +229,7 @@ pub fn score(controller: &ControllerConfig, s: &Scenario) -> Score {
             y_b_inf: f64::NAN,
             x_b_rms: f64::NAN,
             rudder_rate_rms_deg_s: f64::NAN,
+            rudder_rate_rms_after_start_deg_s: f64::NAN,
             rudder_saturated_after_start_s: f64::NAN,
             failed: true,
         },
@@ -261,6 +281,24 @@ impl CostFunction for Problem<'_> {
     }
 }
 
+/// The coarse stage's grid: every loop's bandwidth scaled by one factor (the loops'
+/// separation in time kept), the sideslip lag by another (it is held back by the hull's
+/// sway, not by the loops: docs/controller.md C22).
+pub const LOOP_SCALES: [f64; 5] = [1.0, 1.5, 2.0, 3.0, 4.0];
+pub const LAG_SCALES: [f64; 3] = [1.0, 1.5, 2.0];
+
+/// The factors of one grid point: `lag` on the sideslip lag, 1 on omega_B, `k` on the rest.
+pub fn grid_factors(k: f64, lag: f64) -> Vec<f64> {
+    KNOBS
+        .iter()
+        .map(|&knob| match knob {
+            "sideslip_feedback.lag_omega" => lag,
+            "lateral_force.omega_b" => 1.0,
+            _ => k,
+        })
+        .collect()
+}
+
 /// The result of a search.
 #[derive(Debug, Clone)]
 pub struct Tuned {
@@ -269,10 +307,31 @@ pub struct Tuned {
     /// Cost of the default controller (1.75 plus its saturation term) and of the tuned one.
     pub initial_cost: f64,
     pub cost: f64,
+    /// The coarse grid's best point, where Nelder-Mead started: (loop factor, lag factor, cost).
+    pub start: (f64, f64, f64),
+    /// Every grid point: (loop factor, lag factor, cost).
+    pub grid: Vec<(f64, f64, f64)>,
     pub evaluations: usize,
 }
 
-/// Searches from the default controller for at most `iterations` Nelder-Mead steps.
+fn ln_all(factors: &[f64]) -> Vec<f64> {
+    factors.iter().map(|f| f.ln()).collect()
+}
+
+/// The coarse stage: every point of the grid priced, the cheapest first.
+fn scan(problem: &Problem) -> Result<Vec<(f64, f64, f64)>, Error> {
+    let mut grid = Vec::new();
+    for k in LOOP_SCALES {
+        for lag in LAG_SCALES {
+            grid.push((k, lag, problem.cost(&ln_all(&grid_factors(k, lag)))?));
+        }
+    }
+    Ok(grid)
+}
+
+/// Searches in two stages: the grid of [`LOOP_SCALES`] x [`LAG_SCALES`], then at most
+/// `iterations` Nelder-Mead steps from its best point (the simplex that point and each
+/// knob 1.5x).
 pub fn tune(
     base: &ControllerConfig,
     scenarios: &[Scenario],
@@ -288,11 +347,17 @@ pub fn tune(
         progress,
     };
     let initial_cost = problem.cost(&vec![0.0; KNOBS.len()])?;
-    // The simplex: the default and each knob doubled.
-    let mut simplex = vec![vec![0.0; KNOBS.len()]];
+    let grid = scan(&problem)?;
+    let start = grid
+        .iter()
+        .copied()
+        .min_by(|a, b| a.2.total_cmp(&b.2))
+        .unwrap_or((1.0, 1.0, initial_cost));
+    let origin = ln_all(&grid_factors(start.0, start.1));
+    let mut simplex = vec![origin.clone()];
     for i in 0..KNOBS.len() {
-        let mut v = vec![0.0; KNOBS.len()];
-        v[i] = 2f64.ln();
+        let mut v = origin.clone();
+        v[i] += 1.5f64.ln();
         simplex.push(v);
     }
     let solver = NelderMead::new(simplex).with_sd_tolerance(1e-3)?;
@@ -300,16 +365,15 @@ pub fn tune(
         .configure(|state| state.max_iters(iterations))
         .run()?;
     let state = result.state();
-    let best = state
-        .get_best_param()
-        .cloned()
-        .unwrap_or_else(|| vec![0.0; KNOBS.len()]);
+    let best = state.get_best_param().cloned().unwrap_or(origin);
     let factors: Vec<f64> = best.iter().map(|x| x.exp()).collect();
     Ok(Tuned {
         controller: apply(base, &factors),
         factors,
         initial_cost,
         cost: state.get_best_cost(),
+        start,
+        grid,
         evaluations: result
             .problem
             .problem

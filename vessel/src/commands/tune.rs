@@ -37,9 +37,10 @@ pub fn run(args: TuneArgs) -> Result<()> {
     }
     let base = ControllerConfig::default();
     let training = tune::training(args.train_duration);
-    // Each iteration evaluates one to two points, a shrink one per knob.
+    // The default, the grid, then one to two points per iteration (a shrink one per knob).
+    let grid_points = (tune::LOOP_SCALES.len() * tune::LAG_SCALES.len()) as u64;
     let bar = progress_bar(
-        2 * args.iterations + KNOBS.len() as u64 + 1,
+        1 + grid_points + 2 * args.iterations + KNOBS.len() as u64 + 1,
         "tuning (evaluations)",
     );
     let started = std::time::Instant::now();
@@ -55,11 +56,17 @@ pub fn run(args: TuneArgs) -> Result<()> {
         tuned.initial_cost,
         tuned.cost
     );
+    println!("  coarse grid (every loop x k, the sideslip lag x l): training cost");
+    for (k, lag, cost) in &tuned.grid {
+        println!("    k {k:<4} l {lag:<4} {cost:.3}");
+    }
+    let (k, lag, cost) = tuned.start;
+    println!("  Nelder-Mead from k {k}, l {lag} (cost {cost:.3}); found:");
     for (knob, f) in KNOBS.iter().zip(&tuned.factors) {
         println!("  {knob:<38} x{f:.3}");
     }
     let note = format!(
-        "{} Nelder-Mead iterations on {} training scenarios of {:.0} s; training cost {:.3} -> {:.3}",
+        "a grid, then {} Nelder-Mead iterations from k {k}, l {lag}, on {} training scenarios of {:.0} s; training cost {:.3} -> {:.3}",
         args.iterations,
         training.len(),
         args.train_duration,
@@ -92,12 +99,12 @@ fn judge(base: &ControllerConfig, tuned: &ControllerConfig, scenarios: &[Scenari
         .map(|s| (tune::score(base, s), tune::score(tuned, s)))
         .collect();
     let mut table = String::from(
-        "| held-out scenario | y_b rms [m], default -> tuned | ratio | y_b peak [m] | rudder rate rms [deg/s] | rudder saturated after 100 s [s] |\n|---|---|---|---|---|---|\n",
+        "| held-out scenario | y_b rms [m], default -> tuned | ratio | y_b peak [m] | rudder rate rms [deg/s] | the same after 100 s | rudder saturated after 100 s [s] |\n|---|---|---|---|---|---|---|\n",
     );
     for (s, (a, b)) in scenarios.iter().zip(&scores) {
         let fail = |x: &Score| if x.failed { " (lost)" } else { "" };
         table += &format!(
-            "| {} | {:.3} -> {:.3}{} | {:.2}x | {:.3} -> {:.3} | {:.3} -> {:.3} | {:.1} -> {:.1} |\n",
+            "| {} | {:.3} -> {:.3}{} | {:.2}x | {:.3} -> {:.3} | {:.3} -> {:.3} | {:.3} -> {:.3} | {:.1} -> {:.1} |\n",
             s.name,
             a.y_b_rms,
             b.y_b_rms,
@@ -107,6 +114,8 @@ fn judge(base: &ControllerConfig, tuned: &ControllerConfig, scenarios: &[Scenari
             b.y_b_inf,
             a.rudder_rate_rms_deg_s,
             b.rudder_rate_rms_deg_s,
+            a.rudder_rate_rms_after_start_deg_s,
+            b.rudder_rate_rms_after_start_deg_s,
             a.rudder_saturated_after_start_s,
             b.rudder_saturated_after_start_s
         );

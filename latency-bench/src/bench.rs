@@ -96,6 +96,7 @@ fn one_way<P: Payload>(spec: &RunSpec, plan: &Plan) -> Result<Received> {
     args.extend(spec.args());
     args.extend(receiver_rt.to_args());
     let (mut child, mut lines) = spawn_self(&args)?;
+    let waited_on = crate::stop::WaitedOn::new(&child);
     let port: u16 = next_line(&mut lines, "ready")?.parse().unwrap_or(0);
     sender.connect(port)?;
     // A moment for the connection to settle; then the schedule starts.
@@ -106,8 +107,11 @@ fn one_way<P: Payload>(spec: &RunSpec, plan: &Plan) -> Result<Received> {
         stdin.flush()?;
     }
     crate::mechanisms::send_all(&sender, spec, start)?;
-    let result = next_line(&mut lines, "result")?;
+    let result = next_line(&mut lines, "result");
+    drop(waited_on);
     let status = child.wait()?;
+    crate::stop::check()?;
+    let result = result?;
     if !status.success() {
         bail!("the receiver exited with {status}");
     }
@@ -124,9 +128,12 @@ fn baseline(rate: f64, count: u64, plan: &Plan) -> Result<HistogramDump> {
     ];
     args.extend(plan.rt(plan.pair.map(|p| p.1), true).to_args());
     let (mut child, mut lines) = spawn_self(&args)?;
-    let result = next_line(&mut lines, "result")?;
+    let waited_on = crate::stop::WaitedOn::new(&child);
+    let result = next_line(&mut lines, "result");
+    drop(waited_on);
     child.wait()?;
-    Ok(serde_json::from_str(&result)?)
+    crate::stop::check()?;
+    Ok(serde_json::from_str(&result?)?)
 }
 
 /// One line error for options that cannot be run.
@@ -184,9 +191,31 @@ struct Run<'a> {
 }
 
 impl Run<'_> {
-    fn progress(&mut self, what: std::fmt::Arguments) {
+    /// Every run the options ask for, in order: one-way, NMEA, closed loops, shore.
+    fn all(
+        &mut self,
+        mechanisms: &[Mechanism],
+        closed_rates: &[f64],
+        bin_dir: Option<&std::path::Path>,
+    ) -> Result<(Vec<Row>, Vec<LoopFigures>, Vec<LoopFigures>)> {
+        let mut rows = self.one_way_rows(mechanisms)?;
+        if self.args.nmea_seconds > 0.0 {
+            rows.extend(self.nmea_rows(bin_dir.context("bridge-proc")?)?);
+        }
+        let (loop_rows, loops, launched) = self.closed_loops(closed_rates, bin_dir)?;
+        rows.extend(loop_rows);
+        if self.args.shore_link {
+            rows.extend(self.shore_rows(bin_dir.context("vessel")?)?);
+        }
+        Ok((rows, loops, launched))
+    }
+
+    /// Announces the next run; Err once a stop was asked for, so none starts after it.
+    fn progress(&mut self, what: std::fmt::Arguments) -> Result<()> {
+        crate::stop::check()?;
         self.done += 1;
         eprintln!("[{}/{}] {what}", self.done, self.total);
+        Ok(())
     }
 
     /// Every mechanism with every payload, one way.
@@ -201,7 +230,7 @@ impl Run<'_> {
                 self.progress(format_args!(
                     "{label}, {name}: {count} samples at {} Hz ({secs:.1} s)",
                     args.rate
-                ));
+                ))?;
                 rows.push(self.one_way_row(mechanism, payload, count)?);
             }
         }
@@ -234,9 +263,11 @@ impl Run<'_> {
             PayloadKind::VesselState => one_way::<services::VesselState>(&spec, &self.plan),
             PayloadKind::ActuatorCommand => one_way::<services::ActuatorCommand>(&spec, &self.plan),
         }
-        .with_context(|| format!("{} with {}", mechanism.label(), payload.name()))?;
+        .with_context(|| format!("{} with {}", mechanism.label(), payload.name()));
+        // Cleaned up whether or not the run went through.
         let _ = std::fs::remove_file(&spec.shm);
         self.leaked.extend(release_namespace(&spec.namespace));
+        let received = received?;
         let h = received.latency.to_histogram();
         let mut row = Row::new(mechanism.label(), payload.name(), "one-way", args.rate, &h);
         row.sent = received.sent;
@@ -255,7 +286,7 @@ impl Run<'_> {
         self.progress(format_args!(
             "bridge-proc: NMEA over UDP to VesselState ({:.1} s)",
             seconds + 1.5
-        ));
+        ))?;
         let namespace = format!("lb{}nmea", std::process::id());
         let work_dir = self.tmp.join("nmea");
         let result = crate::nmea_in::run(bin_dir, &work_dir, &namespace, seconds, 1.0);
@@ -376,7 +407,7 @@ impl Run<'_> {
             "vessel launch at {rate} Hz with the shore link, the shore {what} ({:.1} s, run {k} of {})",
             warmup_s + args.closed_loop_seconds + 0.5,
             args.repeat
-        ));
+        ))?;
         let spec = self.loop_spec(
             rate,
             warmup_s,
@@ -436,13 +467,13 @@ impl Run<'_> {
         let of = format!("run {k} of {}", args.repeat);
         self.progress(format_args!(
             "clock_nanosleep baseline at {rate} Hz ({seconds:.1} s, {of})"
-        ));
+        ))?;
         let cycles = (rate * seconds).round().max(1.0) as u64;
         pooled.base.absorb(&baseline(rate, cycles, &self.plan)?);
         let total_s = args.closed_loop_warmup + seconds + 0.5;
         self.progress(format_args!(
             "closed loop through the process set at {rate} Hz ({total_s:.1} s, {of})"
-        ));
+        ))?;
         let spec = self.loop_spec(
             rate,
             args.closed_loop_warmup,
@@ -457,7 +488,7 @@ impl Run<'_> {
         }
         self.progress(format_args!(
             "the same loop through vessel launch, recorder on, at {rate} Hz ({total_s:.1} s, {of})"
-        ));
+        ))?;
         let launched_spec = closed_loop::LoopSpec {
             namespace: format!("lb{}l{}r{k}", std::process::id(), rate as u64),
             work_dir: self.tmp.join(format!("launched-{rate}-{k}")),
@@ -695,6 +726,22 @@ fn sender_setup(args: &BenchArgs) -> Result<(Plan, String, Vec<usize>)> {
     Ok((plan, own.policy.clone(), pinned))
 }
 
+/// What benches killed outright (SIGKILL) left: their work folders and shared-memory
+/// rings, named by their pid.
+fn sweep_dead_benches() {
+    let mut removed = crate::stop::sweep_dead(&std::env::temp_dir(), "latency-bench-");
+    removed.extend(crate::stop::sweep_dead(
+        std::path::Path::new("/dev/shm"),
+        "vtlc-latency-bench-",
+    ));
+    for path in removed {
+        eprintln!(
+            "removed {} (left by a bench no longer running)",
+            path.display()
+        );
+    }
+}
+
 pub(crate) fn bench(args: BenchArgs) -> Result<()> {
     check(&args)?;
     let (plan, policy, pinned) = sender_setup(&args)?;
@@ -715,6 +762,8 @@ pub(crate) fn bench(args: BenchArgs) -> Result<()> {
         true => None,
         false => Some(closed_loop::process_binaries(args.bin_dir.as_deref())?),
     };
+    crate::stop::install().context("installing the SIGINT/SIGTERM handlers")?;
+    sweep_dead_benches();
     // Timed from here: building the process binaries is not part of the run.
     let began = Instant::now();
     let tmp = std::env::temp_dir().join(format!("latency-bench-{}", std::process::id()));
@@ -733,24 +782,18 @@ pub(crate) fn bench(args: BenchArgs) -> Result<()> {
         total: runs_planned(&args, mechanisms.len(), closed_rates.len()),
         leaked: Vec::new(),
     };
-    let mut rows = run.one_way_rows(&mechanisms)?;
-    if args.nmea_seconds > 0.0 {
-        rows.extend(run.nmea_rows(bin_dir.as_deref().context("bridge-proc")?)?);
-    }
-    let (loop_rows, loops, launched) = run.closed_loops(&closed_rates, bin_dir.as_deref())?;
-    rows.extend(loop_rows);
-    if args.shore_link {
-        rows.extend(run.shore_rows(bin_dir.as_deref().context("vessel")?)?);
-    }
+    let measured = run.all(&mechanisms, &closed_rates, bin_dir.as_deref());
+    // Removed whether the runs went through, failed or were interrupted.
     let _ = std::fs::remove_dir_all(&tmp);
     let leaked = std::mem::take(&mut run.leaked);
-    let mut targets = judge(&rows, &loops);
-    targets.extend(crate::targets::launched_targets(&rows, &loops, &launched));
     if leaked.is_empty() {
         eprintln!("iceoryx2 files left behind: none");
     } else {
         eprintln!("warning: iceoryx2 files left behind: {leaked:?}");
     }
+    let (rows, loops, launched) = measured?;
+    let mut targets = judge(&rows, &loops);
+    targets.extend(crate::targets::launched_targets(&rows, &loops, &launched));
     print_results(&args, &rows, &loops, &targets, &policy, &pinned);
     write_png(args.png.as_deref(), &rows);
     let wall_s = began.elapsed().as_secs_f64();
@@ -807,6 +850,8 @@ fn release_namespace(namespace: &str) -> Vec<String> {
     let Ok(names) = services::ServiceNames::new(namespace) else {
         return Vec::new();
     };
+    // A child stopped by a signal to the bench may have died before it cleaned up.
+    runtime::ipc::remove_dead_nodes(&names);
     runtime::ipc::remove_namespace_segment(&names);
     runtime::ipc::leftover_files(&names)
         .into_iter()

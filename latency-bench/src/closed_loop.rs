@@ -237,12 +237,40 @@ fn start(
     Ok(Running { name, child, log })
 }
 
+/// How long a child asked to stop (SIGTERM) gets before it is killed.
+const STOP_GRACE: Duration = Duration::from_secs(10);
+
+/// Asks every child still running to stop, as a signal to the bench asked of it; kills
+/// one that has not stopped within [`STOP_GRACE`].
+fn stop_all(running: &mut [Running]) {
+    for r in running.iter_mut() {
+        // Only a child not yet reaped: its pid cannot have been reused.
+        if matches!(r.child.try_wait(), Ok(None)) {
+            // SAFETY: kill(2) on our own child, still unreaped.
+            unsafe { libc::kill(r.child.id() as i32, libc::SIGTERM) };
+        }
+    }
+    let until = Instant::now() + STOP_GRACE;
+    for r in running.iter_mut() {
+        while matches!(r.child.try_wait(), Ok(None)) && Instant::now() < until {
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        let _ = r.child.kill();
+        let _ = r.child.wait();
+    }
+}
+
 /// Waits for every process to finish (killing one that overruns `deadline`); the
-/// failures, if any.
+/// failures, if any. A stop asked of the bench stops them all and is an error.
 fn wait_all(running: &mut [Running], deadline: Instant) -> Result<Vec<String>> {
     let mut failures = Vec::new();
-    for r in running {
+    for i in 0..running.len() {
         loop {
+            if crate::stop::requested() {
+                stop_all(running);
+                return Err(crate::stop::Interrupted.into());
+            }
+            let r = &mut running[i];
             match r.child.try_wait()? {
                 Some(status) => {
                     if !status.success() {

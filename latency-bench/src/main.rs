@@ -10,6 +10,7 @@ mod closed_loop;
 mod live_client;
 mod mechanisms;
 mod nmea_in;
+mod stop;
 mod targets;
 
 use std::path::PathBuf;

@@ -81,8 +81,11 @@ pub fn run(
         .stderr(std::fs::File::create(&log)?)
         .spawn()
         .context("starting bridge-proc")?;
+    let waited_on = crate::stop::WaitedOn::new(&child);
     let sent = send_and_collect(port, epoch, total_s - 0.5, &states, &fixes);
+    drop(waited_on);
     let status = child.wait()?;
+    crate::stop::check()?;
     let (sends, got_states, got_fixes) = sent?;
     if !status.success() {
         bail!(

@@ -164,3 +164,139 @@ fn bad_options_are_refused_with_a_reason() {
         "clap refuses a priority out of 1-99"
     );
 }
+
+/// Starts the bench with `args`, sends it SIGTERM a moment after a progress line
+/// containing `marker`; its exit status and everything it printed on stderr. A bench
+/// that has not ended two minutes after the signal (a stop takes well under a second,
+/// a run up to ten minutes here) is killed and fails the test.
+fn interrupted_at(args: &[&str], marker: &str) -> (std::process::ExitStatus, String, u32) {
+    use std::io::{BufRead, BufReader};
+    use std::process::Stdio;
+    use std::time::{Duration, Instant};
+    let mut child = bench()
+        .args(args)
+        .arg("--bin-dir")
+        .arg(bin_dir())
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let pid = child.id();
+    let stderr = child.stderr.take().unwrap();
+    let (tx, rx) = std::sync::mpsc::channel::<String>();
+    let reader = std::thread::spawn(move || {
+        for line in BufReader::new(stderr).lines().map_while(Result::ok) {
+            let _ = tx.send(line);
+        }
+    });
+    let mut seen = Vec::new();
+    for line in rx.iter() {
+        let at_marker = line.contains(marker);
+        seen.push(line);
+        if at_marker {
+            break;
+        }
+    }
+    // Into the run: its processes are up.
+    std::thread::sleep(Duration::from_secs(3));
+    // SAFETY: kill(2) on our own, unreaped child.
+    unsafe { libc::kill(pid as i32, libc::SIGTERM) };
+    let until = Instant::now() + Duration::from_secs(120);
+    let status = loop {
+        if let Some(status) = child.try_wait().unwrap() {
+            break status;
+        }
+        if Instant::now() > until {
+            let _ = child.kill();
+            let _ = child.wait();
+            panic!("the bench did not stop after SIGTERM:\n{}", seen.join("\n"));
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    };
+    reader.join().unwrap();
+    seen.extend(rx.try_iter());
+    (status, seen.join("\n"), pid)
+}
+
+/// Neither the bench's work folder nor a shared-memory file of its namespaces is left.
+fn assert_nothing_left(pid: u32, stderr: &str) {
+    assert!(
+        stderr.contains("iceoryx2 files left behind: none"),
+        "{stderr}"
+    );
+    let work = std::env::temp_dir().join(format!("latency-bench-{pid}"));
+    assert!(!work.exists(), "{} left behind", work.display());
+    let ours = format!("lb{pid}");
+    let left: Vec<String> = std::fs::read_dir("/dev/shm")
+        .map(|d| {
+            d.flatten()
+                .map(|e| e.file_name().to_string_lossy().into_owned())
+                .filter(|n| n.contains(&ours))
+                .collect()
+        })
+        .unwrap_or_default();
+    assert!(left.is_empty(), "left in /dev/shm: {left:?}");
+}
+
+/// SIGTERM while the set runs under `vessel launch` (the shore's first run): the bench
+/// asks the launcher to stop, says it was interrupted, and leaves nothing behind.
+#[test]
+fn a_signal_while_the_set_runs_stops_the_bench_and_leaves_nothing() {
+    let (status, stderr, pid) = interrupted_at(
+        &[
+            "--mechanisms",
+            "floor",
+            "--samples",
+            "200",
+            "--warmup",
+            "10",
+            "--closed-loop",
+            "0",
+            "--nmea-seconds",
+            "0",
+            "--shore-link",
+            "--closed-loop-seconds",
+            "60",
+            "--repeat",
+            "1",
+        ],
+        "with the shore link, the shore watching",
+    );
+    assert!(!status.success(), "{stderr}");
+    assert!(stderr.contains("interrupted by a signal"), "{stderr}");
+    assert!(
+        !stderr.contains("shore stalled"),
+        "no run starts after the stop: {stderr}"
+    );
+    assert_nothing_left(pid, &stderr);
+}
+
+/// SIGTERM while the bench reads a child of its own (the clock_nanosleep baseline): the
+/// stop reaches the child, and the bench ends without waiting out the run.
+#[test]
+fn a_signal_during_the_baseline_reaches_its_child() {
+    let (status, stderr, pid) = interrupted_at(
+        &[
+            "--mechanisms",
+            "floor",
+            "--samples",
+            "200",
+            "--warmup",
+            "10",
+            "--closed-loop",
+            "100",
+            "--closed-loop-seconds",
+            "600",
+            "--repeat",
+            "1",
+            "--no-launched",
+            "--nmea-seconds",
+            "0",
+        ],
+        "clock_nanosleep baseline",
+    );
+    assert!(!status.success(), "{stderr}");
+    assert!(stderr.contains("interrupted by a signal"), "{stderr}");
+    assert!(!stderr.contains("closed loop through"), "{stderr}");
+    assert_nothing_left(pid, &stderr);
+}

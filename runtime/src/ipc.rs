@@ -165,6 +165,22 @@ pub fn release_namespace_if_unused(names: &ServiceNames) -> bool {
     true
 }
 
+/// Removes the resources of this namespace's nodes whose processes died without cleaning
+/// up (killed outright); how many were removed.
+pub fn remove_dead_nodes(names: &ServiceNames) -> usize {
+    let config = iceoryx_config(names);
+    let mut removed = 0;
+    let _ = Node::<ipc::Service>::list(&config, |state| {
+        if let NodeState::Dead(view) = state {
+            if view.try_remove_stale_resources().is_ok() {
+                removed += 1;
+            }
+        }
+        CallbackProgression::Continue
+    });
+    removed
+}
+
 /// A node of the set. Signal handling stays with the process (see [`crate::shutdown`]),
 /// so iceoryx2 installs no handlers of its own. Creating the node also removes the
 /// resources of dead nodes of this namespace (iceoryx2's default, kept on purpose).

@@ -450,13 +450,38 @@ pub struct ProcessSummary {
     pub process: ProcessId,
     pub kills: usize,
     pub hangs: usize,
+    /// Hang faults the launcher caught (and ended with a restart).
     pub hangs_detected: usize,
     pub recovered: usize,
     pub worst_downtime_s: f64,
     pub worst_recovery_s: f64,
     pub worst_cross_track_m: f64,
+    /// Over the faults that silence the process ([`FaultKind::silences`]).
     pub worst_time_to_failsafe_s: Option<f64>,
+    /// Faults that left the process running in whose slot the plant still went to
+    /// failsafe, and faults other than a hang in whose slot the launcher still caught
+    /// one: the machine held the set up (see the per-fault lines).
+    pub failsafes_in_other_slots: usize,
+    pub hangs_detected_in_other_slots: usize,
     pub samples_lost: u64,
+}
+
+/// The worst time to failsafe of the faults in `results` that silence their process.
+fn worst_own_failsafe(results: &[&FaultResult]) -> Option<f64> {
+    results
+        .iter()
+        .filter(|r| r.kind.silences())
+        .filter_map(|r| r.time_to_failsafe_s)
+        .fold(None, |a: Option<f64>, b| Some(a.map_or(b, |a| a.max(b))))
+}
+
+/// Faults in `results` of kinds that leave their process running, yet with a failsafe
+/// in their slot.
+fn failsafes_in_other_slots(results: &[&FaultResult]) -> usize {
+    results
+        .iter()
+        .filter(|r| !r.kind.silences() && r.time_to_failsafe_s.is_some())
+        .count()
 }
 
 pub fn summarise(results: &[FaultResult]) -> Vec<ProcessSummary> {
@@ -477,15 +502,20 @@ pub fn summarise(results: &[FaultResult]) -> Vec<ProcessSummary> {
                     .iter()
                     .filter(|r| matches!(r.kind, FaultKind::Stop { .. }))
                     .count(),
-                hangs_detected: mine.iter().filter(|r| r.hang_detected).count(),
+                hangs_detected: mine
+                    .iter()
+                    .filter(|r| r.hang_detected && matches!(r.kind, FaultKind::Stop { .. }))
+                    .count(),
                 recovered: mine.iter().filter(|r| r.recovered()).count(),
                 worst_downtime_s: worst(&|r| r.downtime_s),
                 worst_recovery_s: worst(&|r| r.recovery_s.unwrap_or(f64::INFINITY)),
                 worst_cross_track_m: worst(&|r| r.max_cross_track_m),
-                worst_time_to_failsafe_s: mine
+                worst_time_to_failsafe_s: worst_own_failsafe(&mine),
+                failsafes_in_other_slots: failsafes_in_other_slots(&mine),
+                hangs_detected_in_other_slots: mine
                     .iter()
-                    .filter_map(|r| r.time_to_failsafe_s)
-                    .fold(None, |a: Option<f64>, b| Some(a.map_or(b, |a| a.max(b)))),
+                    .filter(|r| r.hang_detected && !matches!(r.kind, FaultKind::Stop { .. }))
+                    .count(),
                 samples_lost: mine.iter().map(|r| r.samples_lost).sum(),
             }
         })
@@ -498,7 +528,11 @@ pub struct KindSummary {
     pub kind: &'static str,
     pub faults: usize,
     pub recovered: usize,
+    /// None for a kind that leaves its process running ([`FaultKind::silences`]).
     pub worst_time_to_failsafe_s: Option<f64>,
+    /// Faults of a kind that leaves its process running, yet with a failsafe in their
+    /// slot: the machine stalled.
+    pub failsafes_in_other_slots: usize,
     pub worst_cross_track_m: f64,
     pub worst_recovery_s: f64,
     pub samples_lost: u64,
@@ -521,10 +555,8 @@ pub fn summarise_kinds(results: &[FaultResult]) -> Vec<KindSummary> {
                 kind,
                 faults: mine.len(),
                 recovered: mine.iter().filter(|r| r.recovered()).count(),
-                worst_time_to_failsafe_s: mine
-                    .iter()
-                    .filter_map(|r| r.time_to_failsafe_s)
-                    .fold(None, |a: Option<f64>, b| Some(a.map_or(b, |a| a.max(b)))),
+                worst_time_to_failsafe_s: worst_own_failsafe(&mine),
+                failsafes_in_other_slots: failsafes_in_other_slots(&mine),
                 worst_cross_track_m: worst(&|r| r.max_cross_track_m),
                 worst_recovery_s: worst(&|r| r.recovery_s.unwrap_or(f64::INFINITY)),
                 samples_lost: mine.iter().map(|r| r.samples_lost).sum(),

@@ -148,6 +148,16 @@ impl FaultKind {
         matches!(self, Self::Kill | Self::Checkpoint { .. })
     }
 
+    /// The process stops running (dies, or hangs): the only kinds whose failsafe and
+    /// hang detection are the fault's own. In another kind's slot either is the
+    /// machine's doing (a stall), counted apart.
+    pub fn silences(&self) -> bool {
+        matches!(
+            self,
+            Self::Kill | Self::Stop { .. } | Self::Checkpoint { .. }
+        )
+    }
+
     /// Its name in tables.
     pub fn label(&self) -> &'static str {
         match self {

@@ -1,6 +1,6 @@
 //! `vessel faults`: the kill campaign and its report.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context, Result};
 use clap::Args;
@@ -100,6 +100,13 @@ fn check(args: &FaultsArgs) -> Result<()> {
 
 pub fn run(args: FaultsArgs) -> Result<()> {
     check(&args)?;
+    // Before the campaign, not after hours of it.
+    if let Some(dir) = args.json.as_deref().and_then(Path::parent) {
+        if !dir.as_os_str().is_empty() {
+            std::fs::create_dir_all(dir)
+                .with_context(|| format!("cannot create {} for --json", dir.display()))?;
+        }
+    }
     let shutdown = runtime::shutdown::Shutdown::install().context("installing signal handlers")?;
     let plan = vessel::faults::CampaignPlan {
         faults: args.kills,
@@ -219,10 +226,10 @@ fn print_faults(report: &vessel::faults::CampaignReport) {
 
 /// The no-fault band and one line per process.
 fn print_summary(report: &vessel::faults::CampaignReport) {
-    println!("process          kills  hangs (detected)  recovered  worst down [s]  worst failsafe [s]  worst recovery [s]  worst |y_b| [m]  lost");
+    println!("process          kills  hangs (detected)  recovered  worst down [s]  worst failsafe [s]  worst recovery [s]  worst |y_b| [m]  lost  stalls: failsafes, hangs");
     for s in &report.summary {
         println!(
-            "{:<16} {:>5}  {:>5} ({:>3})       {:>9}  {:>14.2}  {:>18}  {:>18.2}  {:>15.3}  {:>4}",
+            "{:<16} {:>5}  {:>5} ({:>3})       {:>9}  {:>14.2}  {:>18}  {:>18.2}  {:>15.3}  {:>4}  {:>17}, {:>5}",
             s.process,
             s.kills,
             s.hangs,
@@ -233,22 +240,29 @@ fn print_summary(report: &vessel::faults::CampaignReport) {
                 .map_or("-".to_owned(), |v| format!("{v:.3}")),
             s.worst_recovery_s,
             s.worst_cross_track_m,
-            s.samples_lost
+            s.samples_lost,
+            s.failsafes_in_other_slots,
+            s.hangs_detected_in_other_slots
         );
     }
+    println!("(worst failsafe: of the faults that stop the process; hangs detected: of the hang faults; stalls: failsafes in the slot of a fault that left its process running, and hangs caught in the slot of a fault that was no hang: the machine held the set up)");
 }
 
 /// One line per kind of fault: the table of the README.
 fn print_kinds(report: &vessel::faults::CampaignReport) {
     println!("\nkind                 faults  recovered  worst failsafe [s] (bound {:.3})  worst |y_b| [m]  worst recovery [s]  lost  unrecorded", report.failsafe_bound_s);
     for k in &report.kinds {
+        let failsafe = match (k.worst_time_to_failsafe_s, k.failsafes_in_other_slots) {
+            (Some(v), _) => format!("{v:.3}"),
+            (None, 0) => "-".to_owned(),
+            (None, n) => format!("- ({n} in a stall)"),
+        };
         println!(
             "{:<20} {:>6}  {:>9}  {:>32}  {:>15.3}  {:>18.2}  {:>4}  {:>10}",
             k.kind,
             k.faults,
             k.recovered,
-            k.worst_time_to_failsafe_s
-                .map_or("-".to_owned(), |v| format!("{v:.3}")),
+            failsafe,
             k.worst_cross_track_m,
             k.worst_recovery_s,
             k.samples_lost,

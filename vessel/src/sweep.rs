@@ -2,6 +2,7 @@
 //! process (the same nodes as `vessel sim`), in parallel, reduced to a table per path and
 //! sea state. The controller keeps Table I's model of CyberShip II in every draw.
 
+use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 use rayon::prelude::*;
@@ -63,6 +64,9 @@ pub struct SweepPlan {
     pub duration: f64,
     pub scenarios: Vec<Scenario>,
     pub sea_states: Vec<SeaState>,
+    /// A controller overlay on Table I for every draw (`vessel sweep --config`); None:
+    /// the default controller.
+    pub controller_file: Option<PathBuf>,
 }
 
 impl SweepPlan {
@@ -97,10 +101,15 @@ impl Draw {
     /// The mission of this draw: the built-in one with its path, mismatch and weather.
     /// The mass and actuator factors have no mission option; [`Draw::sim_config`] and
     /// the vessel file `vessel sweep` writes for the worst draw carry them.
-    pub fn mission(&self, duration: f64) -> Result<MissionConfig, runtime::mission::MissionError> {
+    pub fn mission(
+        &self,
+        duration: f64,
+        controller_file: Option<&Path>,
+    ) -> Result<MissionConfig, runtime::mission::MissionError> {
         MissionConfig::builtin_default().edited(|m| {
             m.name = format!("sweep-draw-{}", self.index);
             m.duration = duration;
+            m.controller.config_file = controller_file.map(Path::to_path_buf);
             m.reference.scenario = self.scenario;
             let p = &mut m.plant;
             (p.damping, p.iz_scale, p.x_g) = (self.damping, self.iz_scale, Some(self.x_g));
@@ -114,8 +123,12 @@ impl Draw {
         })
     }
 
-    pub fn sim_config(&self, duration: f64) -> Result<SimConfig, SimError> {
-        let mut config = SimConfig::from_mission(&self.mission(duration)?)?;
+    pub fn sim_config(
+        &self,
+        duration: f64,
+        controller_file: Option<&Path>,
+    ) -> Result<SimConfig, SimError> {
+        let mut config = SimConfig::from_mission(&self.mission(duration, controller_file)?)?;
         config.vessel.rigid_body.m *= self.mass_scale;
         config.vessel.shaft.omega_n *= self.actuator_bandwidth_scale;
         config.vessel.rudder.omega_n *= self.actuator_bandwidth_scale;
@@ -123,14 +136,14 @@ impl Draw {
         Ok(config)
     }
 
-    fn run(&self, duration: f64) -> Outcome {
+    fn run(&self, duration: f64, controller_file: Option<&Path>) -> Outcome {
         let infeasible_stretches = self
-            .mission(duration)
+            .mission(duration, controller_file)
             .ok()
             .and_then(|m| m.path_feasibility().ok())
             .map_or(0, |s| s.len());
         let result = self
-            .sim_config(duration)
+            .sim_config(duration, controller_file)
             .and_then(|config| simulate(&config, |_| {}));
         match result {
             Ok(rows) => {
@@ -171,7 +184,7 @@ pub fn run(
         plan.draws()
             .par_iter()
             .map(|d| {
-                let outcome = d.run(plan.duration);
+                let outcome = d.run(plan.duration, plan.controller_file.as_deref());
                 progress(done.fetch_add(1, Ordering::Relaxed) + 1);
                 outcome
             })
@@ -294,6 +307,7 @@ mod tests {
             duration: 10.0,
             scenarios: vec![Scenario::Circle, Scenario::Sine],
             sea_states: vec![SeaState::Calm, SeaState::Moderate],
+            controller_file: None,
         };
         let a = plan.draws();
         assert_eq!(a, plan.draws());

@@ -20,6 +20,7 @@ fn a_short_sweep_is_deterministic_and_calm_draws_hold_the_path() {
         duration: 120.0,
         scenarios: vec![Scenario::Circle, Scenario::Sine],
         sea_states: vec![SeaState::Calm, SeaState::Moderate],
+        controller_file: None,
     };
     let one = sweep::run(&plan, &pool(1), |_| {});
     let two = sweep::run(&plan, &pool(2), |_| {});
@@ -43,4 +44,42 @@ fn a_short_sweep_is_deterministic_and_calm_draws_hold_the_path() {
     assert!(one
         .iter()
         .all(|o| o.y_b_rms <= worst.y_b_rms || !o.y_b_rms.is_finite()));
+}
+
+/// `--config`: every draw flies the overlay's controller, the same draws otherwise.
+#[test]
+fn a_controller_overlay_reaches_every_draw() {
+    let overlay = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../config/controller/tuned.toml")
+        .canonicalize()
+        .unwrap();
+    let plan = SweepPlan {
+        draws: 2,
+        seed: 3,
+        duration: 60.0,
+        scenarios: vec![Scenario::Circle],
+        sea_states: vec![SeaState::Calm],
+        controller_file: None,
+    };
+    let default = sweep::run(&plan, &pool(2), |_| {});
+    let tuned_plan = SweepPlan {
+        controller_file: Some(overlay.clone()),
+        ..plan
+    };
+    let tuned = sweep::run(&tuned_plan, &pool(2), |_| {});
+    for (a, b) in default.iter().zip(&tuned) {
+        assert_eq!(a.draw, b.draw);
+        assert!(a.error.is_none() && b.error.is_none(), "{a:?} {b:?}");
+        assert_ne!(
+            a.y_b_rms.to_bits(),
+            b.y_b_rms.to_bits(),
+            "draw {}",
+            a.draw.index
+        );
+    }
+    let mission = tuned[0].draw.mission(60.0, Some(&overlay)).unwrap();
+    assert_eq!(
+        mission.controller.config_file.as_deref(),
+        Some(overlay.as_path())
+    );
 }

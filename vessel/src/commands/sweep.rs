@@ -35,6 +35,10 @@ pub struct SweepArgs {
     /// Output folder.
     #[arg(long, default_value = "out/sweep")]
     out: PathBuf,
+    /// Controller file for every draw: an overlay on Table I (config/controller/table1.toml),
+    /// e.g. what `vessel tune` wrote.
+    #[arg(long, value_name = "FILE")]
+    config: Option<PathBuf>,
 }
 
 pub fn run(args: SweepArgs) -> Result<()> {
@@ -44,12 +48,24 @@ pub fn run(args: SweepArgs) -> Result<()> {
     if !(args.duration.is_finite() && args.duration > 0.0) {
         bail!("--duration must be a positive number of seconds");
     }
+    let controller_file = match &args.config {
+        Some(file) => {
+            let file = std::fs::canonicalize(file)
+                .with_context(|| format!("controller file {}", file.display()))?;
+            // Read once here, so a bad overlay is one error, not one per draw.
+            let text = std::fs::read_to_string(&file)?;
+            runtime::resolve::controller_overlay(&text, &file)?;
+            Some(file)
+        }
+        None => None,
+    };
     let plan = SweepPlan {
         draws: args.draws,
         seed: args.seed,
         duration: args.duration,
         scenarios: args.scenarios.clone(),
         sea_states: args.sea_states.clone(),
+        controller_file,
     };
     let jobs = args
         .jobs
@@ -69,7 +85,7 @@ pub fn run(args: SweepArgs) -> Result<()> {
     let table = table(&groups);
     println!("{table}");
     write_outputs(&args.out, &outcomes, &groups, &table)?;
-    report_worst(&args, &outcomes)?;
+    report_worst(&args, &plan, &outcomes)?;
     info!(
         "{} draws of {:.0} s on {jobs} threads in {wall:.1} s wall ({:.0} simulated s per wall s); results in {}",
         args.draws,
@@ -207,15 +223,16 @@ fn draw_histograms(dir: &Path, outcomes: &[Outcome], groups: &[Group]) {
 }
 
 /// Names the worst draw and writes a mission (and vessel file) that reruns it alone.
-fn report_worst(args: &SweepArgs, outcomes: &[Outcome]) -> Result<()> {
+fn report_worst(args: &SweepArgs, plan: &SweepPlan, outcomes: &[Outcome]) -> Result<()> {
     let Some(worst) = sweep::worst(outcomes) else {
         return Ok(());
     };
     let d = &worst.draw;
-    let config = d.sim_config(args.duration)?;
+    let controller = plan.controller_file.as_deref();
+    let config = d.sim_config(args.duration, controller)?;
     let vessel_file = args.out.join("worst-vessel.toml");
     std::fs::write(&vessel_file, toml::to_string_pretty(&config.vessel)?)?;
-    let mut mission = d.mission(args.duration)?;
+    let mut mission = d.mission(args.duration, controller)?;
     // The vessel file holds the drawn vessel whole: no factor on top of it.
     mission.plant.params_file = Some(PathBuf::from("worst-vessel.toml"));
     (mission.plant.iz_scale, mission.plant.x_g) = (1.0, None);

@@ -154,10 +154,10 @@ impl ControllerNode {
     /// The realtime cycle. Inputs older than `max_age` (mission s) at time `t`, or
     /// missing, put the controller in degraded mode: the last command is held for
     /// [`DEGRADED_HOLD_S`], then the rudder goes amidships and the shaft ramps to rest;
-    /// nothing is integrated or filtered. When fresh inputs return, the filters are
+    /// nothing is integrated or filtered. When fresh inputs return within the hold, the
+    /// spell is caught up as a late wake-up is. After a longer one the filters are
     /// initialised from the measured state and the reference (what they held belongs to
-    /// the past) and the integrators kept (frozen, so nothing wound up): tracking resumes
-    /// without a kick. A reference lost for no longer than the coast is carried on its
+    /// the past) and the integrators kept (frozen, so nothing wound up). A reference lost for no longer than the coast is carried on its
     /// constant turn meanwhile (docs/controller.md C26), and tracking goes on.
     pub fn cycle_guarded(
         &mut self,
@@ -187,7 +187,17 @@ impl ControllerNode {
                     false => reference.extrapolated_to(at),
                 };
                 let long_gap = missed > MAX_CATCH_UP;
-                if (1..=MAX_CATCH_UP).contains(&missed) && self.degraded.is_none() {
+                // Degraded only while holding the last command (a stalled machine, a
+                // late input): the boat got what a late wake-up would have left it, so
+                // the spell is caught up like one. Warm-started instead, the filters
+                // would jump to the measured heading and kick the rudder (28 deg in the
+                // test below).
+                let brief = self.degraded.is_some()
+                    && self.pending_warm_start.is_none()
+                    && self
+                        .degraded_since
+                        .is_some_and(|since| t - since < DEGRADED_HOLD_S);
+                if (1..=MAX_CATCH_UP).contains(&missed) && (self.degraded.is_none() || brief) {
                     let last = self.last_tracking.unwrap_or(t);
                     for i in 1..=missed {
                         let at = last + i as f64 * dt;
@@ -197,7 +207,7 @@ impl ControllerNode {
                 // After an outage the filters' state is from the past: warm start.
                 // A warm start asked for (a checkpoint, or a reset after an invalid
                 // output) wins over the integrators as they are.
-                let outage = self.degraded.take().is_some() || long_gap;
+                let outage = (self.degraded.take().is_some() && !brief) || long_gap;
                 let resume = self
                     .pending_warm_start
                     .take()
@@ -499,5 +509,93 @@ mod tests {
             lost.cycle_guarded(5.0, Some(&s), Some(&first_reference), 0.03, 0.01),
             Guarded::Degraded(_)
         ));
+    }
+
+    /// The paper's circle (R = 11 m at 0.13 m/s) from the origin, heading north.
+    fn circle_reference(t: f64, k: u64) -> ReferenceSample {
+        let (radius, speed) = (11.0, 0.13);
+        let w = speed / radius;
+        let (s, c) = (w * t).sin_cos();
+        ReferenceSample {
+            header: Header::new(k, t),
+            x: radius * s,
+            y: radius * (1.0 - c),
+            course: w * t,
+            x_dot: speed * c,
+            y_dot: speed * s,
+            x_ddot: -speed * w * s,
+            y_ddot: speed * w * c,
+            ..Default::default()
+        }
+    }
+
+    /// The closed loop on the circle for `seconds`; the state the controller is given
+    /// stops being refreshed for the cycles in `frozen`. Every command, rad.
+    fn circle_rudder_commands(seconds: f64, frozen: std::ops::Range<u64>) -> Vec<f64> {
+        use vessel_model::{ActuatorInput, PlantState, Vessel, VesselParams};
+        let mut node = ControllerNode::new(MnlTlc::new(ControllerConfig::default()).unwrap(), 0.03);
+        let mut plant = Vessel::new(VesselParams::default(), PlantState::default()).unwrap();
+        let mut seen = VesselState::default();
+        let mut rudder = Vec::new();
+        for k in 0..(seconds / 0.01) as u64 {
+            let t = k as f64 * 0.01;
+            let p = *plant.state();
+            if !frozen.contains(&k) {
+                seen = VesselState {
+                    header: Header::new(k, t),
+                    x: p.x,
+                    y: p.y,
+                    psi: p.psi,
+                    u: p.u,
+                    v: p.v,
+                    r: p.r,
+                    shaft_speed: p.shaft.position,
+                    rudder_angle: p.rudder.position,
+                    ..Default::default()
+                };
+            }
+            let reference = circle_reference(t, k);
+            let command = match node.cycle_guarded(t, Some(&seen), Some(&reference), 0.03, 0.01) {
+                Guarded::Tracking(out) => out.command,
+                Guarded::Degraded(c) => c,
+            };
+            rudder.push(command.rudder_angle);
+            let input = ActuatorInput {
+                shaft_speed: command.shaft_speed,
+                rudder_angle: command.rudder_angle,
+            };
+            plant.step(input, 0.01).unwrap();
+        }
+        rudder
+    }
+
+    /// A state a few cycles late (a stalled machine: the controller degrades for two
+    /// cycles, holding its command) must not kick the rudder when it comes back: the
+    /// spell is a late wake-up, caught up, not an outage that starts the filters again.
+    #[test]
+    fn a_brief_stale_spell_resumes_without_a_kick() {
+        let (spell, seconds) = (14_000..14_005, 150.0);
+        let steady = circle_rudder_commands(seconds, 0..0);
+        let stalled = circle_rudder_commands(seconds, spell.clone());
+        let worst = steady
+            .iter()
+            .zip(&stalled)
+            .skip(spell.start as usize)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        let steady_swing = steady[spell.start as usize..]
+            .iter()
+            .map(|a| (a - steady[spell.start as usize]).abs())
+            .fold(0.0, f64::max);
+        println!(
+            "after the spell: rudder within {:.3} deg of the uninterrupted run (which moved {:.3} deg)",
+            worst.to_degrees(),
+            steady_swing.to_degrees()
+        );
+        assert!(
+            worst.to_degrees() < 0.5,
+            "rudder kicked by {:.2} deg",
+            worst.to_degrees()
+        );
     }
 }

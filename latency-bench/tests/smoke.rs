@@ -169,12 +169,14 @@ fn bad_options_are_refused_with_a_reason() {
 /// containing `marker`; its exit status and everything it printed on stderr. A bench
 /// that has not ended two minutes after the signal (a stop takes well under a second,
 /// a run up to ten minutes here) is killed and fails the test.
-fn interrupted_at(args: &[&str], marker: &str) -> (std::process::ExitStatus, String, u32) {
+fn interrupted_at(args: &str, marker: &str) -> (std::process::ExitStatus, String, u32) {
     use std::io::{BufRead, BufReader};
     use std::process::Stdio;
     use std::time::{Duration, Instant};
+    // One-way runs kept short: the signal is for what comes after them.
+    let quick = "--mechanisms floor --samples 200 --warmup 10 --nmea-seconds 0";
     let mut child = bench()
-        .args(args)
+        .args(quick.split_whitespace().chain(args.split_whitespace()))
         .arg("--bin-dir")
         .arg(bin_dir())
         .stdout(Stdio::null())
@@ -218,8 +220,11 @@ fn interrupted_at(args: &[&str], marker: &str) -> (std::process::ExitStatus, Str
     (status, seen.join("\n"), pid)
 }
 
-/// Neither the bench's work folder nor a shared-memory file of its namespaces is left.
-fn assert_nothing_left(pid: u32, stderr: &str) {
+/// The bench failed, said it was interrupted, and left neither its work folder nor a
+/// shared-memory file of its namespaces.
+fn assert_stopped_cleanly(status: std::process::ExitStatus, pid: u32, stderr: &str) {
+    assert!(!status.success(), "{stderr}");
+    assert!(stderr.contains("interrupted by a signal"), "{stderr}");
     assert!(
         stderr.contains("iceoryx2 files left behind: none"),
         "{stderr}"
@@ -242,61 +247,21 @@ fn assert_nothing_left(pid: u32, stderr: &str) {
 /// asks the launcher to stop, says it was interrupted, and leaves nothing behind.
 #[test]
 fn a_signal_while_the_set_runs_stops_the_bench_and_leaves_nothing() {
-    let (status, stderr, pid) = interrupted_at(
-        &[
-            "--mechanisms",
-            "floor",
-            "--samples",
-            "200",
-            "--warmup",
-            "10",
-            "--closed-loop",
-            "0",
-            "--nmea-seconds",
-            "0",
-            "--shore-link",
-            "--closed-loop-seconds",
-            "60",
-            "--repeat",
-            "1",
-        ],
-        "with the shore link, the shore watching",
-    );
-    assert!(!status.success(), "{stderr}");
-    assert!(stderr.contains("interrupted by a signal"), "{stderr}");
+    let args = "--closed-loop 0 --shore-link --closed-loop-seconds 60 --repeat 1";
+    let (status, stderr, pid) = interrupted_at(args, "with the shore link, the shore watching");
+    assert_stopped_cleanly(status, pid, &stderr);
     assert!(
         !stderr.contains("shore stalled"),
-        "no run starts after the stop: {stderr}"
+        "a run started after the stop: {stderr}"
     );
-    assert_nothing_left(pid, &stderr);
 }
 
 /// SIGTERM while the bench reads a child of its own (the clock_nanosleep baseline): the
 /// stop reaches the child, and the bench ends without waiting out the run.
 #[test]
 fn a_signal_during_the_baseline_reaches_its_child() {
-    let (status, stderr, pid) = interrupted_at(
-        &[
-            "--mechanisms",
-            "floor",
-            "--samples",
-            "200",
-            "--warmup",
-            "10",
-            "--closed-loop",
-            "100",
-            "--closed-loop-seconds",
-            "600",
-            "--repeat",
-            "1",
-            "--no-launched",
-            "--nmea-seconds",
-            "0",
-        ],
-        "clock_nanosleep baseline",
-    );
-    assert!(!status.success(), "{stderr}");
-    assert!(stderr.contains("interrupted by a signal"), "{stderr}");
+    let args = "--closed-loop 100 --closed-loop-seconds 600 --repeat 1 --no-launched";
+    let (status, stderr, pid) = interrupted_at(args, "clock_nanosleep baseline");
+    assert_stopped_cleanly(status, pid, &stderr);
     assert!(!stderr.contains("closed loop through"), "{stderr}");
-    assert_nothing_left(pid, &stderr);
 }

@@ -32,6 +32,10 @@ pub const KNOBS: [&str; 9] = [
     "steering_inner.nominal.omega_n",
 ];
 
+/// Where the sideslip lag and omega_B sit in [`KNOBS`].
+const LAG_KNOB: usize = 4;
+const OMEGA_B_KNOB: usize = 5;
+
 /// No knob moves further than this factor from the default, either way.
 pub const MAX_FACTOR: f64 = 20.0;
 
@@ -52,8 +56,8 @@ pub fn apply(base: &ControllerConfig, factors: &[f64]) -> ControllerConfig {
     *f = c1(constant(*f) * k(2));
     let f = &mut c.steering_inner.feedback.omega_n;
     *f = c1(constant(*f) * k(3));
-    c.sideslip_feedback.lag_omega *= k(4);
-    c.lateral_force.omega_b *= k(5);
+    c.sideslip_feedback.lag_omega *= k(LAG_KNOB);
+    c.lateral_force.omega_b *= k(OMEGA_B_KNOB);
     for w in &mut c.guidance_inner.nominal.omega_n {
         *w *= k(6);
     }
@@ -289,14 +293,10 @@ pub const LAG_SCALES: [f64; 3] = [1.0, 1.5, 2.0];
 
 /// The factors of one grid point: `lag` on the sideslip lag, 1 on omega_B, `k` on the rest.
 pub fn grid_factors(k: f64, lag: f64) -> Vec<f64> {
-    KNOBS
-        .iter()
-        .map(|&knob| match knob {
-            "sideslip_feedback.lag_omega" => lag,
-            "lateral_force.omega_b" => 1.0,
-            _ => k,
-        })
-        .collect()
+    let mut factors = vec![k; KNOBS.len()];
+    factors[LAG_KNOB] = lag;
+    factors[OMEGA_B_KNOB] = 1.0;
+    factors
 }
 
 /// The result of a search.
@@ -380,4 +380,27 @@ pub fn tune(
             .as_ref()
             .map_or(0, |p| p.evaluations.load(Ordering::Relaxed)),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_grid_puts_its_lag_factor_on_the_lag_and_leaves_omega_b() {
+        assert_eq!(KNOBS[LAG_KNOB], "sideslip_feedback.lag_omega");
+        assert_eq!(KNOBS[OMEGA_B_KNOB], "lateral_force.omega_b");
+        let f = grid_factors(3.0, 1.5);
+        let c = apply(&ControllerConfig::default(), &f);
+        let d = ControllerConfig::default();
+        assert_eq!(
+            c.sideslip_feedback.lag_omega,
+            d.sideslip_feedback.lag_omega * 1.5
+        );
+        assert_eq!(c.lateral_force.omega_b, d.lateral_force.omega_b);
+        assert_eq!(
+            c.steering_outer.nominal.omega_n,
+            d.steering_outer.nominal.omega_n * 3.0
+        );
+    }
 }

@@ -26,17 +26,29 @@ fn main() {
         2000.0,
     );
     let mut rates = Vec::new();
-    for _ in 0..5 {
+    let mut ratios = Vec::new();
+    for _ in 0..7 {
+        let started = Instant::now();
+        black_box(baseline(200_000));
+        let baseline_wall = started.elapsed().as_secs_f64();
         let started = Instant::now();
         let rows = simulate(&config, |_| {}).unwrap();
         let wall = started.elapsed().as_secs_f64();
         black_box(rows.len());
         rates.push(config.duration / wall);
+        ratios.push(wall / baseline_wall);
     }
-    rates.sort_by(|a, b| a.partial_cmp(b).unwrap());
+    let median = |v: &mut Vec<f64>| {
+        v.sort_by(|a, b| a.partial_cmp(b).unwrap());
+        (v[v.len() / 2], v[0], v[v.len() - 1])
+    };
+    let (rate, lo, hi) = median(&mut rates);
     println!(
-        "vessel sim, circle 2000 s (controller + plant + trace rows): median {:.0} simulated s per wall s (min {:.0}, max {:.0}, 5 runs)",
-        rates[2], rates[0], rates[4]
+        "vessel sim, circle 2000 s (controller + plant + trace rows): median {rate:.0} simulated s per wall s (min {lo:.0}, max {hi:.0}, 7 runs)"
+    );
+    let (ratio, lo, hi) = median(&mut ratios);
+    println!(
+        "  against the baseline (200 000 RK4 steps of a fixed 10-state pendulum chain, run just before each): median {ratio:.2}x its time (min {lo:.2}, max {hi:.2})"
     );
 
     // One controller step and one plant step, interleaved so both see the same machine.
@@ -86,4 +98,33 @@ fn main() {
         "controller / plant step, p50: {:.2}",
         controller_ns.value_at_quantile(0.5) as f64 / plant_ns.value_at_quantile(0.5) as f64
     );
+}
+
+/// A fixed workload of the same kind (RK4, a little trigonometry per stage), none of the
+/// project's code: the machine's speed of the moment, to divide the figures above by.
+fn baseline(steps: usize) -> f64 {
+    const N: usize = 10;
+    let derivative = |x: &[f64; N]| {
+        let mut d = [0.0; N];
+        for i in 0..N / 2 {
+            let (angle, rate) = (x[2 * i], x[2 * i + 1]);
+            let coupling = if i > 0 { x[2 * i - 2] - angle } else { 0.0 };
+            d[2 * i] = rate;
+            d[2 * i + 1] = -9.81 * angle.sin() - 0.1 * rate + 0.5 * coupling;
+        }
+        d
+    };
+    let mut x = [0.1; N];
+    let dt = 0.01;
+    for _ in 0..steps {
+        let k1 = derivative(&x);
+        let k2 = derivative(&std::array::from_fn(|i| x[i] + 0.5 * dt * k1[i]));
+        let k3 = derivative(&std::array::from_fn(|i| x[i] + 0.5 * dt * k2[i]));
+        let k4 = derivative(&std::array::from_fn(|i| x[i] + dt * k3[i]));
+        for i in 0..N {
+            x[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+        }
+        x = black_box(x);
+    }
+    x.iter().sum()
 }

@@ -245,6 +245,7 @@ pub fn simulate(
     let steps = steps as u64;
     let mut set = InProcess::new(config)?;
     let mut rows = Vec::with_capacity(steps as usize + 1);
+    ask_for_huge_pages(&rows);
     for k in 0..=steps {
         // Mission time from the step index, not by accumulation: lockstep does the same.
         let tick = Tick {
@@ -261,4 +262,20 @@ pub fn simulate(
     }
     progress(1.0);
     Ok(rows)
+}
+
+/// A long run's trace is tens of MB, each page touched once: huge pages, where the
+/// kernel gives them on request (transparent huge pages in `madvise` mode), take one
+/// fault per 2 MB instead of one per 4 KB, a tenth of a calm run's time.
+fn ask_for_huge_pages<T>(rows: &Vec<T>) {
+    const HUGE: usize = 2 << 20;
+    let start = rows.as_ptr() as usize;
+    let end = start + rows.capacity() * std::mem::size_of::<T>();
+    let aligned = start.next_multiple_of(HUGE);
+    let length = end.saturating_sub(aligned) / HUGE * HUGE;
+    if length > 0 {
+        // SAFETY: advice on whole pages inside our own allocation; it never changes
+        // their contents, and a refusal (no THP) leaves them as they were.
+        unsafe { libc::madvise(aligned as *mut libc::c_void, length, libc::MADV_HUGEPAGE) };
+    }
 }

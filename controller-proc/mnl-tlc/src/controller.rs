@@ -4,7 +4,7 @@
 
 use crate::allocation::{allocate, Allocation, Saturation};
 use crate::config::ControllerConfig;
-use crate::current_observer::{relative_velocity, CurrentObserver};
+use crate::current_observer::{relative_velocity, relative_velocity_at, CurrentObserver};
 use crate::lateral_force::{through_water, LateralForceGeneration, NominalHeading};
 use crate::rotational_dynamics::{RotationalDynamics, RotationalDynamicsOutput};
 use crate::rotational_kinematics::{RotationalKinematics, RotationalKinematicsOutput};
@@ -13,7 +13,7 @@ use crate::translational_kinematics::{
     LoopOneCommand, TranslationalKinematics, TranslationalKinematicsOutput,
 };
 use crate::{Measurement, Reference};
-use vessel_model::model::{body_to_ned, wrap_angle};
+use vessel_model::model::{body_to_ned, wrap_angle, Heading};
 
 /// Every internal signal of one step, for traces and tests.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -170,9 +170,11 @@ impl MnlTlc {
             self.config.anti_windup.enabled,
         ); // C19
         let a = previous.allocation;
-        self.current.update(measured, a.shaft_speed, a.rudder_angle); // C18
+        let measured_heading = Heading::of(measured.psi);
+        self.current
+            .update(measured, &measured_heading, a.shaft_speed, a.rudder_angle); // C18
         let current = self.current.current();
-        let water = relative_velocity(measured, current);
+        let water = relative_velocity_at(&measured_heading, measured, current);
 
         let heading = self
             .lateral_force

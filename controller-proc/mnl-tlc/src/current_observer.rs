@@ -21,7 +21,7 @@ use nalgebra::Vector3;
 use crate::config::{ControllerConfig, ControllerModel, CurrentEstimate};
 use crate::Measurement;
 use vessel_model::actuator::control_force;
-use vessel_model::model::{body_acceleration_with, body_to_ned, mass_matrix, ned_to_body};
+use vessel_model::model::{body_acceleration_with, mass_matrix, Heading};
 
 #[derive(Debug, Clone)]
 pub struct CurrentObserver {
@@ -72,7 +72,14 @@ impl CurrentObserver {
 
     /// One controller period: `shaft_speed` and `rudder_angle` are the commands that
     /// were applied over the period that ends at `measured`.
-    pub fn update(&mut self, measured: &Measurement, shaft_speed: f64, rudder_angle: f64) {
+    /// `heading` is the rotation at `measured.psi`.
+    pub fn update(
+        &mut self,
+        measured: &Measurement,
+        heading: &Heading,
+        shaft_speed: f64,
+        rudder_angle: f64,
+    ) {
         if !self.config.enabled {
             return;
         }
@@ -87,10 +94,8 @@ impl CurrentObserver {
             [0.0, 0.0],
             &tau,
         );
-        let residual = body_to_ned(
-            measured.psi,
-            [measured.u - self.relative[0], measured.v - self.relative[1]],
-        );
+        let residual =
+            heading.to_ned([measured.u - self.relative[0], measured.v - self.relative[1]]);
         for i in 0..2 {
             self.relative[i] += nu_r_dot[i] * self.step;
             self.current[i] += self.alpha * (residual[i] - self.current[i]);
@@ -101,13 +106,23 @@ impl CurrentObserver {
 /// Surge and sway through the water: the measured body velocity less the current seen
 /// in the body frame.
 pub fn relative_velocity(measured: &Measurement, current_ned: [f64; 2]) -> [f64; 2] {
-    let c = ned_to_body(measured.psi, current_ned);
+    relative_velocity_at(&Heading::of(measured.psi), measured, current_ned)
+}
+
+/// [`relative_velocity`] with the rotation at `measured.psi` already known.
+pub fn relative_velocity_at(
+    heading: &Heading,
+    measured: &Measurement,
+    current_ned: [f64; 2],
+) -> [f64; 2] {
+    let c = heading.to_body(current_ned);
     [measured.u - c[0], measured.v - c[1]]
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use vessel_model::model::ned_to_body;
 
     /// A hull in steady straight motion through a current: the observer, given the
     /// thrust that holds that speed, finds the current from any heading.
@@ -131,7 +146,7 @@ mod tests {
             let mut observer = CurrentObserver::new(&config);
             observer.reset(&measured, [0.0, 0.0]);
             for _ in 0..(600.0 / config.step) as usize {
-                observer.update(&measured, shaft, 0.0);
+                observer.update(&measured, &Heading::of(measured.psi), shaft, 0.0);
             }
             let estimate = observer.current();
             let error = (estimate[0] - current[0]).hypot(estimate[1] - current[1]);
@@ -150,7 +165,7 @@ mod tests {
             ..Default::default()
         };
         observer.reset(&measured, [0.1, 0.1]);
-        observer.update(&measured, 0.0, 0.0);
+        observer.update(&measured, &Heading::of(measured.psi), 0.0, 0.0);
         assert_eq!(observer.current(), [0.0, 0.0]);
     }
 }

@@ -8,7 +8,7 @@ use crate::allocation::Saturation;
 use crate::config::{ControllerConfig, PairFeedback};
 use crate::gains::{pi_coefficients, type2_coefficients};
 use crate::pseudo_differentiator::PseudoDifferentiator;
-use vessel_model::model::ned_to_body;
+use vessel_model::model::Heading;
 
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct TranslationalKinematicsOutput {
@@ -45,7 +45,12 @@ pub struct TranslationalKinematics {
 /// Position error in the nominal body frame (37), docs/controller.md C9: R_b = R(psi_nom)^T P_err
 /// with P_err = P_sen - P_com (33). The printed leading minus makes (42) destabilising.
 pub fn body_frame_error(psi_nom: f64, p_sen: [f64; 2], p_com: [f64; 2]) -> [f64; 2] {
-    ned_to_body(psi_nom, [p_sen[0] - p_com[0], p_sen[1] - p_com[1]])
+    body_frame_error_at(&Heading::of(psi_nom), p_sen, p_com)
+}
+
+/// [`body_frame_error`] with the rotation at psi_nom already known.
+fn body_frame_error_at(nominal: &Heading, p_sen: [f64; 2], p_com: [f64; 2]) -> [f64; 2] {
+    nominal.to_body([p_sen[0] - p_com[0], p_sen[1] - p_com[1]])
 }
 
 impl TranslationalKinematics {
@@ -129,8 +134,9 @@ impl TranslationalKinematics {
             self.differentiators[0].rate(),
             self.differentiators[1].rate(),
         ];
-        let v_nom = ned_to_body(psi_nom, [p_dot[0] - current[0], p_dot[1] - current[1]]); // (17)
-        let error_body = body_frame_error(psi_nom, p_sen, p_com); // (37)
+        let nominal = Heading::of(psi_nom);
+        let v_nom = nominal.to_body([p_dot[0] - current[0], p_dot[1] - current[1]]); // (17)
+        let error_body = body_frame_error_at(&nominal, p_sen, p_com); // (37)
         let mut v_ctrl = [0.0, 0.0];
         if self.feedback_enabled {
             let (kp, ki, kii) = self.type2_gains(t, r_nom);

@@ -11,7 +11,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::model::ned_to_body;
+use crate::model::{ned_to_body, Heading};
 use crate::rng::SplitMix64;
 use crate::ModelError;
 
@@ -121,6 +121,13 @@ pub struct EnvironmentSample {
     pub wave_velocity_ned: [f64; 2],
 }
 
+impl EnvironmentSample {
+    /// No wind and no wave drift: no force on the hull beyond calm water's.
+    pub fn is_still(&self) -> bool {
+        self.wind_ned == [0.0, 0.0] && self.wave_drift_ned == [0.0, 0.0]
+    }
+}
+
 impl EnvironmentConfig {
     pub fn validate(&self) -> Result<(), ModelError> {
         let c = &self.current;
@@ -204,7 +211,17 @@ pub fn harris(f: f64, mean: f64) -> f64 {
 /// is the bearing, from the bow and positive to starboard, that the air relative to the
 /// moving hull comes from.
 pub fn wind_force(hull: &HullExposure, psi: f64, nu: [f64; 2], wind_ned: [f64; 2]) -> [f64; 3] {
-    let air = ned_to_body(psi, wind_ned);
+    wind_force_at(hull, &Heading::of(psi), nu, wind_ned)
+}
+
+/// [`wind_force`] at a heading whose rotation is already known.
+fn wind_force_at(
+    hull: &HullExposure,
+    heading: &Heading,
+    nu: [f64; 2],
+    wind_ned: [f64; 2],
+) -> [f64; 3] {
+    let air = heading.to_body(wind_ned);
     let (ua, va) = (air[0] - nu[0], air[1] - nu[1]);
     let speed2 = ua * ua + va * va;
     if speed2 == 0.0 {
@@ -399,8 +416,8 @@ impl Environment {
         let wind_speed = (wind.speed + gust).max(0.0);
         let (offset, velocity, drift) = self.waves_at(t, position, psi);
         EnvironmentSample {
-            current_ned: [speed * direction.cos(), speed * direction.sin()],
-            wind_ned: [wind_speed * towards.cos(), wind_speed * towards.sin()],
+            current_ned: polar(speed, direction),
+            wind_ned: polar(wind_speed, towards),
             wave_drift_ned: drift,
             wave_offset_ned: offset,
             wave_velocity_ned: velocity,
@@ -444,18 +461,31 @@ impl Environment {
 pub fn environment_force(
     hull: &HullExposure,
     sample: &EnvironmentSample,
-    psi: f64,
+    heading: &Heading,
     nu: [f64; 2],
 ) -> [f64; 3] {
     // Still air is the paper's calm water: the hull's own air drag (0.4 mN at 0.13 m/s)
     // is left out with it.
+    if sample.is_still() {
+        return [0.0; 3];
+    }
     let wind = if sample.wind_ned == [0.0, 0.0] {
         [0.0; 3]
     } else {
-        wind_force(hull, psi, nu, sample.wind_ned)
+        wind_force_at(hull, heading, nu, sample.wind_ned)
     };
-    let drift = ned_to_body(psi, sample.wave_drift_ned);
+    let drift = heading.to_body(sample.wave_drift_ned);
     [wind[0] + drift[0], wind[1] + drift[1], wind[2]]
+}
+
+/// A vector of `length` towards `direction` (rad from north); calm water's zero vectors
+/// skip the trigonometry, the greater part of a calm step's cost.
+fn polar(length: f64, direction: f64) -> [f64; 2] {
+    if length == 0.0 {
+        return [0.0; 2];
+    }
+    let (s, c) = direction.sin_cos();
+    [length * c, length * s]
 }
 
 /// The wave-frequency motion added to a low-frequency pose and body velocity.
@@ -466,7 +496,11 @@ pub fn with_wave_motion(
     nu: [f64; 2],
 ) -> ([f64; 2], [f64; 2]) {
     let o = sample.wave_offset_ned;
-    let v = ned_to_body(psi, sample.wave_velocity_ned);
+    let v = if sample.wave_velocity_ned == [0.0, 0.0] {
+        [0.0; 2]
+    } else {
+        ned_to_body(psi, sample.wave_velocity_ned)
+    };
     (
         [position[0] + o[0], position[1] + o[1]],
         [nu[0] + v[0], nu[1] + v[1]],

@@ -12,16 +12,42 @@ use nalgebra::{Matrix3, Vector3};
 
 use crate::params::{Damping, RigidBody};
 
+/// The rotation between body and NED frame at one heading, its sine and cosine taken
+/// once: an RK4 stage rotates three vectors by the same psi, and each sin_cos is a
+/// quarter of the stage's cost.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Heading {
+    sin: f64,
+    cos: f64,
+}
+
+impl Heading {
+    pub fn of(psi: f64) -> Self {
+        let (sin, cos) = psi.sin_cos();
+        Self { sin, cos }
+    }
+
+    /// Body to NED, the translational kinematics (1).
+    pub fn to_ned(&self, body: [f64; 2]) -> [f64; 2] {
+        let (s, c) = (self.sin, self.cos);
+        [c * body[0] - s * body[1], s * body[0] + c * body[1]]
+    }
+
+    /// NED to body, the inverse used in (17), (25), (37).
+    pub fn to_body(&self, ned: [f64; 2]) -> [f64; 2] {
+        let (s, c) = (self.sin, self.cos);
+        [c * ned[0] + s * ned[1], -s * ned[0] + c * ned[1]]
+    }
+}
+
 /// Rotation from body to NED frame for the translational kinematics (1).
 pub fn body_to_ned(psi: f64, body: [f64; 2]) -> [f64; 2] {
-    let (s, c) = psi.sin_cos();
-    [c * body[0] - s * body[1], s * body[0] + c * body[1]]
+    Heading::of(psi).to_ned(body)
 }
 
 /// Rotation from NED to body frame, the inverse used in (17), (25), (37).
 pub fn ned_to_body(psi: f64, ned: [f64; 2]) -> [f64; 2] {
-    let (s, c) = psi.sin_cos();
-    [c * ned[0] + s * ned[1], -s * ned[0] + c * ned[1]]
+    Heading::of(psi).to_body(ned)
 }
 
 /// Rigid-body plus added-mass inertia M = M_RB + M_A, the left side of (2), (4) once the

@@ -133,7 +133,11 @@ impl Vessel {
     /// Wind and wave drift force on the hull now, body frame [X, Y, N].
     pub fn environment_force(&self) -> [f64; 3] {
         let s = &self.state;
-        environment_force(&self.hull, &self.surroundings, s.psi, [s.u, s.v])
+        if self.surroundings.is_still() {
+            return [0.0; 3];
+        }
+        let heading = model::Heading::of(s.psi);
+        environment_force(&self.hull, &self.surroundings, &heading, [s.u, s.v])
     }
 
     pub fn params(&self) -> &VesselParams {
@@ -217,15 +221,12 @@ impl Vessel {
         // that overshoots a stop cannot produce force the actuator cannot.
         let shaft_speed = state.shaft.position.clamp(-p.shaft.limit, p.shaft.limit);
         let rudder_angle = state.rudder.position.clamp(-p.rudder.limit, p.rudder.limit);
-        let environment = environment_force(
-            &self.hull,
-            &self.surroundings,
-            state.psi,
-            [state.u, state.v],
-        );
+        let heading = model::Heading::of(state.psi);
+        let environment =
+            environment_force(&self.hull, &self.surroundings, &heading, [state.u, state.v]);
         let tau = actuator::control_force(&p.propeller_rudder, shaft_speed, rudder_angle)
             + Vector3::from(environment);
-        let current_body = model::ned_to_body(state.psi, self.surroundings.current_ned);
+        let current_body = heading.to_body(self.surroundings.current_ned);
         let nu = state.nu();
         let nu_dot = model::body_acceleration_with(
             &self.mass_inverse,
@@ -235,7 +236,7 @@ impl Vessel {
             current_body,
             &tau,
         );
-        let position_dot = model::body_to_ned(state.psi, [state.u, state.v]);
+        let position_dot = heading.to_ned([state.u, state.v]);
         StateVector::from_column_slice(&[
             position_dot[0],
             position_dot[1],

@@ -85,7 +85,6 @@ pub fn allocate(
     let mut thrust_sh = surge_force;
     let mut rudder_saturated = false;
     for _ in 0..guards.allocation_iterations {
-        let before = (shaft_speed, rudder_angle);
         thrust_sh = surge_force + rudder_drag(p, shaft_speed, rudder_angle); // (51)
         shaft_speed = shaft_speed_for_thrust(m, thrust_sh) // (52)
             .clamp(-m.shaft_speed_limit, m.shaft_speed_limit);
@@ -100,9 +99,6 @@ pub fn allocate(
         let delta = yaw_moment / lift_slope; // (53)
         rudder_saturated = delta.abs() > m.rudder_angle_limit;
         rudder_angle = delta.clamp(-m.rudder_angle_limit, m.rudder_angle_limit);
-        if converged(before, (shaft_speed, rudder_angle)) {
-            break;
-        }
     }
     Allocation {
         shaft_speed,
@@ -111,14 +107,6 @@ pub fn allocate(
         shaft_saturated: shaft_speed.abs() >= m.shaft_speed_limit,
         rudder_saturated,
     }
-}
-
-/// A pass that moved neither the shaft speed nor the rudder angle by more than the
-/// rounding of the next one: the passes left would return the same command.
-fn converged(before: (f64, f64), after: (f64, f64)) -> bool {
-    const RELATIVE: f64 = 1e-12;
-    let close = |a: f64, b: f64| (a - b).abs() <= RELATIVE * a.abs().max(b.abs()).max(1e-3);
-    close(before.0, after.0) && close(before.1, after.1)
 }
 
 #[cfg(test)]

@@ -65,28 +65,32 @@ fn a_current_from_eight_directions_leaves_the_boat_on_track_and_is_estimated() {
 }
 
 /// With the sideslip lag of Table I's lateral bandwidth (1/75 rad/s, this project's
-/// first choice) and neither remedy, the boat is lost; anti-windup alone keeps it near the
-/// path; the default controller needs the estimate to meet the bound above.
+/// first choice) and no remedy, the boat is lost; anti-windup alone keeps it near the
+/// path, and so does steerage first alone (C27); the default controller needs the
+/// estimate to meet the bound above.
 #[test]
 fn the_paper_controller_loses_the_boat_and_each_remedy_is_needed() {
     let circle = TrajectoryConfig::paper_circle;
-    let configure = |lag_omega: f64, estimate: bool, anti_windup: bool| {
+    let configure = |lag_omega: f64, estimate: bool, anti_windup: bool, steerage: bool| {
         let mut c = ControllerConfig::default();
         c.sideslip_feedback.lag_omega = lag_omega;
         c.current_estimate.enabled = estimate;
         c.anti_windup.enabled = anti_windup;
+        c.guards.yaw_priority = steerage;
         c
     };
     let default_lag = ControllerConfig::default().sideslip_feedback.lag_omega;
     let rms = |c: ControllerConfig| in_current(circle(), c, 0.05, 0.0).1.errors.y_b.rms;
-    let paper = rms(configure(1.0 / 75.0, false, false));
-    let anti_windup = rms(configure(1.0 / 75.0, false, true));
-    let no_estimate = rms(configure(default_lag, false, true));
+    let paper = rms(configure(1.0 / 75.0, false, false, false));
+    let anti_windup = rms(configure(1.0 / 75.0, false, true, false));
+    let steerage = rms(configure(1.0 / 75.0, false, false, true));
+    let no_estimate = rms(configure(default_lag, false, true, true));
     let full = rms(ControllerConfig::default());
     println!(
-        "circle, 0.05 m/s from north, y_b rms: lag 1/75 alone {paper:.3} m, with anti-windup {anti_windup:.3} m; default lag without the estimate {no_estimate:.3} m, with it {full:.3} m"
+        "circle, 0.05 m/s from north, y_b rms: lag 1/75 alone {paper:.3} m, with anti-windup {anti_windup:.3} m, with steerage first {steerage:.3} m; default lag without the estimate {no_estimate:.3} m, with it {full:.3} m"
     );
     assert!(paper > 5.0, "the paper's controller held on: {paper}");
     assert!(anti_windup < 0.5 * paper, "anti-windup must help");
+    assert!(steerage < 0.5 * paper, "steerage first must help");
     assert!(full < 0.5 * no_estimate, "the estimate must help");
 }

@@ -16,6 +16,9 @@ pub struct Allocation {
     pub thrust: f64,
     pub shaft_saturated: bool,
     pub rudder_saturated: bool,
+    /// The shaft turns faster than the surge force asks, for the rudder's moment (C27):
+    /// less surge force cannot be had.
+    pub surge_floored: bool,
 }
 
 /// Which way each actuator is stuck at its limit, for the integrators' anti-windup
@@ -36,6 +39,8 @@ impl Saturation {
         }
         let surge = if allocation.shaft_saturated {
             allocation.shaft_speed.signum()
+        } else if allocation.surge_floored {
+            -1.0
         } else {
             0.0
         };
@@ -100,12 +105,64 @@ pub fn allocate(
         rudder_saturated = delta.abs() > m.rudder_angle_limit;
         rudder_angle = delta.clamp(-m.rudder_angle_limit, m.rudder_angle_limit);
     }
-    Allocation {
+    let allocation = Allocation {
         shaft_speed,
         rudder_angle,
         thrust: thrust_sh,
         shaft_saturated: shaft_speed.abs() >= m.shaft_speed_limit,
         rudder_saturated,
+        surge_floored: false,
+    };
+    if guards.yaw_priority && (rudder_saturated || (shaft_speed < 0.0 && yaw_moment != 0.0)) {
+        with_steerage(m, guards, allocation, yaw_moment)
+    } else {
+        allocation
+    }
+}
+
+/// The share of the rudder's travel steerage asks of it, so that it is not on its stop
+/// and the moment still has room to grow.
+const STEERAGE_RUDDER_SHARE: f64 = 0.8;
+
+/// Yaw priority (docs/controller.md C27): the rudder's lift is in the propeller's wash, so
+/// a moment beyond the rudder at the allocated thrust (or any moment astern) needs the
+/// shaft faster. It turns at the speed whose thrust gives `yaw_moment` at 80 % of the
+/// rudder's travel, up to its limit; the surge force then comes out larger than asked.
+fn with_steerage(
+    m: &ControllerModel,
+    guards: &Guards,
+    allocation: Allocation,
+    yaw_moment: f64,
+) -> Allocation {
+    let p = &m.propeller_rudder;
+    let angle = STEERAGE_RUDDER_SHARE * m.rudder_angle_limit;
+    // |N| = |l_x| k_Tp w^2 (1 + k_Ln w) k_Ldelta1 angle: increasing in w >= 0, so Newton
+    // from the root without the wash term converges from above in a few steps.
+    let gain = (p.l_x * p.k_Tp * p.k_Ldelta1 * angle).abs();
+    let target = yaw_moment.abs();
+    let mut w = (target / gain).sqrt();
+    for _ in 0..guards.allocation_iterations {
+        let f = gain * w * w * (1.0 + p.k_Ln * w) - target;
+        let slope = gain * (2.0 * w + 3.0 * p.k_Ln * w * w);
+        if slope <= 0.0 {
+            break;
+        }
+        w -= f / slope;
+    }
+    let w = w.clamp(0.0, m.shaft_speed_limit);
+    if w.is_nan() || w <= allocation.shaft_speed {
+        return allocation;
+    }
+    let t = thrust(p, w).max(guards.min_lift_thrust);
+    let delta = yaw_moment / (p.l_x * t * (1.0 + p.k_Ln * w) * p.k_Ldelta1); // (53)
+    let rudder_angle = delta.clamp(-m.rudder_angle_limit, m.rudder_angle_limit);
+    Allocation {
+        shaft_speed: w,
+        rudder_angle,
+        thrust: thrust(p, w),
+        shaft_saturated: w >= m.shaft_speed_limit,
+        rudder_saturated: delta.abs() > m.rudder_angle_limit,
+        surge_floored: true,
     }
 }
 
@@ -142,9 +199,20 @@ mod tests {
         }
     }
 
+    /// (49)-(53) as printed, without steerage first.
+    fn as_printed() -> (ControllerConfig, Guards) {
+        let c = ControllerConfig::default();
+        let guards = Guards {
+            yaw_priority: false,
+            ..c.guards
+        };
+        (c, guards)
+    }
+
     #[test]
     fn negative_thrust_and_zero_thrust_are_handled() {
-        let c = ControllerConfig::default();
+        let (c, guards) = as_printed();
+        let c = ControllerConfig { guards, ..c };
         let a = allocate(&c.model, &c.guards, -0.05, 0.01, 0.1);
         assert!(a.shaft_speed < 0.0 && a.rudder_angle == 0.0);
         let tau = control_force(&c.model.propeller_rudder, a.shaft_speed, a.rudder_angle);
@@ -154,6 +222,44 @@ mod tests {
         assert!(a.rudder_saturated);
         let a = allocate(&c.model, &c.guards, 10.0, 0.0, 0.0);
         assert!(a.shaft_saturated && a.shaft_speed == c.model.shaft_speed_limit);
+    }
+
+    #[test]
+    fn steerage_first_turns_the_shaft_for_a_moment_the_rudder_cannot_give() {
+        let (c, printed) = as_printed();
+        let p = &c.model.propeller_rudder;
+        // Astern with a moment asked for, and a moment far beyond the rudder at a
+        // creeping thrust: as printed the rudder is idle or on its stop.
+        for (f, n) in [(-0.05, 0.01), (0.0, 0.01), (0.005, -0.02)] {
+            let before = allocate(&c.model, &printed, f, n, 0.0);
+            assert!(
+                before.rudder_saturated || before.rudder_angle == 0.0,
+                "{before:?}"
+            );
+            let a = allocate(&c.model, &c.guards, f, n, 0.0);
+            assert!(
+                a.surge_floored && !a.rudder_saturated && !a.shaft_saturated,
+                "{a:?}"
+            );
+            let limit = c.model.rudder_angle_limit;
+            assert!((a.rudder_angle.abs() - STEERAGE_RUDDER_SHARE * limit).abs() < 1e-9);
+            let tau = control_force(p, a.shaft_speed, a.rudder_angle);
+            assert!((tau[2] - n).abs() < 1e-9 * n.abs(), "N: {n} -> {}", tau[2]);
+            assert!(tau[0] > f, "more surge force than asked: {f} -> {}", tau[0]);
+            // Less surge force cannot be had: the surge integrators may not push for it.
+            let s = Saturation::of(&a, n, true);
+            assert!(!Saturation::allows(-1.0, s.surge) && Saturation::allows(1.0, s.surge));
+        }
+        // A moment the rudder can give at the asked thrust is allocated as printed.
+        let a = allocate(&c.model, &c.guards, 0.13, 0.003, 0.0);
+        assert_eq!(a, allocate(&c.model, &printed, 0.13, 0.003, 0.0));
+        // Beyond the rudder even at full shaft speed: the shaft at its limit, the rudder
+        // on its stop, both flagged.
+        let a = allocate(&c.model, &c.guards, 0.0, 10.0, 0.0);
+        assert!(
+            a.shaft_saturated && a.rudder_saturated && a.surge_floored,
+            "{a:?}"
+        );
     }
 
     #[test]
@@ -173,8 +279,10 @@ mod tests {
         let s = Saturation::of(&hard_over, -0.5, true);
         assert_eq!(s.yaw, -1.0);
         assert!(!Saturation::allows(-0.2, s.yaw) && Saturation::allows(0.2, s.yaw));
-        // Astern the rudder has no authority: the moment asked for is stuck.
-        let astern = allocate(&c.model, &c.guards, -0.05, 0.01, 0.0);
+        // Astern the rudder has no authority: the moment asked for is stuck (as printed;
+        // steerage first does not go astern while a moment is asked for).
+        let (_, printed) = as_printed();
+        let astern = allocate(&c.model, &printed, -0.05, 0.01, 0.0);
         assert_eq!(Saturation::of(&astern, 0.01, true).yaw, 1.0);
         assert_eq!(
             Saturation::of(&hard_over, -0.5, false),

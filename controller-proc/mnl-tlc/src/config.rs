@@ -134,6 +134,11 @@ pub struct Guards {
     pub min_lift_thrust: f64,
     /// Fixed-point iterations of the allocation's drag-thrust-rudder loop (51)-(53).
     pub allocation_iterations: u32,
+    /// Steerage first (docs/controller.md C27): where the yaw moment asked for is beyond
+    /// the rudder at the thrust the surge force asks for, or that force is astern, the
+    /// shaft turns as fast as the moment needs. Off: (49)-(53) as printed.
+    #[serde(default)]
+    pub yaw_priority: bool,
 }
 
 /// The vessel model the controller inverts: its own copy, so plant mismatch is a
@@ -249,6 +254,7 @@ impl Default for ControllerConfig {
                 fade_speed: 0.02,
                 min_lift_thrust: 1e-3,
                 allocation_iterations: 4,
+                yaw_priority: true,
             },
             model: ControllerModel {
                 rigid_body: RigidBody::default(),

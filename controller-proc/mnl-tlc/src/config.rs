@@ -113,6 +113,28 @@ pub struct CurrentEstimate {
     pub omega: f64,
 }
 
+/// A low-pass on the measured surge and sway before the loops (not in the paper;
+/// docs/controller.md C28): the hull's wave-frequency motion is no business of the loops.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WaveFilter {
+    /// Off: the loops read the measured u and v as they come (the paper).
+    pub enabled: bool,
+    /// Natural frequency of the second-order low-pass, rad/s.
+    pub omega: f64,
+    pub zeta: f64,
+}
+
+impl Default for WaveFilter {
+    fn default() -> Self {
+        Self {
+            enabled: false,
+            omega: 3.0,
+            zeta: 0.7,
+        }
+    }
+}
+
 /// Integrator protection when an actuator saturates (not in the paper; docs/controller.md
 /// C19): conditional integration.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -182,6 +204,8 @@ pub struct ControllerConfig {
     pub sideslip_feedback: SideslipFeedback,
     pub current_estimate: CurrentEstimate,
     pub anti_windup: AntiWindup,
+    #[serde(default)]
+    pub wave_filter: WaveFilter,
     pub guards: Guards,
     pub model: ControllerModel,
 }
@@ -250,6 +274,7 @@ impl Default for ControllerConfig {
                 omega: 0.02,
             },
             anti_windup: AntiWindup { enabled: true },
+            wave_filter: WaveFilter::default(),
             guards: Guards {
                 fade_speed: 0.02,
                 min_lift_thrust: 1e-3,
@@ -286,6 +311,8 @@ impl ControllerConfig {
         let lag = self.sideslip_feedback.lag_omega;
         positive("sideslip_feedback.lag_omega", lag)?;
         positive("current_estimate.omega", self.current_estimate.omega)?;
+        positive("wave_filter.omega", self.wave_filter.omega)?;
+        positive("wave_filter.zeta", self.wave_filter.zeta)?;
         positive("guards.fade_speed", self.guards.fade_speed)?;
         positive("guards.min_lift_thrust", self.guards.min_lift_thrust)?;
         if !(1..=50).contains(&self.guards.allocation_iterations) {

@@ -12,6 +12,7 @@ use crate::translational_dynamics::{TranslationalDynamics, TranslationalDynamics
 use crate::translational_kinematics::{
     LoopOneCommand, TranslationalKinematics, TranslationalKinematicsOutput,
 };
+use crate::wave_filter::WaveFilter;
 use crate::{Measurement, Reference};
 use vessel_model::model::{body_to_ned, wrap_angle, Heading};
 
@@ -64,6 +65,7 @@ pub struct MnlTlc {
     loop3: RotationalKinematics,
     loop4: RotationalDynamics,
     current: CurrentObserver,
+    wave_filter: WaveFilter,
     previous: ControllerSignals,
     started: bool,
 }
@@ -78,6 +80,7 @@ impl MnlTlc {
             loop3: RotationalKinematics::new(&config),
             loop4: RotationalDynamics::new(&config),
             current: CurrentObserver::new(&config),
+            wave_filter: WaveFilter::new(&config),
             config,
             previous: ControllerSignals::default(),
             started: false,
@@ -101,6 +104,7 @@ impl MnlTlc {
         measured: &Measurement,
         current: [f64; 2],
     ) {
+        self.wave_filter.reset(measured);
         self.current.reset(measured, current);
         let through_water = relative_velocity(measured, self.current.current());
         // A compass reads in [0, 2 pi) while psi_nom is integrated on from the heading it
@@ -161,6 +165,7 @@ impl MnlTlc {
         if !self.started {
             self.initialise(reference, measured);
         }
+        let measured = &self.wave_filter.apply(measured); // C28
         let t = reference.time;
         let model = self.config.model;
         let previous = self.previous;

@@ -29,6 +29,7 @@ pub mod rotational_dynamics;
 pub mod rotational_kinematics;
 pub mod translational_dynamics;
 pub mod translational_kinematics;
+pub mod wave_filter;
 
 pub use config::{ConfigError, ControllerConfig};
 pub use controller::{ControllerSignals, IntegratorState, MnlTlc};

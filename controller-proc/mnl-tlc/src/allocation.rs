@@ -98,10 +98,7 @@ pub fn allocate(
             rudder_saturated = false;
             continue;
         }
-        // Lift per radian at the thrust the shaft will actually give.
-        let t = thrust(p, shaft_speed).max(guards.min_lift_thrust);
-        let lift_slope = p.l_x * t * (1.0 + p.k_Ln * shaft_speed) * p.k_Ldelta1;
-        let delta = yaw_moment / lift_slope; // (53)
+        let delta = rudder_angle_for(m, guards, shaft_speed, yaw_moment); // (53)
         rudder_saturated = delta.abs() > m.rudder_angle_limit;
         rudder_angle = delta.clamp(-m.rudder_angle_limit, m.rudder_angle_limit);
     }
@@ -118,6 +115,19 @@ pub fn allocate(
     } else {
         allocation
     }
+}
+
+/// (53): the rudder angle whose linear lift gives `yaw_moment` at the thrust
+/// `shaft_speed` actually gives (floored at `min_lift_thrust`, C5), unclamped.
+fn rudder_angle_for(
+    m: &ControllerModel,
+    guards: &Guards,
+    shaft_speed: f64,
+    yaw_moment: f64,
+) -> f64 {
+    let p = &m.propeller_rudder;
+    let t = thrust(p, shaft_speed).max(guards.min_lift_thrust);
+    yaw_moment / (p.l_x * t * (1.0 + p.k_Ln * shaft_speed) * p.k_Ldelta1)
 }
 
 /// The share of the rudder's travel steerage asks of it, so that it is not on its stop
@@ -153,8 +163,7 @@ fn with_steerage(
     if w.is_nan() || w <= allocation.shaft_speed {
         return allocation;
     }
-    let t = thrust(p, w).max(guards.min_lift_thrust);
-    let delta = yaw_moment / (p.l_x * t * (1.0 + p.k_Ln * w) * p.k_Ldelta1); // (53)
+    let delta = rudder_angle_for(m, guards, w, yaw_moment); // (53)
     let rudder_angle = delta.clamp(-m.rudder_angle_limit, m.rudder_angle_limit);
     Allocation {
         shaft_speed: w,

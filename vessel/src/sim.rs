@@ -264,9 +264,9 @@ pub fn simulate(
     Ok(rows)
 }
 
-/// A long run's trace is tens of MB, each page touched once: huge pages, where the
-/// kernel gives them on request (transparent huge pages in `madvise` mode), take one
-/// fault per 2 MB instead of one per 4 KB, a tenth of a calm run's time.
+/// A long run's trace is tens of MB, each page touched once, and its page faults were
+/// a tenth of a calm run's time: huge pages, where the kernel gives them on request
+/// (transparent huge pages in `madvise` mode), take one fault per 2 MB, not per 4 KB.
 fn ask_for_huge_pages<T>(rows: &Vec<T>) {
     const HUGE: usize = 2 << 20;
     let start = rows.as_ptr() as usize;

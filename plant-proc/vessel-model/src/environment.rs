@@ -466,9 +466,6 @@ pub fn environment_force(
 ) -> [f64; 3] {
     // Still air is the paper's calm water: the hull's own air drag (0.4 mN at 0.13 m/s)
     // is left out with it.
-    if sample.is_still() {
-        return [0.0; 3];
-    }
     let wind = if sample.wind_ned == [0.0, 0.0] {
         [0.0; 3]
     } else {
@@ -479,7 +476,7 @@ pub fn environment_force(
 }
 
 /// A vector of `length` towards `direction` (rad from north); calm water's zero vectors
-/// skip the trigonometry, the greater part of a calm step's cost.
+/// skip the trigonometry.
 fn polar(length: f64, direction: f64) -> [f64; 2] {
     if length == 0.0 {
         return [0.0; 2];

@@ -13,8 +13,8 @@ use nalgebra::{Matrix3, Vector3};
 use crate::params::{Damping, RigidBody};
 
 /// The rotation between body and NED frame at one heading, its sine and cosine taken
-/// once: an RK4 stage rotates three vectors by the same psi, and each sin_cos is a
-/// quarter of the stage's cost.
+/// once: an RK4 stage rotates three vectors by the same psi, and sin_cos was a quarter
+/// of a calm `vessel sim` run's time when each rotation took its own.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Heading {
     sin: f64,

@@ -130,7 +130,8 @@ impl Vessel {
         self.surroundings = sample;
     }
 
-    /// Wind and wave drift force on the hull now, body frame [X, Y, N].
+    /// Wind and wave drift force on the hull now, body frame [X, Y, N]. Still surroundings
+    /// return before the heading's sine and cosine are taken.
     pub fn environment_force(&self) -> [f64; 3] {
         let s = &self.state;
         if self.surroundings.is_still() {

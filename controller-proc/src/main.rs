@@ -58,7 +58,7 @@ fn run(cli: Cli) -> Result<()> {
         mission.controller.rate_hz
     );
     if mission.mode == Mode::Realtime {
-        if let Some((_, integrators)) = ports.checkpoint.load_or_warn::<IntegratorState>() {
+        if let Some((_, integrators)) = ports.checkpoint.file().load_or_warn::<IntegratorState>() {
             warn!("warm start: integrators from the checkpoint, filters from the measured state");
             node.warm_start_from(integrators);
         }

@@ -4,7 +4,7 @@
 
 use std::time::Duration;
 
-use runtime::checkpoint::CheckpointFile;
+use runtime::checkpoint::{CheckpointFile, CheckpointWriter};
 use runtime::clock::{monotonic_ns, sleep_until_ns, MissionClock};
 use runtime::driver::{Ports, Release, StepTimes, Tick};
 use runtime::ipc::{create_node, Inbox, Inlet, IpcError, Outlet, Wakeup};
@@ -44,7 +44,7 @@ pub struct ControllerPorts {
     command_sent_ns: Option<u64>,
     /// Age of the state at the release, mission s.
     state_age: Option<f64>,
-    pub checkpoint: CheckpointFile,
+    pub checkpoint: CheckpointWriter<mnl_tlc::IntegratorState>,
     status_every: u64,
     status_sequence: u64,
     timing_warmup: f64,
@@ -83,6 +83,9 @@ struct StateWait<'a> {
 }
 
 impl WaitHooks for StateWait<'_> {
+    fn before_spin(&mut self) {
+        self.ports.commands.loan_ahead();
+    }
     fn poll(&mut self) -> bool {
         let ports = self.ports;
         if let Err(e) = take_inputs(&ports.states, &ports.references, self.node) {
@@ -128,10 +131,13 @@ impl ControllerPorts {
             coasted: (0, false),
             command_sent_ns: None,
             state_age: None,
-            checkpoint: CheckpointFile::new(
-                &setup.state_dir,
-                ProcessId::Controller.name(),
-                setup.clock.epoch_ns,
+            checkpoint: CheckpointWriter::new(
+                CheckpointFile::new(
+                    &setup.state_dir,
+                    ProcessId::Controller.name(),
+                    setup.clock.epoch_ns,
+                ),
+                mission.mode == Mode::Realtime,
             ),
             status_every: status_every.max(1),
             status_sequence: 0,
@@ -185,7 +191,6 @@ impl ControllerPorts {
         release_ns: u64,
     ) -> Result<Release, IpcError> {
         let lead_ns = self.lead.lead_ns();
-        self.commands.loan_ahead();
         let wait = TimeTriggered {
             lead_ns,
             spin_window_ns: lead_ns + self.spin_past_due_ns,
@@ -341,9 +346,7 @@ impl Ports<ControllerNode> for ControllerPorts {
             self.publish_status(node, tick.t, mode)?;
             // Lockstep runs are batch runs: nothing to resume.
             if realtime && matches!(out, Guarded::Tracking(_)) {
-                if let Err(e) = self.checkpoint.save(tick.t, &node.integrators()) {
-                    warn!("{e}");
-                }
+                self.checkpoint.offer(tick.t, node.integrators());
             }
         }
         Ok(())
@@ -395,5 +398,9 @@ impl Ports<ControllerNode> for ControllerPorts {
 
     fn skipped(&mut self, _missed: u64) {
         self.timing.deadline_misses += 1;
+    }
+
+    fn settle(&mut self) {
+        self.checkpoint.stop();
     }
 }

@@ -230,12 +230,12 @@ mod tests {
         let mut rows = vec![
             row("floor", "A", &[100, 100, 100]),
             row("floor", "B", &[200, 200, 200]),
-            row("poll", "A", &[300, 300, 300]),
-            row("poll", "B", &[300, 300, 300]),
+            row("poll", "A", &[250, 250, 250]),
+            row("poll", "B", &[250, 250, 250]),
         ];
         fill_floor_ratios(&mut rows, "floor");
-        assert_eq!(rows[2].ratio_to_floor_p50, Some(3.0));
-        assert_eq!(rows[3].ratio_to_floor_p50, Some(1.5));
+        assert_eq!(rows[2].ratio_to_floor_p50, Some(2.5));
+        assert_eq!(rows[3].ratio_to_floor_p50, Some(1.25));
         let t = table(&rows);
         assert_eq!(t.lines().count(), 2 + rows.len());
         assert!(t.contains("poll (one-way)"));

@@ -105,7 +105,7 @@ mod tests {
             (1, 5),
             (2, 100),
             (4, 200),
-            (3, 300),
+            (3, 250),
             (3, 1),
             (6, 50),
             (99, 1),
@@ -122,6 +122,6 @@ mod tests {
             4,
             "warm-up samples 0 and 1 are not in the histogram"
         );
-        assert_eq!(h.max(), 300);
+        assert_eq!(h.max(), 250);
     }
 }

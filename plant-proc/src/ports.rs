@@ -3,7 +3,7 @@
 
 use std::time::Duration;
 
-use runtime::checkpoint::CheckpointFile;
+use runtime::checkpoint::{CheckpointFile, CheckpointWriter};
 use runtime::clock::{monotonic_ns, sleep_until_ns};
 use runtime::driver::{Ports, Release, StepTimes, Tick};
 use runtime::ipc::{create_node, Inbox, Inlet, IpcError, Outlet, Wakeup};
@@ -63,7 +63,7 @@ pub struct PlantPorts {
     wake_controller: Wakeup,
     inbox: Inbox,
     lockstep: bool,
-    checkpoint: CheckpointFile,
+    checkpoint: CheckpointWriter<crate::node::PlantCheckpoint>,
     checkpoint_every: u64,
     /// Realtime: spin to each tick from an adaptive lead, then hold the answer.
     tick_lead: AdaptiveLead,
@@ -112,10 +112,13 @@ impl PlantPorts {
             wake_controller: Wakeup::new(&node, &names.wakeup(ProcessId::Controller))?,
             inbox: Inbox::new(&node, &names.wakeup(ProcessId::Plant))?,
             lockstep: mission.mode == Mode::Lockstep,
-            checkpoint: CheckpointFile::new(
-                &setup.state_dir,
-                ProcessId::Plant.name(),
-                setup.clock.epoch_ns,
+            checkpoint: CheckpointWriter::new(
+                CheckpointFile::new(
+                    &setup.state_dir,
+                    ProcessId::Plant.name(),
+                    setup.clock.epoch_ns,
+                ),
+                mission.mode == Mode::Realtime,
             ),
             checkpoint_every,
             tick_lead: AdaptiveLead::standard(
@@ -137,7 +140,7 @@ impl PlantPorts {
     }
 
     pub fn checkpoint_file(&self) -> &CheckpointFile {
-        &self.checkpoint
+        self.checkpoint.file()
     }
 
     /// Off the sensor-to-actuator path, every tick: the shore's orders, the status and
@@ -151,10 +154,10 @@ impl PlantPorts {
             self.status.publish(report)?;
             self.reports += 1;
         }
+        // Written by the checkpoint's own thread; one the writer was not ready for is
+        // superseded by the next.
         if tick.sequence.is_multiple_of(self.checkpoint_every) {
-            if let Err(e) = self.checkpoint.save(tick.t, &node.checkpoint()) {
-                warn!("{e}");
-            }
+            self.checkpoint.offer(tick.t, node.checkpoint());
         }
         Ok(())
     }
@@ -226,12 +229,17 @@ impl WaitHooks for AnswerWait<'_> {
     }
 }
 
-/// Waiting for the tick itself: "arrived" once the clock reads it.
-struct TickWait {
+/// Waiting for the tick itself: "arrived" once the clock reads it; the state's sample
+/// is loaned once awake.
+struct TickWait<'a> {
     tick_ns: u64,
+    states: &'a Outlet<VesselState>,
 }
 
-impl WaitHooks for TickWait {
+impl WaitHooks for TickWait<'_> {
+    fn before_spin(&mut self) {
+        self.states.loan_ahead();
+    }
     fn poll(&mut self) -> bool {
         monotonic_ns() >= self.tick_ns
     }
@@ -349,6 +357,10 @@ impl Ports<PlantNode> for PlantPorts {
         self.wake_controller.notify();
     }
 
+    fn settle(&mut self) {
+        self.checkpoint.stop();
+    }
+
     /// Wakes `tick_lead` early and spins to the tick, so the state goes out on time
     /// even though a wake-up here is tens of microseconds late; then takes the commands.
     fn release(
@@ -358,14 +370,17 @@ impl Ports<PlantNode> for PlantPorts {
         tick_ns: u64,
     ) -> Result<Release, PlantError> {
         let lead_ns = self.tick_lead.lead_ns();
-        self.states.loan_ahead();
         // Nothing produces the tick, but the controller is the one that may need this CPU.
         let wait = TimeTriggered {
             lead_ns,
             spin_window_ns: lead_ns,
             relax: self.answer_wait.relax,
         };
-        let out = wait.wait(tick_ns, tick_ns, &mut TickWait { tick_ns });
+        let mut hooks = TickWait {
+            tick_ns,
+            states: &self.states,
+        };
+        let out = wait.wait(tick_ns, tick_ns, &mut hooks);
         self.tick_lead.observe_wait(&out);
         take_commands(&self.commands, node)?;
         Ok(Release {

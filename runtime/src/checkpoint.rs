@@ -128,6 +128,141 @@ impl CheckpointFile {
     }
 }
 
+/// Writes one process's checkpoints from a background thread, so that the loop's own
+/// thread never does file I/O: a save is a write and a rename, which on a journalling
+/// file system also starts the file's writeback; measured in the controller at 1 kHz
+/// (a save every 10 ms), that was 40 % of its thread's CPU time (docs/latency.md).
+///
+/// The loop offers the newest checkpoint; the thread writes the newest it has, so a
+/// slow disk loses intermediate checkpoints, never the order. [`CheckpointWriter::stop`]
+/// writes what is pending and ends the thread: nothing is written after it returns.
+pub struct CheckpointWriter<T: Serialize + Send + 'static> {
+    file: CheckpointFile,
+    shared: std::sync::Arc<WriterShared<T>>,
+    thread: Option<std::thread::JoinHandle<()>>,
+}
+
+struct WriterShared<T> {
+    slot: std::sync::Mutex<WriterSlot<T>>,
+    wake: std::sync::Condvar,
+}
+
+struct WriterSlot<T> {
+    pending: Option<(f64, T)>,
+    stop: bool,
+    written: u64,
+}
+
+impl<T: Serialize + Send + 'static> CheckpointWriter<T> {
+    /// Starts the writer's thread. With `idle` (realtime) it runs under SCHED_IDLE, so
+    /// it takes only CPU time the loop does not want; lockstep keeps both CPUs busy and
+    /// would starve it there, so it runs at normal priority.
+    pub fn new(file: CheckpointFile, idle: bool) -> Self {
+        let shared = std::sync::Arc::new(WriterShared {
+            slot: std::sync::Mutex::new(WriterSlot {
+                pending: None,
+                stop: false,
+                written: 0,
+            }),
+            wake: std::sync::Condvar::new(),
+        });
+        let (inner, target) = (shared.clone(), file.clone());
+        let thread = std::thread::Builder::new()
+            .name("checkpoint".into())
+            .spawn(move || {
+                if idle {
+                    for refusal in crate::rt::background_thread(None) {
+                        tracing::debug!("checkpoint writer: {refusal}");
+                    }
+                }
+                write_until_stopped(&inner, &target);
+            })
+            .ok();
+        Self {
+            file,
+            shared,
+            thread,
+        }
+    }
+
+    pub fn file(&self) -> &CheckpointFile {
+        &self.file
+    }
+
+    /// Hands `data` as of `mission_time` to the writer; false if it was not taken (the
+    /// writer busy taking the previous one, or stopped). Never blocks on the disk.
+    pub fn offer(&self, mission_time: f64, data: T) -> bool {
+        let Ok(mut slot) = self.shared.slot.try_lock() else {
+            return false;
+        };
+        if slot.stop {
+            return false;
+        }
+        slot.pending = Some((mission_time, data));
+        drop(slot);
+        self.shared.wake.notify_one();
+        true
+    }
+
+    /// Checkpoints written so far.
+    pub fn written(&self) -> u64 {
+        self.shared.slot.lock().map_or(0, |s| s.written)
+    }
+
+    /// Writes what is pending, then ends the thread; later offers are refused.
+    pub fn stop(&mut self) {
+        if let Ok(mut slot) = self.shared.slot.lock() {
+            slot.stop = true;
+        }
+        self.shared.wake.notify_one();
+        if let Some(thread) = self.thread.take() {
+            let _ = thread.join();
+        }
+    }
+}
+
+impl<T: Serialize + Send + 'static> Drop for CheckpointWriter<T> {
+    fn drop(&mut self) {
+        self.stop();
+    }
+}
+
+/// The writer's thread: waits for an offer, writes it, until stopped with nothing
+/// pending. A failure is logged once until a write succeeds again.
+fn write_until_stopped<T: Serialize>(shared: &WriterShared<T>, file: &CheckpointFile) {
+    let mut failing = false;
+    loop {
+        let next = {
+            let Ok(mut slot) = shared.slot.lock() else {
+                return;
+            };
+            while slot.pending.is_none() && !slot.stop {
+                slot = match shared.wake.wait(slot) {
+                    Ok(slot) => slot,
+                    Err(_) => return,
+                };
+            }
+            slot.pending.take()
+        };
+        let Some((t, data)) = next else {
+            return;
+        };
+        match file.save(t, &data) {
+            Ok(()) => {
+                failing = false;
+                if let Ok(mut slot) = shared.slot.lock() {
+                    slot.written += 1;
+                }
+            }
+            Err(e) if !failing => {
+                failing = true;
+                tracing::warn!("{e} (said once until a write succeeds)");
+            }
+            Err(_) => {}
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -177,5 +312,40 @@ mod tests {
         assert_eq!(file.load::<State>().unwrap(), (1.5, state));
         crate::process::remove_checkpoint_of(&dir, services::ProcessId::Plant);
         assert!(!dir.exists(), "the emptied folder goes with the checkpoint");
+    }
+
+    #[test]
+    fn the_writer_writes_the_newest_offer_and_nothing_after_it_stops() {
+        let dir = std::env::temp_dir().join(format!("ckpt-writer-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let file = CheckpointFile::new(&dir, "controller", 9);
+        let mut writer = CheckpointWriter::new(file.clone(), true);
+        let mut offered = 0;
+        for k in 0..200 {
+            let state = State {
+                x: k as f64,
+                y: 0.0,
+            };
+            while !writer.offer(k as f64 * 0.01, state) {
+                std::thread::yield_now();
+            }
+            offered += 1;
+        }
+        writer.stop();
+        let (t, last): (f64, State) = file.load().unwrap();
+        assert_eq!(
+            (t, last.x),
+            (199.0 * 0.01, 199.0),
+            "the last offer is on disk"
+        );
+        assert!(writer.written() >= 1 && writer.written() <= offered);
+        file.remove();
+        assert!(
+            !writer.offer(5.0, State { x: 1.0, y: 1.0 }),
+            "stopped: refused"
+        );
+        drop(writer);
+        assert!(!file.path().exists(), "nothing written after stop");
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 }

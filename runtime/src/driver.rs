@@ -131,6 +131,9 @@ pub trait Ports<N: Node> {
     fn release(&mut self, node: &mut N, tick: &Tick, tick_ns: u64) -> Result<Release, Self::Error>;
     /// Realtime: the process woke too late for `missed` ticks and skipped them.
     fn skipped(&mut self, _missed: u64) {}
+    /// The loop has ended: finish background work (a checkpoint being written) so that
+    /// nothing is written after this returns.
+    fn settle(&mut self) {}
 }
 
 /// How long the lockstep driver sleeps on its event before refreshing.
@@ -296,6 +299,7 @@ pub fn run<N: Node, P: Ports<N>>(
         }
     };
     notifier.stopping();
+    ports.settle();
     // A mission run to its end leaves nothing to resume: a process started alone (by
     // systemd, say) takes its checkpoint and the empty folder with it. Stopped by a
     // signal or an error, it keeps them for the next start.

@@ -7,9 +7,12 @@ use serde::{Deserialize, Serialize};
 
 use services::TimingFigures;
 
-/// 1 ns .. 60 s at 3 significant digits (0.1 % resolution).
+/// 1 ns .. 60 s at 2 significant digits (1 % resolution). The loops record into several
+/// of these every cycle and read their percentiles for each status: at 3 digits each
+/// was 221 kB of counters, and a status's percentile scans swept the controller's L2
+/// cache every 10 ms; at 2 digits each is 30 kB (docs/latency.md).
 pub fn new_ns() -> Histogram<u64> {
-    Histogram::new_with_bounds(1, 60_000_000_000, 3).expect("valid histogram bounds")
+    Histogram::new_with_bounds(1, 60_000_000_000, 2).expect("valid histogram bounds")
 }
 
 /// Records `ns`, clamped into the histogram's range (0 is recorded as 1 ns).
@@ -22,10 +25,13 @@ pub fn figures(h: &Histogram<u64>) -> TimingFigures {
     if h.is_empty() {
         return TimingFigures::default();
     }
+    // One pass over the counters for all three.
+    let mut q = h.value_at_quantiles([0.5, 0.99, 0.999]);
+    let mut next = || q.next().unwrap_or(0);
     TimingFigures {
-        p50_ns: h.value_at_quantile(0.5),
-        p99_ns: h.value_at_quantile(0.99),
-        p999_ns: h.value_at_quantile(0.999),
+        p50_ns: next(),
+        p99_ns: next(),
+        p999_ns: next(),
         max_ns: h.max(),
     }
 }

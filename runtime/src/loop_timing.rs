@@ -277,6 +277,7 @@ mod tests {
         assert_eq!((both.cycles, both.deadline_misses), (4, 2));
         assert_eq!(both.running_ns, 42_000);
         let spin = both.spin.to_histogram();
-        assert_eq!((spin.len(), spin.max()), (4, 600));
+        // 600 ns at the histograms' 1 % resolution.
+        assert_eq!((spin.len(), spin.max()), (4, spin.highest_equivalent(600)));
     }
 }

@@ -56,6 +56,11 @@ pub trait WaitHooks {
     fn sleep_until_ns(&mut self, deadline_ns: u64) {
         crate::clock::sleep_until_ns(deadline_ns);
     }
+    /// Once awake, before the first poll: work the answer will need that can be done
+    /// before the sample comes (a loan for it), done here rather than before the sleep
+    /// so that its cache lines are still warm when the sample comes. Its time counts as
+    /// the spin's.
+    fn before_spin(&mut self) {}
     /// Takes what arrived; true once the due sample is in hand.
     fn poll(&mut self) -> bool;
     /// Blocks on the input's wake-up event until it fires or `deadline_ns`.
@@ -96,6 +101,7 @@ impl TimeTriggered {
             hooks.sleep_until_ns(wake_scheduled_ns);
         }
         let woke_ns = hooks.now_ns();
+        hooks.before_spin();
         let spin_end = (wake_scheduled_ns + self.spin_window_ns).min(give_up_ns);
         let mut now = woke_ns;
         let mut arrived = hooks.poll();

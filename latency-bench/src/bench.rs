@@ -420,7 +420,8 @@ impl Run<'_> {
     }
 
     /// The baseline and the closed loop through the process set at `rate` (and through
-    /// `vessel launch`), `--repeat` times interleaved, each pooled over its runs.
+    /// `vessel launch`), `--repeat` times interleaved, each pooled over its runs; at the
+    /// one-way rate also the busy-poll hops, beside each run (see [`HOPS_BESIDE_LOOP`]).
     fn closed_loop(
         &mut self,
         rate: f64,
@@ -435,6 +436,7 @@ impl Run<'_> {
         let base = pooled.base.to_histogram();
         let bare = pooled.bare.context("no bare closed loop ran")?;
         let (mut rows, bare) = closed_loop_rows(rate, &bare, &base, cycles);
+        rows.extend(pooled.hops);
         let Some(launched) = pooled.launched else {
             return Ok((rows, bare, None));
         };
@@ -470,6 +472,9 @@ impl Run<'_> {
         ))?;
         let cycles = (rate * seconds).round().max(1.0) as u64;
         pooled.base.absorb(&baseline(rate, cycles, &self.plan)?);
+        if hops_beside_loop(args, rate) {
+            self.hops_beside_loop(&of, &mut pooled.hops)?;
+        }
         let total_s = args.closed_loop_warmup + seconds + 0.5;
         self.progress(format_args!(
             "closed loop through the process set at {rate} Hz ({total_s:.1} s, {of})"
@@ -502,9 +507,56 @@ impl Run<'_> {
     }
 }
 
+/// The mechanism label of the busy-poll hops measured beside each closed-loop run: the
+/// parts of its sensor-to-actuator target, measured in the same stretch of a shared
+/// machine as the loop they are compared with (a hop's p50 moved by up to 2x between
+/// the start of a bench and its closed loops here).
+pub const HOPS_BESIDE_LOOP: &str = "iceoryx2 busy-poll, beside the loop";
+
+/// Whether the closed loop at `rate` gets its hops measured beside it: at the one-way
+/// rate, when busy-poll is among the mechanisms.
+fn hops_beside_loop(args: &BenchArgs, rate: f64) -> bool {
+    (rate - args.rate).abs() < 1e-9 && args.mechanisms.contains(&Mechanism::IoxPoll)
+}
+
+impl Run<'_> {
+    /// The busy-poll hop of each payload, once more, pooled into `hops`.
+    fn hops_beside_loop(&mut self, of: &str, hops: &mut Vec<Row>) -> Result<()> {
+        let count = self.args.samples + self.args.warmup;
+        for (i, payload) in [PayloadKind::VesselState, PayloadKind::ActuatorCommand]
+            .into_iter()
+            .enumerate()
+        {
+            self.progress(format_args!(
+                "iceoryx2 busy-poll beside the loop, {}: {count} samples ({of})",
+                payload.name()
+            ))?;
+            let mut row = self.one_way_row(Mechanism::IoxPoll, payload, count)?;
+            row.mechanism = HOPS_BESIDE_LOOP.into();
+            match hops.get_mut(i) {
+                Some(pool) => pool_row(pool, &row),
+                None => hops.push(row),
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Adds `run`'s samples and counts to `pool` (the same mechanism and payload).
+fn pool_row(pool: &mut Row, run: &Row) {
+    pool.histogram.absorb(&run.histogram);
+    pool.latency = Percentiles::of(&pool.histogram.to_histogram());
+    pool.sent += run.sent;
+    pool.lost += run.lost;
+    pool.reordered += run.reordered;
+    pool.duplicates += run.duplicates;
+}
+
 /// The runs of one closed-loop rate, pooled.
 #[derive(Default)]
 struct Pooled {
+    /// The hops beside the loop, one row per payload.
+    hops: Vec<Row>,
     base: runtime::histogram::HistogramDump,
     bare: Option<closed_loop::LoopResult>,
     launched: Option<closed_loop::LoopResult>,
@@ -779,7 +831,7 @@ pub(crate) fn bench(args: BenchArgs) -> Result<()> {
         },
         tmp: tmp.clone(),
         done: 0,
-        total: runs_planned(&args, mechanisms.len(), closed_rates.len()),
+        total: runs_planned(&args, mechanisms.len(), &closed_rates),
         leaked: Vec::new(),
     };
     let measured = run.all(&mechanisms, &closed_rates, bin_dir.as_deref());
@@ -816,9 +868,14 @@ pub(crate) fn bench(args: BenchArgs) -> Result<()> {
 
 /// The runs the progress counts: one-way runs, closed loops (baseline, bare, launched),
 /// NMEA, and the shore's three.
-fn runs_planned(args: &BenchArgs, mechanisms: usize, closed_rates: usize) -> usize {
+fn runs_planned(args: &BenchArgs, mechanisms: usize, closed_rates: &[f64]) -> usize {
+    let with_hops = closed_rates
+        .iter()
+        .filter(|r| hops_beside_loop(args, **r))
+        .count();
     mechanisms * args.payload.len()
-        + (if args.no_launched { 2 } else { 3 }) * closed_rates * args.repeat as usize
+        + (if args.no_launched { 2 } else { 3 }) * closed_rates.len() * args.repeat as usize
+        + 2 * with_hops * args.repeat as usize
         + usize::from(args.nmea_seconds > 0.0)
         + if args.shore_link {
             3 * args.repeat as usize

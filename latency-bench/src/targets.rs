@@ -90,18 +90,26 @@ fn loop_targets(rows: &[Row], l: &LoopFigures, payloads: &[&str]) -> Vec<Target>
 }
 
 /// Sensor to actuator against the sum of its parts in this run: the state's busy-poll
-/// hop, the controller's compute and the command's hop (p50 each). What is left over is
-/// the wait on both sides and the bookkeeping around the step.
+/// hop, the controller's compute and the command's hop (p50 each), the hops those
+/// measured beside the loop's runs where there are such. What is left over is the wait
+/// on both sides and the bookkeeping around the step.
 fn against_parts(rows: &[Row], l: &LoopFigures, s2a: &Row) -> Option<Target> {
-    let hop = |payload: &str| find_row(rows, Mechanism::IoxPoll.label(), payload);
+    let hop = |payload: &str| {
+        find_row(rows, crate::bench::HOPS_BESIDE_LOOP, payload)
+            .or_else(|| find_row(rows, Mechanism::IoxPoll.label(), payload))
+    };
     let (state, command) = (hop("VesselState")?, hop("ActuatorCommand")?);
+    let beside = match state.mechanism == crate::bench::HOPS_BESIDE_LOOP {
+        true => ", the hops measured beside the loop",
+        false => "",
+    };
     let parts = state.latency.p50_ns + l.compute_time.p50_ns + command.latency.p50_ns;
     let a = s2a.latency.p50_ns;
     let us = |ns: u64| ns as f64 / 1e3;
     Some(Target {
         what: "sensor to actuator p50 at 1 kHz within 1.5x of its parts (state hop + controller compute + command hop, p50 each)".into(),
         measured: format!(
-            "{:.2} us vs {:.2} + {:.2} + {:.2} = {:.2} us ({:.2}x)",
+            "{:.2} us vs {:.2} + {:.2} + {:.2} = {:.2} us ({:.2}x{beside})",
             us(a),
             us(state.latency.p50_ns),
             us(l.compute_time.p50_ns),

@@ -10,6 +10,7 @@ use anyhow::{bail, Context, Result};
 use latency_bench::payload::Payload;
 use latency_bench::report::{
     fill_floor_ratios, table, BenchResult, LoopFigures, Machine, Percentiles, Row, Target,
+    HOPS_BESIDE_LOOP,
 };
 use latency_bench::tracker::Received;
 use runtime::clock::monotonic_ns;
@@ -50,7 +51,14 @@ fn spawn_self(
     std::process::Child,
     std::io::Lines<BufReader<std::process::ChildStdout>>,
 )> {
-    let mut child = Command::new(std::env::current_exe()?)
+    // The running binary itself, even if a build has since replaced the file at its
+    // path (the `cargo run` check of the process binaries can relink it).
+    let exe = std::path::Path::new("/proc/self/exe");
+    let exe = match exe.exists() {
+        true => exe.to_path_buf(),
+        false => std::env::current_exe()?,
+    };
+    let mut child = Command::new(exe)
         .args(args)
         .stdin(Stdio::piped())
         .stdout(Stdio::piped())
@@ -421,7 +429,7 @@ impl Run<'_> {
 
     /// The baseline and the closed loop through the process set at `rate` (and through
     /// `vessel launch`), `--repeat` times interleaved, each pooled over its runs; at the
-    /// one-way rate also the busy-poll hops, beside each run (see [`HOPS_BESIDE_LOOP`]).
+    /// one-way rate also the busy-poll hops, beside each run (see `HOPS_BESIDE_LOOP`).
     fn closed_loop(
         &mut self,
         rate: f64,
@@ -506,12 +514,6 @@ impl Run<'_> {
         Ok(())
     }
 }
-
-/// The mechanism label of the busy-poll hops measured beside each closed-loop run: the
-/// parts of its sensor-to-actuator target, measured in the same stretch of a shared
-/// machine as the loop they are compared with (a hop's p50 moved by up to 2x between
-/// the start of a bench and its closed loops here).
-pub const HOPS_BESIDE_LOOP: &str = "iceoryx2 busy-poll, beside the loop";
 
 /// Whether the closed loop at `rate` gets its hops measured beside it: at the one-way
 /// rate, when busy-poll is among the mechanisms.

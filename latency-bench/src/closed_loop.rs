@@ -44,8 +44,10 @@ pub fn process_binaries(bin_dir: Option<&Path>) -> Result<PathBuf> {
             if release {
                 build.arg("--release");
             }
-            // With latency-bench itself in the set, features unify exactly as for the
-            // build that is running, so nothing shared is rebuilt.
+            // With latency-bench itself in the set, the shared crates are built once for
+            // all of them. That set's features can differ from the one `cargo run -p
+            // latency-bench` built, and the bench's own file may then be relinked: it
+            // starts its receivers through /proc/self/exe (bench::spawn_self).
             build.args(["-p", "latency-bench"]);
             for p in PROCESSES.iter().chain([&LAUNCHER, &BRIDGE]) {
                 build.args(["-p", p]);

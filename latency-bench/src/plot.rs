@@ -15,6 +15,10 @@ use crate::report::Row;
 
 /// One colour per mechanism, the same in every panel.
 fn color_of(mechanism: &str) -> RGBColor {
+    // The hops beside the loop: busy-poll's hue, lighter.
+    if mechanism == crate::report::HOPS_BESIDE_LOOP {
+        return RGBColor(120, 190, 235);
+    }
     const PALETTE: [(&str, RGBColor); 6] = [
         ("floor", RGBColor(40, 40, 40)),
         ("iceoryx2 busy-poll", RGBColor(31, 119, 180)),

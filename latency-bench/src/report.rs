@@ -36,6 +36,12 @@ impl Percentiles {
     }
 }
 
+/// The mechanism label of the busy-poll hops measured beside each closed-loop run: the
+/// parts of its sensor-to-actuator target, measured in the same stretch of a shared
+/// machine as the loop they are compared with (a hop's p50 moved by up to 2x between
+/// the start of a bench and its closed loops here).
+pub const HOPS_BESIDE_LOOP: &str = "iceoryx2 busy-poll, beside the loop";
+
 /// One measured distribution.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Row {

@@ -95,11 +95,11 @@ fn loop_targets(rows: &[Row], l: &LoopFigures, payloads: &[&str]) -> Vec<Target>
 /// on both sides and the bookkeeping around the step.
 fn against_parts(rows: &[Row], l: &LoopFigures, s2a: &Row) -> Option<Target> {
     let hop = |payload: &str| {
-        find_row(rows, crate::bench::HOPS_BESIDE_LOOP, payload)
+        find_row(rows, latency_bench::report::HOPS_BESIDE_LOOP, payload)
             .or_else(|| find_row(rows, Mechanism::IoxPoll.label(), payload))
     };
     let (state, command) = (hop("VesselState")?, hop("ActuatorCommand")?);
-    let beside = match state.mechanism == crate::bench::HOPS_BESIDE_LOOP {
+    let beside = match state.mechanism == latency_bench::report::HOPS_BESIDE_LOOP {
         true => ", the hops measured beside the loop",
         false => "",
     };

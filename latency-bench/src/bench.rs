@@ -480,9 +480,6 @@ impl Run<'_> {
         ))?;
         let cycles = (rate * seconds).round().max(1.0) as u64;
         pooled.base.absorb(&baseline(rate, cycles, &self.plan)?);
-        if hops_beside_loop(args, rate) {
-            self.hops_beside_loop(&of, &mut pooled.hops)?;
-        }
         let total_s = args.closed_loop_warmup + seconds + 0.5;
         self.progress(format_args!(
             "closed loop through the process set at {rate} Hz ({total_s:.1} s, {of})"
@@ -496,6 +493,11 @@ impl Run<'_> {
         let result = closed_loop::run(bin_dir, &spec);
         self.leaked.extend(release_namespace(&spec.namespace));
         Pooled::add(&mut pooled.bare, result?);
+        // Right after the bare loop, before the launched one (whose recording the
+        // kernel may still be writing back a while after it ends).
+        if hops_beside_loop(args, rate) {
+            self.hops_beside_loop(&of, &mut pooled.hops)?;
+        }
         if args.no_launched {
             return Ok(());
         }

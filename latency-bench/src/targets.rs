@@ -100,8 +100,8 @@ fn against_parts(rows: &[Row], l: &LoopFigures, s2a: &Row) -> Option<Target> {
     };
     let (state, command) = (hop("VesselState")?, hop("ActuatorCommand")?);
     let beside = match state.mechanism == latency_bench::report::HOPS_BESIDE_LOOP {
-        true => ", the hops measured beside the loop",
-        false => "",
+        true => against_hops_of_the_start(rows, l, s2a),
+        false => String::new(),
     };
     let parts = state.latency.p50_ns + l.compute_time.p50_ns + command.latency.p50_ns;
     let a = s2a.latency.p50_ns;
@@ -119,6 +119,22 @@ fn against_parts(rows: &[Row], l: &LoopFigures, s2a: &Row) -> Option<Target> {
         ),
         met: a as f64 <= 1.5 * parts as f64,
     })
+}
+
+/// What the ratio would be with the hops measured at the start of the bench, to be
+/// printed beside the one judged.
+fn against_hops_of_the_start(rows: &[Row], l: &LoopFigures, s2a: &Row) -> String {
+    let hop = |payload: &str| find_row(rows, Mechanism::IoxPoll.label(), payload);
+    match (hop("VesselState"), hop("ActuatorCommand")) {
+        (Some(state), Some(command)) => {
+            let parts = state.latency.p50_ns + l.compute_time.p50_ns + command.latency.p50_ns;
+            format!(
+                ", the hops measured beside the loop; with the hops of the start {:.2}x",
+                ratio(s2a.latency.p50_ns, parts)
+            )
+        }
+        _ => ", the hops measured beside the loop".into(),
+    }
 }
 
 fn lost_at_1khz(rows: &[Row]) -> Option<Target> {

@@ -4,7 +4,7 @@
 
 use std::time::Duration;
 
-use runtime::checkpoint::{CheckpointFile, CheckpointWriter};
+use runtime::checkpoint::CheckpointWriter;
 use runtime::clock::{monotonic_ns, sleep_until_ns, MissionClock};
 use runtime::driver::{Ports, Release, StepTimes, Tick};
 use runtime::ipc::{create_node, Inbox, Inlet, IpcError, Outlet, Wakeup};
@@ -131,14 +131,7 @@ impl ControllerPorts {
             coasted: (0, false),
             command_sent_ns: None,
             state_age: None,
-            checkpoint: CheckpointWriter::new(
-                CheckpointFile::new(
-                    &setup.state_dir,
-                    ProcessId::Controller.name(),
-                    setup.clock.epoch_ns,
-                ),
-                mission.mode == Mode::Realtime,
-            ),
+            checkpoint: setup.checkpoint_writer(ProcessId::Controller),
             status_every: status_every.max(1),
             status_sequence: 0,
             timing_warmup,

@@ -112,14 +112,7 @@ impl PlantPorts {
             wake_controller: Wakeup::new(&node, &names.wakeup(ProcessId::Controller))?,
             inbox: Inbox::new(&node, &names.wakeup(ProcessId::Plant))?,
             lockstep: mission.mode == Mode::Lockstep,
-            checkpoint: CheckpointWriter::new(
-                CheckpointFile::new(
-                    &setup.state_dir,
-                    ProcessId::Plant.name(),
-                    setup.clock.epoch_ns,
-                ),
-                mission.mode == Mode::Realtime,
-            ),
+            checkpoint: setup.checkpoint_writer(ProcessId::Plant),
             checkpoint_every,
             tick_lead: AdaptiveLead::standard(
                 mission.wall_budget_ns(mission.plant.max_tick_lead_us),

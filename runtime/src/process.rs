@@ -79,6 +79,20 @@ impl Setup {
         let theirs = self.mission.scheduling.of(producer).cpus.as_deref();
         crate::schedule::Relax::for_placement(Some(&self.rt.cpus), theirs)
     }
+
+    /// The writer of `process`'s checkpoint in this mission's folder and epoch; its
+    /// thread is a background one in realtime (`CheckpointWriter::new`).
+    pub fn checkpoint_writer<T: serde::Serialize + Send + 'static>(
+        &self,
+        process: ProcessId,
+    ) -> crate::checkpoint::CheckpointWriter<T> {
+        let file = crate::checkpoint::CheckpointFile::new(
+            &self.state_dir,
+            process.name(),
+            self.clock.epoch_ns,
+        );
+        crate::checkpoint::CheckpointWriter::new(file, self.mission.mode == Mode::Realtime)
+    }
 }
 
 /// A process's set-up failed (bad mission, namespace, epoch file or state folder).

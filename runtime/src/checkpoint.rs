@@ -140,6 +140,8 @@ pub struct CheckpointWriter<T: Serialize + Send + 'static> {
     file: CheckpointFile,
     shared: std::sync::Arc<WriterShared<T>>,
     thread: Option<std::thread::JoinHandle<()>>,
+    /// The thread could not be started: offers are written at once.
+    inline: bool,
 }
 
 struct WriterShared<T> {
@@ -177,10 +179,14 @@ impl<T: Serialize + Send + 'static> CheckpointWriter<T> {
                 }
                 write_until_stopped(&inner, &target);
             })
+            .map_err(|e| {
+                tracing::warn!("no checkpoint thread ({e}): the loop writes its checkpoints itself")
+            })
             .ok();
         Self {
             file,
             shared,
+            inline: thread.is_none(),
             thread,
         }
     }
@@ -190,13 +196,21 @@ impl<T: Serialize + Send + 'static> CheckpointWriter<T> {
     }
 
     /// Hands `data` as of `mission_time` to the writer; false if it was not taken (the
-    /// writer busy taking the previous one, or stopped). Never blocks on the disk.
+    /// writer busy taking the previous one, or stopped). Never blocks on the disk, unless
+    /// the thread could not be started: then it writes the checkpoint itself.
     pub fn offer(&self, mission_time: f64, data: T) -> bool {
         let Ok(mut slot) = self.shared.slot.try_lock() else {
             return false;
         };
         if slot.stop {
             return false;
+        }
+        if self.inline {
+            drop(slot);
+            if let Err(e) = self.file.save(mission_time, &data) {
+                tracing::warn!("{e}");
+            }
+            return true;
         }
         slot.pending = Some((mission_time, data));
         drop(slot);

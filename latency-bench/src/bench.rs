@@ -495,7 +495,7 @@ impl Run<'_> {
         Pooled::add(&mut pooled.bare, result?);
         // Right after the bare loop, before the launched one (whose recording the
         // kernel may still be writing back a while after it ends).
-        if hops_beside_loop(args, rate) {
+        if wants_hops_beside_loop(args, rate) {
             self.hops_beside_loop(&of, &mut pooled.hops)?;
         }
         if args.no_launched {
@@ -519,7 +519,7 @@ impl Run<'_> {
 
 /// Whether the closed loop at `rate` gets its hops measured beside it: at the one-way
 /// rate, when busy-poll is among the mechanisms.
-fn hops_beside_loop(args: &BenchArgs, rate: f64) -> bool {
+fn wants_hops_beside_loop(args: &BenchArgs, rate: f64) -> bool {
     (rate - args.rate).abs() < 1e-9 && args.mechanisms.contains(&Mechanism::IoxPoll)
 }
 
@@ -875,7 +875,7 @@ pub(crate) fn bench(args: BenchArgs) -> Result<()> {
 fn runs_planned(args: &BenchArgs, mechanisms: usize, closed_rates: &[f64]) -> usize {
     let with_hops = closed_rates
         .iter()
-        .filter(|r| hops_beside_loop(args, **r))
+        .filter(|r| wants_hops_beside_loop(args, **r))
         .count();
     mechanisms * args.payload.len()
         + (if args.no_launched { 2 } else { 3 }) * closed_rates.len() * args.repeat as usize

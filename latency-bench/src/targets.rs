@@ -89,27 +89,43 @@ fn loop_targets(rows: &[Row], l: &LoopFigures, payloads: &[&str]) -> Vec<Target>
     targets
 }
 
+/// The state's and the command's hop rows of `mechanism`.
+fn hops<'a>(rows: &'a [Row], mechanism: &str) -> Option<(&'a Row, &'a Row)> {
+    Some((
+        find_row(rows, mechanism, "VesselState")?,
+        find_row(rows, mechanism, "ActuatorCommand")?,
+    ))
+}
+
+/// State hop + controller compute + command hop, p50 each, ns.
+fn parts_ns((state, command): (&Row, &Row), l: &LoopFigures) -> u64 {
+    state.latency.p50_ns + l.compute_time.p50_ns + command.latency.p50_ns
+}
+
 /// Sensor to actuator against the sum of its parts in this run: the state's busy-poll
 /// hop, the controller's compute and the command's hop (p50 each), the hops those
-/// measured beside the loop's runs where there are such. What is left over is the wait
-/// on both sides and the bookkeeping around the step.
+/// measured beside the loop's runs where there are such (the ratio against the hops
+/// of the start is printed beside). What is left over is the wait on both sides and
+/// the bookkeeping around the step.
 fn against_parts(rows: &[Row], l: &LoopFigures, s2a: &Row) -> Option<Target> {
-    let hop = |payload: &str| {
-        find_row(rows, latency_bench::report::HOPS_BESIDE_LOOP, payload)
-            .or_else(|| find_row(rows, Mechanism::IoxPoll.label(), payload))
-    };
-    let (state, command) = (hop("VesselState")?, hop("ActuatorCommand")?);
-    let beside = match state.mechanism == latency_bench::report::HOPS_BESIDE_LOOP {
-        true => against_hops_of_the_start(rows, l, s2a),
-        false => String::new(),
-    };
-    let parts = state.latency.p50_ns + l.compute_time.p50_ns + command.latency.p50_ns;
+    let start = hops(rows, Mechanism::IoxPoll.label());
+    let beside = hops(rows, latency_bench::report::HOPS_BESIDE_LOOP);
+    let (state, command) = beside.or(start)?;
     let a = s2a.latency.p50_ns;
+    let also = match (beside, start) {
+        (Some(_), Some(start)) => format!(
+            ", the hops measured beside the loop; with the hops of the start {:.2}x",
+            ratio(a, parts_ns(start, l))
+        ),
+        (Some(_), None) => ", the hops measured beside the loop".into(),
+        _ => String::new(),
+    };
+    let parts = parts_ns((state, command), l);
     let us = |ns: u64| ns as f64 / 1e3;
     Some(Target {
         what: "sensor to actuator p50 at 1 kHz within 1.5x of its parts (state hop + controller compute + command hop, p50 each)".into(),
         measured: format!(
-            "{:.2} us vs {:.2} + {:.2} + {:.2} = {:.2} us ({:.2}x{beside})",
+            "{:.2} us vs {:.2} + {:.2} + {:.2} = {:.2} us ({:.2}x{also})",
             us(a),
             us(state.latency.p50_ns),
             us(l.compute_time.p50_ns),
@@ -119,22 +135,6 @@ fn against_parts(rows: &[Row], l: &LoopFigures, s2a: &Row) -> Option<Target> {
         ),
         met: a as f64 <= 1.5 * parts as f64,
     })
-}
-
-/// What the ratio would be with the hops measured at the start of the bench, to be
-/// printed beside the one judged.
-fn against_hops_of_the_start(rows: &[Row], l: &LoopFigures, s2a: &Row) -> String {
-    let hop = |payload: &str| find_row(rows, Mechanism::IoxPoll.label(), payload);
-    match (hop("VesselState"), hop("ActuatorCommand")) {
-        (Some(state), Some(command)) => {
-            let parts = state.latency.p50_ns + l.compute_time.p50_ns + command.latency.p50_ns;
-            format!(
-                ", the hops measured beside the loop; with the hops of the start {:.2}x",
-                ratio(s2a.latency.p50_ns, parts)
-            )
-        }
-        _ => ", the hops measured beside the loop".into(),
-    }
 }
 
 fn lost_at_1khz(rows: &[Row]) -> Option<Target> {

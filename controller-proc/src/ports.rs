@@ -37,6 +37,8 @@ pub struct ControllerPorts {
     period_ns: u64,
     /// A state stamped within this of the tick is the tick's, mission s.
     tick_tolerance: f64,
+    /// The reference process's period, mission s.
+    reference_period: f64,
     stale_after: f64,
     /// The node's coasting count after the last cycle, and whether it was coasting.
     coasted: (u64, bool),
@@ -53,10 +55,18 @@ pub struct ControllerPorts {
 }
 
 /// Drains both input streams into the node; rejected samples are logged (and counted
-/// by the node). The states last: the poll that finds the due state then ends at once,
-/// and that state is handed back only after the command is sent (`release_held`).
+/// by the node).
 fn take_inputs(
     states: &Inlet<VesselState>,
+    references: &Inlet<ReferenceSample>,
+    node: &mut ControllerNode,
+) -> Result<(), IpcError> {
+    take_references(references, node)?;
+    states.drain_held(|s| offer_state(node, s))?;
+    Ok(())
+}
+
+fn take_references(
     references: &Inlet<ReferenceSample>,
     node: &mut ControllerNode,
 ) -> Result<(), IpcError> {
@@ -65,16 +75,22 @@ fn take_inputs(
             warn!("rejected reference: {e}");
         }
     })?;
-    states.drain_held(|s| {
-        if let Err(e) = node.offer_state(s) {
-            warn!("rejected vessel state: {e}");
-        }
-    })?;
     Ok(())
+}
+
+fn offer_state(node: &mut ControllerNode, s: &VesselState) {
+    if let Err(e) = node.offer_state(s) {
+        warn!("rejected vessel state: {e}");
+    }
 }
 
 /// The time-triggered wait's view of the ports: the due state is the plant's tick at
 /// `due_time` (mission s); the plant's wake-up event ends a block.
+///
+/// Each receive costs about as much as the sample it finds takes to arrive
+/// (docs/latency.md, "The receive that finds nothing"), so the spin polls the states
+/// alone and stops at the due one: the references are taken once before the spin,
+/// and again once the state is in only if a newer reference is due by then.
 struct StateWait<'a> {
     ports: &'a ControllerPorts,
     node: &'a mut ControllerNode,
@@ -82,21 +98,47 @@ struct StateWait<'a> {
     error: Option<IpcError>,
 }
 
+impl StateWait<'_> {
+    fn take_references(&mut self) {
+        if let Err(e) = take_references(&self.ports.references, self.node) {
+            self.error.get_or_insert(e);
+        }
+    }
+
+    /// The reference process has published one newer than the node holds, by its
+    /// rate on the mission clock (or the node holds none).
+    fn reference_due(&self) -> bool {
+        let tolerance = self.ports.tick_tolerance;
+        self.node.inputs.reference.is_none_or(|r| {
+            self.due_time - r.header.mission_time_s >= self.ports.reference_period - tolerance
+        })
+    }
+}
+
 impl WaitHooks for StateWait<'_> {
     fn before_spin(&mut self) {
         self.ports.commands.loan_ahead();
+        self.take_references();
     }
     fn poll(&mut self) -> bool {
-        let ports = self.ports;
-        if let Err(e) = take_inputs(&ports.states, &ports.references, self.node) {
+        let due = self.due_time - self.ports.tick_tolerance;
+        let node = &mut *self.node;
+        let taken = self.ports.states.drain_held_until(|s| {
+            offer_state(node, s);
+            s.header.mission_time_s >= due
+        });
+        if let Err(e) = taken {
             self.error.get_or_insert(e);
             return true;
         }
-        let due = self.due_time - ports.tick_tolerance;
-        self.node
+        let arrived = node
             .inputs
             .state
-            .is_some_and(|s| s.header.mission_time_s >= due)
+            .is_some_and(|s| s.header.mission_time_s >= due);
+        if arrived && self.reference_due() {
+            self.take_references();
+        }
+        arrived || self.error.is_some()
     }
     fn block_until_ns(&mut self, deadline_ns: u64) {
         let left = deadline_ns.saturating_sub(monotonic_ns());
@@ -127,6 +169,7 @@ impl ControllerPorts {
             relax: setup.spin_relax(ProcessId::Plant),
             period_ns: (period / setup.clock.time_scale * 1e9) as u64,
             tick_tolerance: 0.5 / mission.plant.rate_hz,
+            reference_period: 1.0 / mission.reference.rate_hz,
             stale_after: mission.stale_after(),
             coasted: (0, false),
             command_sent_ns: None,

@@ -177,18 +177,24 @@ pub fn take_shore_orders(
     Ok(())
 }
 
-/// Drains the command stream into the watchdog; true if the answer to the newest state
-/// is among what came. The newest command is handed back to the controller after the
-/// answer wait (`release_held`), off the sensor-to-actuator path.
+/// Takes the command stream into the watchdog; true if the answer to the newest state
+/// is among what came. The wait for that answer stops at it (`until_answer`), so the
+/// empty receive that would end the drain is not on the sensor-to-actuator path; a
+/// command behind it is taken on the next call. The newest command is handed back to
+/// the controller after the answer wait (`release_held`), off that path too.
 fn take_commands(
     commands: &Inlet<ActuatorCommand>,
     node: &mut PlantNode,
+    until_answer: bool,
 ) -> Result<bool, IpcError> {
     let newest = node.newest_state();
     let mut answered = false;
-    commands.drain_held(|c| match node.offer_command(c) {
-        Ok(()) => answered |= c.state_sequence == newest,
-        Err(why) => warn!("rejected command {}: {why:?}", c.header.sequence),
+    commands.drain_held_until(|c| {
+        match node.offer_command(c) {
+            Ok(()) => answered |= c.state_sequence == newest,
+            Err(why) => warn!("rejected command {}: {why:?}", c.header.sequence),
+        }
+        until_answer && answered
     })?;
     Ok(answered)
 }
@@ -204,7 +210,7 @@ struct AnswerWait<'a> {
 
 impl WaitHooks for AnswerWait<'_> {
     fn poll(&mut self) -> bool {
-        match take_commands(self.commands, self.node) {
+        match take_commands(self.commands, self.node, true) {
             Ok(true) => {
                 self.answered_ns.get_or_insert_with(monotonic_ns);
                 true
@@ -245,7 +251,7 @@ impl Ports<PlantNode> for PlantPorts {
     type Error = PlantError;
 
     fn take(&mut self, node: &mut PlantNode) -> Result<(), PlantError> {
-        take_commands(&self.commands, node)?;
+        take_commands(&self.commands, node, false)?;
         Ok(())
     }
 
@@ -375,7 +381,7 @@ impl Ports<PlantNode> for PlantPorts {
         };
         let out = wait.wait(tick_ns, tick_ns, &mut hooks);
         self.tick_lead.observe_wait(&out);
-        take_commands(&self.commands, node)?;
+        take_commands(&self.commands, node, false)?;
         Ok(Release {
             tick_ns,
             woke_ns: out.woke_ns,

@@ -455,8 +455,22 @@ impl<T: ZeroCopySend + Debug + Copy + 'static> Inlet<T> {
     /// deadline does that after it has answered, not before (docs/latency.md). At most
     /// one sample is held between calls, two during a receive: within iceoryx2's
     /// default of two borrowed samples per subscriber.
-    pub fn drain_held(&self, f: impl FnMut(&T)) -> Result<usize, IpcError> {
-        self.receive_all(f, true)
+    pub fn drain_held(&self, mut f: impl FnMut(&T)) -> Result<usize, IpcError> {
+        self.receive_until(
+            |x| {
+                f(x);
+                false
+            },
+            true,
+        )
+    }
+
+    /// Like [`Inlet::drain_held`], but stops at the first sample for which `f` returns
+    /// true, without the empty receive that ends a drain: on a loop's path that receive
+    /// costs as much as the one that found the sample (docs/latency.md, "The receive
+    /// that finds nothing"). What came after that sample waits for the next call.
+    pub fn drain_held_until(&self, f: impl FnMut(&T) -> bool) -> Result<usize, IpcError> {
+        self.receive_until(f, true)
     }
 
     /// Hands the sample kept by [`Inlet::drain_held`] back to its publisher.
@@ -472,20 +486,34 @@ impl<T: ZeroCopySend + Debug + Copy + 'static> Inlet<T> {
     }
 
     /// Hands every waiting sample, oldest first, to `f`.
-    pub fn drain(&self, f: impl FnMut(&T)) -> Result<usize, IpcError> {
-        self.receive_all(f, false)
+    pub fn drain(&self, mut f: impl FnMut(&T)) -> Result<usize, IpcError> {
+        self.receive_until(
+            |x| {
+                f(x);
+                false
+            },
+            false,
+        )
     }
 
-    /// Every waiting sample to `f`; with `hold_newest`, the newest stays borrowed.
-    fn receive_all(&self, mut f: impl FnMut(&T), hold_newest: bool) -> Result<usize, IpcError> {
+    /// Every waiting sample to `f`, oldest first, until `f` returns true or none is
+    /// left; with `hold_newest`, the newest received stays borrowed.
+    fn receive_until(
+        &self,
+        mut f: impl FnMut(&T) -> bool,
+        hold_newest: bool,
+    ) -> Result<usize, IpcError> {
         let mut count = 0;
         loop {
             match self.subscriber.receive() {
                 Ok(Some(sample)) => {
-                    f(sample.payload());
+                    let stop = f(sample.payload());
                     count += 1;
                     if hold_newest {
                         drop(self.held.borrow_mut().replace(sample));
+                    }
+                    if stop {
+                        return Ok(count);
                     }
                 }
                 Ok(None) => return Ok(count),
@@ -650,6 +678,38 @@ mod tests {
         assert_eq!(got.len(), 55);
         assert_eq!(got.last(), Some(&49.0));
         assert!(got.windows(2).all(|w| w[0] <= w[1]), "{got:?}");
+    }
+
+    /// A drain until a sample stops at it and leaves what came after it for the next
+    /// call, in order, nothing lost; the sample it stopped at stays held.
+    #[test]
+    fn a_drain_until_a_sample_leaves_the_rest_for_the_next_call() {
+        let names = test_names("until");
+        let node = create_node(&names, "test").unwrap();
+        let outlet = Outlet::<VesselState>::new(&node, &names.vessel_state()).unwrap();
+        let inlet = Inlet::<VesselState>::new(&node, &names.vessel_state()).unwrap();
+        for k in 0..4 {
+            let state = VesselState {
+                x: k as f64,
+                ..Default::default()
+            };
+            outlet.publish(state).unwrap();
+        }
+        let mut got = Vec::new();
+        let taken = inlet
+            .drain_held_until(|s| {
+                got.push(s.x);
+                s.x == 1.0
+            })
+            .unwrap();
+        assert_eq!((taken, &got[..]), (2, &[0.0, 1.0][..]));
+        assert_eq!(inlet.held.borrow().as_ref().map(|s| s.x), Some(1.0));
+        let taken = inlet.drain_held_until(|s| {
+            got.push(s.x);
+            false
+        });
+        assert_eq!(taken.unwrap(), 2);
+        assert_eq!(got, vec![0.0, 1.0, 2.0, 3.0]);
     }
 
     #[test]

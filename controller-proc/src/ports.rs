@@ -87,7 +87,7 @@ fn offer_state(node: &mut ControllerNode, s: &VesselState) {
 /// The time-triggered wait's view of the ports: the due state is the plant's tick at
 /// `due_time` (mission s); the plant's wake-up event ends a block.
 ///
-/// Each receive costs about as much as the sample it finds takes to arrive
+/// A receive that finds nothing costs about as much as one that finds a sample
 /// (docs/latency.md, "The receive that finds nothing"), so the spin polls the states
 /// alone and stops at the due one: the references are taken once before the spin,
 /// and again once the state is in only if a newer reference is due by then.

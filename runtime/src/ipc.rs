@@ -455,14 +455,8 @@ impl<T: ZeroCopySend + Debug + Copy + 'static> Inlet<T> {
     /// deadline does that after it has answered, not before (docs/latency.md). At most
     /// one sample is held between calls, two during a receive: within iceoryx2's
     /// default of two borrowed samples per subscriber.
-    pub fn drain_held(&self, mut f: impl FnMut(&T)) -> Result<usize, IpcError> {
-        self.receive_until(
-            |x| {
-                f(x);
-                false
-            },
-            true,
-        )
+    pub fn drain_held(&self, f: impl FnMut(&T)) -> Result<usize, IpcError> {
+        self.receive_until(never_stop(f), true)
     }
 
     /// Like [`Inlet::drain_held`], but stops at the first sample for which `f` returns
@@ -486,14 +480,8 @@ impl<T: ZeroCopySend + Debug + Copy + 'static> Inlet<T> {
     }
 
     /// Hands every waiting sample, oldest first, to `f`.
-    pub fn drain(&self, mut f: impl FnMut(&T)) -> Result<usize, IpcError> {
-        self.receive_until(
-            |x| {
-                f(x);
-                false
-            },
-            false,
-        )
+    pub fn drain(&self, f: impl FnMut(&T)) -> Result<usize, IpcError> {
+        self.receive_until(never_stop(f), false)
     }
 
     /// Every waiting sample to `f`, oldest first, until `f` returns true or none is
@@ -524,6 +512,14 @@ impl<T: ZeroCopySend + Debug + Copy + 'static> Inlet<T> {
 
     pub fn service(&self) -> &str {
         &self.service
+    }
+}
+
+/// `f` as a callback of [`Inlet::receive_until`] that never stops it: a whole drain.
+fn never_stop<T>(mut f: impl FnMut(&T)) -> impl FnMut(&T) -> bool {
+    move |x| {
+        f(x);
+        false
     }
 }
 

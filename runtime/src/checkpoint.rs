@@ -287,32 +287,10 @@ mod tests {
         y: f64,
     }
 
-    /// A test's folder under the temp dir, removed when the test ends, failed or not.
-    struct TestDir(std::path::PathBuf);
-
-    impl TestDir {
-        fn new(tag: &str) -> Self {
-            Self(std::env::temp_dir().join(format!("{tag}-{}", std::process::id())))
-        }
-    }
-
-    impl std::ops::Deref for TestDir {
-        type Target = std::path::Path;
-        fn deref(&self) -> &std::path::Path {
-            &self.0
-        }
-    }
-
-    impl Drop for TestDir {
-        fn drop(&mut self) {
-            let _ = std::fs::remove_dir_all(&self.0);
-        }
-    }
-
     #[test]
     fn round_trips_exactly_and_refuses_foreign_or_corrupt_files() {
-        let dir = TestDir::new("ckpt");
-        std::fs::create_dir_all(&*dir).unwrap();
+        let dir = std::env::temp_dir().join(format!("ckpt-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
         let file = CheckpointFile::new(&dir, "plant", 42);
         let state = State {
             x: 1.0 / 3.0,
@@ -336,11 +314,12 @@ mod tests {
             file.load::<State>(),
             Err(CheckpointError::Missing(_))
         ));
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 
     #[test]
     fn a_folder_removed_by_a_peer_that_ended_is_made_again() {
-        let dir = TestDir::new("ckpt-gone");
+        let dir = std::env::temp_dir().join(format!("ckpt-gone-{}", std::process::id()));
         let file = CheckpointFile::new(&dir, "plant", 7);
         let state = State { x: 1.0, y: 2.0 };
         file.save(1.5, &state).unwrap();
@@ -351,8 +330,8 @@ mod tests {
 
     #[test]
     fn the_writer_writes_the_newest_offer_and_nothing_after_it_stops() {
-        let dir = TestDir::new("ckpt-writer");
-        std::fs::create_dir_all(&*dir).unwrap();
+        let dir = std::env::temp_dir().join(format!("ckpt-writer-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
         let file = CheckpointFile::new(&dir, "controller", 9);
         let mut writer = CheckpointWriter::new(file.clone(), true);
         let mut offered = 0;
@@ -381,5 +360,6 @@ mod tests {
         );
         drop(writer);
         assert!(!file.path().exists(), "nothing written after stop");
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 }

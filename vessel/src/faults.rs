@@ -101,6 +101,11 @@ pub struct FaultResult {
     /// Controller faults: from the last command before the fault to the first state the
     /// plant flagged failsafe, s of mission time.
     pub time_to_failsafe_s: Option<f64>,
+    /// Controller faults that silence it: plant states made while the failsafe was due,
+    /// from the last command before the fault plus the bound to the successor's first
+    /// command. 0 when the machine held the plant over the whole silence: then there
+    /// was no state to flag, and the failsafe went untested (not a problem).
+    pub failsafe_due_states: u64,
     /// Controller faults: plant states stamped later than the last command plus the
     /// failsafe bound that still acted on that command. The watchdog's guarantee, judged
     /// on time stamps: a plant stalled by the machine delays its failsafe sample (and
@@ -212,15 +217,56 @@ fn time_to_failsafe(recording: &Recording, t0: f64, until: f64, period: f64) -> 
         .map(|s| s.0 - last_command)
 }
 
-/// States stamped beyond the last command before `t0` plus `bound` that are not flagged
-/// failsafe, up to the first one that is (after it, fresh commands may end the failsafe):
-/// a controller that died or hung.
-fn stale_states(recording: &Recording, t0: f64, period: f64, bound: f64) -> u64 {
-    let last_command = last_command_before(recording, t0, period);
+/// The span in which a controller that stopped at `t0` leaves the plant due failsafe:
+/// from its last command before `t0` plus `bound`, to the first command after that
+/// (stamped before `until`). A state in it can act on no command: the watchdog applies
+/// a command from the first tick at or after its stamp. The recorder can meet a
+/// restarted publisher a sample or two late; its first recorded command's sequence
+/// number (a restart counts from 0) says how many it missed, taken one `period` apart.
+fn failsafe_due_span(
+    recording: &Recording,
+    t0: f64,
+    until: f64,
+    period: f64,
+    bound: f64,
+) -> (f64, f64) {
+    let commands = &recording.commands;
+    let k = count_until(commands, |c| c.0, t0 + 0.5 * period);
+    let Some(last) = k.checked_sub(1).map(|i| commands[i]) else {
+        return (f64::INFINITY, f64::INFINITY);
+    };
+    let end = commands.get(k).map_or(until, |next| {
+        let missed = if next.1 > last.1 {
+            next.1 - last.1 - 1
+        } else {
+            next.1
+        };
+        (next.0 - missed as f64 * period).min(until)
+    });
+    (last.0 + bound + 1e-6, end)
+}
+
+/// States the plant made while its failsafe was due ([`failsafe_due_span`]); none when
+/// the machine held the plant over the whole silence, and then its failsafe went
+/// untested.
+fn failsafe_due_states(recording: &Recording, t0: f64, until: f64, period: f64, bound: f64) -> u64 {
+    let (from, to) = failsafe_due_span(recording, t0, until, period, bound);
+    due_states(recording, from, to).count() as u64
+}
+
+fn due_states(recording: &Recording, from: f64, to: f64) -> impl Iterator<Item = &(f64, u64, u32)> {
     let states = &recording.states;
-    let late = &states[count_until(states, |s| s.0, last_command + bound + 1e-6)..];
-    late.iter()
-        .take_while(|s| s.2 & state_flags::FAILSAFE == 0)
+    states[count_until(states, |s| s.0, from)..]
+        .iter()
+        .take_while(move |s| s.0 < to - 1e-9)
+}
+
+/// States due failsafe ([`failsafe_due_span`]) not flagged so: a controller that died
+/// or hung left the plant acting on its last command.
+fn stale_states(recording: &Recording, t0: f64, until: f64, period: f64, bound: f64) -> u64 {
+    let (from, to) = failsafe_due_span(recording, t0, until, period, bound);
+    due_states(recording, from, to)
+        .filter(|s| s.2 & state_flags::FAILSAFE == 0)
         .count() as u64
 }
 
@@ -315,7 +361,22 @@ fn controller_stale_states(
         FaultKind::Hog { .. } | FaultKind::ForeignLayout => {
             stale_states_running(recording, t0, until, bound)
         }
-        _ => stale_states(recording, t0, judge.period, bound),
+        _ => stale_states(recording, t0, until, judge.period, bound),
+    }
+}
+
+/// Controller faults that silence it: states made while its failsafe was due.
+fn controller_failsafe_due(
+    recording: &Recording,
+    f: &InjectedFault,
+    until: f64,
+    judge: &Judging,
+) -> u64 {
+    if f.fault.process == ProcessId::Controller && f.fault.kind.silences() {
+        let (t0, bound) = (f.injected_at, judge.failsafe_bound_s);
+        failsafe_due_states(recording, t0, until, judge.period, bound)
+    } else {
+        0
     }
 }
 
@@ -364,6 +425,7 @@ fn analyse_fault(
         time_to_failsafe_s: (process == ProcessId::Controller)
             .then(|| time_to_failsafe(recording, t0, until, period))
             .flatten(),
+        failsafe_due_states: controller_failsafe_due(recording, f, until, judge),
         stale_states: controller_stale_states(recording, f, until, judge),
         recovery_s: recovered.map(|t| t - t0),
         recovery_bound_m,
@@ -740,7 +802,11 @@ fn problems_of(r: &FaultResult) -> Vec<String> {
             r.stale_states
         ));
     }
-    if r.time_to_failsafe_s.is_none() && process == ProcessId::Controller && r.kind.kills() {
+    if r.time_to_failsafe_s.is_none()
+        && process == ProcessId::Controller
+        && r.kind.kills()
+        && r.failsafe_due_states > 0
+    {
         problems.push(format!(
             "controller {} at {at:.1} s: no failsafe",
             r.kind.label()
@@ -822,21 +888,29 @@ mod tests {
 
     /// Commands as (mission time, state answered).
     fn recording_answering(commands: &[(f64, u64)], states: &[(f64, bool)]) -> Recording {
-        Recording {
-            rows: Vec::new(),
-            states: states
-                .iter()
-                .enumerate()
-                .map(|(i, &(t, fs))| {
-                    let flags = if fs { state_flags::FAILSAFE } else { 0 };
-                    (t, 100 + i as u64, flags)
-                })
-                .collect(),
-            commands: commands
+        let flags = |fs: bool| if fs { state_flags::FAILSAFE } else { 0 };
+        recording_with(
+            commands
                 .iter()
                 .enumerate()
                 .map(|(i, &(t, answers))| (t, i as u64, 0, answers))
                 .collect(),
+            states
+                .iter()
+                .enumerate()
+                .map(|(i, &(t, fs))| (t, 100 + i as u64, flags(fs)))
+                .collect(),
+        )
+    }
+
+    fn recording_with(
+        commands: Vec<(f64, u64, u32, u64)>,
+        states: Vec<(f64, u64, u32)>,
+    ) -> Recording {
+        Recording {
+            rows: Vec::new(),
+            states,
+            commands,
             references: Vec::new(),
             last_status: None,
             last_plant_status: None,
@@ -874,10 +948,61 @@ mod tests {
             controller_stale_states(&recording, &running, 2.0, &judge),
             0
         );
-        // Judged as if it had died, the same recording would look stale: the rule must
-        // follow the kind.
+        // Silent from 1.0 s to 1.2 s: the 9 states between the bound and the first
+        // command after (answering the state before it) acted on a stale one, by
+        // either rule.
+        let gap: Vec<f64> = ticks
+            .iter()
+            .copied()
+            .filter(|&t| !(1.005..1.195).contains(&t))
+            .collect();
+        let silent = recording_of(&gap, &states);
         let died = fault(FaultKind::Kill);
-        assert!(controller_stale_states(&recording, &died, 2.0, &judge) > 0);
+        assert_eq!(controller_stale_states(&silent, &died, 2.0, &judge), 9);
+        assert_eq!(controller_stale_states(&silent, &running, 2.0, &judge), 9);
+    }
+
+    /// The machine held the plant from 1.02 s to 1.81 s while the controller was
+    /// killed at 1.0 s: no state fell in the silence, so none could be failsafe and
+    /// none is stale. Its successor's commands from 1.75 s on (sequence from 0) cover
+    /// the plant's first state after; had the recorder missed its first three, their
+    /// sequence numbers still say so. The same plant stepping on time through the
+    /// silence without failsafe acted on a stale command.
+    #[test]
+    fn a_plant_held_over_a_controller_silence_is_not_stale() {
+        let (t0, until, period, bound) = (1.0, 40.0, 0.01, 0.11);
+        let old: Vec<(f64, u64, u32, u64)> = (0..=10)
+            .map(|k| (0.9 + 0.01 * k as f64, 90 + k, 1, 200 + k))
+            .collect();
+        let new = |skip: u64| -> Vec<(f64, u64, u32, u64)> {
+            (skip..60)
+                .map(|k| (1.75 + 0.01 * k as f64, k, 1, 211 + k.saturating_sub(7)))
+                .collect()
+        };
+        let states_at = |times: &mut dyn Iterator<Item = f64>| -> Vec<(f64, u64, u32)> {
+            times
+                .enumerate()
+                .map(|(i, t)| (t, 200 + i as u64, 0))
+                .collect()
+        };
+        let held = states_at(
+            &mut (0..=2)
+                .map(|k| 1.0 + 0.01 * k as f64)
+                .chain((0..50).map(|k| 1.81 + 0.01 * k as f64)),
+        );
+        let on_time = states_at(&mut (0..150).map(|k| 1.0 + 0.01 * k as f64));
+        let recording =
+            |commands, states: &[(f64, u64, u32)]| recording_with(commands, states.to_vec());
+        for skip in [0, 3] {
+            let commands: Vec<_> = old.iter().copied().chain(new(skip)).collect();
+            let held = recording(commands.clone(), &held);
+            assert_eq!(stale_states(&held, t0, until, period, bound), 0);
+            assert_eq!(failsafe_due_states(&held, t0, until, period, bound), 0);
+            let on_time = recording(commands, &on_time);
+            // 1.12 s to 1.74 s.
+            assert_eq!(stale_states(&on_time, t0, until, period, bound), 63);
+            assert_eq!(failsafe_due_states(&on_time, t0, until, period, bound), 63);
+        }
     }
 
     #[test]
@@ -888,14 +1013,19 @@ mod tests {
         let stalled = recording_of(&commands, &[(1.04, false), (1.05, false), (1.16, true)]);
         let late = time_to_failsafe(&stalled, t0, t0 + 10.0, period).unwrap();
         assert!((late - 0.16).abs() < 1e-9, "{late}");
-        assert_eq!(stale_states(&stalled, t0, period, bound), 0);
+        assert_eq!(stale_states(&stalled, t0, t0 + 10.0, period, bound), 0);
         // Stepping on time but acting on the old command past the bound.
         let acting: Vec<(f64, bool)> = (1..=14).map(|k| (1.0 + 0.01 * k as f64, k == 14)).collect();
         let acting = recording_of(&commands, &acting);
         assert_eq!(
-            stale_states(&acting, t0, period, bound),
+            stale_states(&acting, t0, t0 + 10.0, period, bound),
             2,
             "1.12 and 1.13 s"
+        );
+        assert_eq!(
+            stale_states(&acting, t0, 1.125, period, bound),
+            1,
+            "what comes after `until` is the next fault's"
         );
         // Slowed down (a CPU hog) but still commanding within the bound: nothing stale,
         // and no failsafe to time.

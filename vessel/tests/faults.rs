@@ -182,3 +182,48 @@ fn a_cpu_hog_and_spoiled_checkpoints_are_survived_and_the_files_refused() {
     );
     assert!(report.outcome.leftover_files.is_empty());
 }
+
+/// The machine holds the plant (SIGSTOP for 0.15 s of wall time, 0.75 s of mission time)
+/// just as the controller is killed, as a loaded CI machine once did (2026-12-18). The
+/// plant skips the ticks it missed; if the restarted controller was up before the plant
+/// resumed, no state fell in the silence and none could be failsafe. That is no stale
+/// state and no problem, and the judge must say so instead of counting every later
+/// state as stale; states made in the silence must still be failsafe.
+#[test]
+fn a_controller_killed_while_the_machine_holds_the_plant_is_judged_fairly() {
+    let dir = common::TestDir::new("faults-held");
+    let plan = given_faults(2);
+    let at = plan.warmup + 0.3 * plan.spacing;
+    let faults = vec![
+        Fault {
+            at,
+            process: ProcessId::Plant,
+            kind: FaultKind::Stop { wall_s: 0.15 },
+        },
+        Fault {
+            at: at + 0.01,
+            process: ProcessId::Controller,
+            kind: FaultKind::Kill,
+        },
+    ];
+    let options = LaunchOptions {
+        namespace: Some(format!("it-held-{}", std::process::id())),
+        time_scale: Some(5.0),
+        record: Some(dir.join("run.mcap")),
+        child_logs: Some(dir.join("logs")),
+        ..LaunchOptions::default()
+    };
+    let report = run_campaign(&options, plan, Some(faults), &Shutdown::never()).unwrap();
+    for r in &report.results {
+        println!("{r:?}");
+    }
+    assert!(report.passed, "{:?}", report.problems);
+    let kill = &report.results[1];
+    assert_eq!(kill.process, ProcessId::Controller);
+    assert_eq!(kill.stale_states, 0, "{kill:?}");
+    assert!(
+        kill.failsafe_due_states == 0 || kill.time_to_failsafe_s.is_some(),
+        "{kill:?}"
+    );
+    assert!(report.outcome.leftover_files.is_empty());
+}

@@ -200,6 +200,11 @@ fn print_faults(report: &vessel::faults::CampaignReport) {
             _ => r.process.to_string(),
         };
         let opt = |v: Option<f64>| v.map_or("-".to_owned(), |v| format!("{v:.3}"));
+        let silenced = r.process == services::ProcessId::Controller && r.kind.silences();
+        let failsafe = match r.time_to_failsafe_s {
+            None if silenced && r.failsafe_due_states == 0 => "held".to_owned(),
+            v => opt(v),
+        };
         println!(
             "{:>5}  {:<16} {:<12} {:>8.1} {:>9.2} {:>13} {:>6} {:>13} {:>10.3} {:>14.3} {:>13} {:>5} {:>11}",
             i + 1,
@@ -207,7 +212,7 @@ fn print_faults(report: &vessel::faults::CampaignReport) {
             kind,
             r.injected_at,
             r.downtime_s,
-            opt(r.time_to_failsafe_s),
+            failsafe,
             r.stale_states,
             opt(r.recovery_s),
             r.recovery_bound_m,
@@ -219,7 +224,7 @@ fn print_faults(report: &vessel::faults::CampaignReport) {
     }
     println!("(* hang detected by the launcher and ended with a restart; a recorder's down time is the recording's gap, unrecorded the samples in it)");
     println!(
-        "\nno-fault band (vessel sim of the same mission after the warm-up, + 0.1 m): |y_b| <= {:.3} m judges recovery (|x_b| <= {:.3} m for reference), or the boat's own |y_b| in the 5 s before the fault + 0.1 m where that is larger (the bound column); failsafe bound {:.3} s (watchdog timeout + one plant period; stale: plant states stamped beyond it that still acted on the lost controller's command, which must be 0; a failsafe later than the bound with none stale is the plant itself held up by the machine)",
+        "\nno-fault band (vessel sim of the same mission after the warm-up, + 0.1 m): |y_b| <= {:.3} m judges recovery (|x_b| <= {:.3} m for reference), or the boat's own |y_b| in the 5 s before the fault + 0.1 m where that is larger (the bound column); failsafe bound {:.3} s (watchdog timeout + one plant period; stale: plant states stamped beyond it that still acted on the lost controller's command, which must be 0; a failsafe later than the bound with none stale is the plant itself held up by the machine; held: the machine held the plant over the whole silence, so no state was due failsafe)",
         report.band.y_b, report.band.x_b, report.failsafe_bound_s
     );
 }

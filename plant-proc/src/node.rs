@@ -174,7 +174,7 @@ impl PlantNode {
 
     /// A received command, to the watchdog: applied at the next step if accepted.
     pub fn offer_command(&mut self, command: &ActuatorCommand) -> Result<(), Rejection> {
-        self.watchdog.offer(command, self.newest_state())
+        self.watchdog.offer(command, self.last_emitted)
     }
 
     /// The command answering the newest state has been accepted.

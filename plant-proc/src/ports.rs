@@ -401,8 +401,9 @@ impl PlantPorts {
     ) -> std::io::Result<()> {
         let w = &node.watchdog;
         tracing::info!(
-            "plant-proc stopping: {} commands applied, rejected {} invalid, {} stale, {} from the future; {} failsafe entries",
+            "plant-proc stopping: {} commands applied, {} superseded before their tick, rejected {} invalid, {} stale, {} from the future; {} failsafe entries",
             w.commands_applied,
+            w.superseded,
             w.rejected_invalid,
             w.rejected_stale,
             w.rejected_future,

@@ -67,7 +67,7 @@ fn corrupted_commands_never_reach_the_actuators_out_of_limits() {
                 } else {
                     bad.to_le_bytes()
                 };
-                let _ = watchdog.offer(&patched(good, offset, &bytes), k);
+                let _ = watchdog.offer(&patched(good, offset, &bytes), Some((k, k as f64 * 0.01)));
                 tried += 1;
                 tick(&mut watchdog, &mut vessel, k);
             }
@@ -79,11 +79,17 @@ fn corrupted_commands_never_reach_the_actuators_out_of_limits() {
         for b in bytes.iter_mut() {
             *b = rng.next_u64() as u8;
         }
-        let _ = watchdog.offer(&patched(ActuatorCommand::default(), 0, &bytes), k);
+        let _ = watchdog.offer(
+            &patched(ActuatorCommand::default(), 0, &bytes),
+            Some((k, k as f64 * 0.01)),
+        );
         tried += 1;
         tick(&mut watchdog, &mut vessel, k);
     }
-    let rejected = watchdog.rejected_invalid + watchdog.rejected_stale + watchdog.rejected_future;
+    let rejected = watchdog.rejected_invalid
+        + watchdog.rejected_stale
+        + watchdog.rejected_future
+        + watchdog.superseded;
     println!(
         "plant: {tried} corrupted commands tried: {} invalid, {} stale, {} from the future, {} applied",
         watchdog.rejected_invalid, watchdog.rejected_stale, watchdog.rejected_future, watchdog.commands_applied

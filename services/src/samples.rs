@@ -330,7 +330,8 @@ pub struct PlantStatus {
     pub rejected_invalid: u64,
     /// Commands rejected as not newer than the newest one applied.
     pub rejected_stale: u64,
-    /// Commands rejected as answering a state the plant has not published yet.
+    /// Commands rejected as answering a state the plant has not published yet, or as
+    /// stamped more than the watchdog timeout after the newest state it has.
     pub rejected_future: u64,
     /// Times the watchdog entered failsafe.
     pub failsafe_entries: u64,

@@ -145,8 +145,7 @@ impl BridgeNode {
     }
 
     pub fn offer_command(&mut self, command: &ActuatorCommand) -> Result<(), Rejection> {
-        let newest = self.last_emitted.map_or(0, |(k, _)| k);
-        self.watchdog.offer(command, newest)
+        self.watchdog.offer(command, self.last_emitted)
     }
 
     pub fn board_heartbeat(&mut self, t: f64) {

@@ -47,7 +47,8 @@ fn ensure(ok: bool, what: impl FnOnce() -> String) -> Result<(), TestCaseError> 
 }
 
 /// Commands off the wire into the plant's watchdog, which alone drives the actuators:
-/// only a valid command, newer than the last, answering a published state, is applied.
+/// only a valid command, newer than the last, answering a published state and stamped
+/// no more than the timeout after it, is applied.
 #[test]
 fn actuator_commands() {
     let size = std::mem::size_of::<ActuatorCommand>();
@@ -78,7 +79,7 @@ fn actuator_commands() {
                     _reserved: 0,
                 };
                 let command = spoil.map_or(good, |c| corrupt(good, &c));
-                match watchdog.offer(&command, newest_state) {
+                match watchdog.offer(&command, Some((newest_state, now))) {
                     Ok(()) => {
                         tally.accept();
                         accepted = Some(command);
@@ -98,6 +99,9 @@ fn actuator_commands() {
                         format!("a command for a state not yet published was applied: {c:?}")
                     })?;
                     let time = c.header.mission_time_s;
+                    ensure(time <= now + config.timeout + 1e-9, || {
+                        format!("a command stamped beyond the newest state ({now} s) plus the timeout was applied: {c:?}")
+                    })?;
                     ensure(last_applied.is_none_or(|l| time > l), || {
                         format!("a command not newer than the last ({last_applied:?}) was applied: {c:?}")
                     })?;
@@ -105,8 +109,12 @@ fn actuator_commands() {
                 }
             }
             let w = &watchdog;
-            let counted =
-                w.commands_applied + w.rejected_invalid + w.rejected_stale + w.rejected_future;
+            let counted = w.commands_applied
+                + w.rejected_invalid
+                + w.rejected_stale
+                + w.rejected_future
+                + w.superseded
+                + u64::from(w.holds_pending());
             ensure(counted == offered, || {
                 format!("the watchdog counted {counted} of {offered} commands")
             })

@@ -831,6 +831,29 @@ fn recorder_args(options: &LaunchOptions) -> Result<Vec<String>> {
     Ok(args)
 }
 
+/// In lockstep the set is one chain: a process computes while the other two poll for
+/// its output. Unless the mission places them, all three go on one CPU (the last the
+/// launcher may use), where their hand-offs are yields on one run queue, and the
+/// recorder and the launcher keep to the others. The 2000 s paper circle on 2 CPUs
+/// took 3.1-3.5 s, against 3.4-4.2 s spread over both (docs/latency.md, "Lockstep
+/// speed"). The chosen CPU, if any.
+fn place_lockstep_set(mission: &mut MissionConfig) -> Option<usize> {
+    let s = &mission.scheduling;
+    let placed = [&s.reference, &s.controller, &s.plant]
+        .iter()
+        .any(|p| p.cpus.is_some());
+    let cpus = runtime::rt::current_affinity();
+    if mission.mode != Mode::Lockstep || placed || cpus.len() < 2 {
+        return None;
+    }
+    let cpu = *cpus.last()?;
+    let s = &mut mission.scheduling;
+    for p in [&mut s.reference, &mut s.controller, &mut s.plant] {
+        p.cpus = Some(vec![cpu]);
+    }
+    Some(cpu)
+}
+
 /// The launcher (and what it starts without a placement of its own) stays off the
 /// controller's CPUs, on `cpus`.
 fn keep_off_the_controller(cpus: Option<&[usize]>) {
@@ -937,7 +960,8 @@ fn mission_epoch(mission: &MissionConfig, resume: &ResumeFile) -> Result<u64> {
 
 /// Runs a mission to its end (or to a stop request) and reports how it went.
 pub fn launch(options: &LaunchOptions, shutdown: &Shutdown) -> Result<LaunchOutcome> {
-    let mission = load_mission(options)?;
+    let mut mission = load_mission(options)?;
+    let set_cpu = place_lockstep_set(&mut mission);
     let names = ServiceNames::new(&mission.namespace)?;
     let _lock = NamespaceLock::acquire(&mission.namespace)?;
     runtime::ipc::check_shared_memory(runtime::ipc::SET_SHARED_MEMORY_BYTES)?;
@@ -965,6 +989,12 @@ pub fn launch(options: &LaunchOptions, shutdown: &Shutdown) -> Result<LaunchOutc
     let resume = ResumeFile::of(&names);
     let epoch_ns = mission_epoch(&mission, &resume)?;
     let mut supervisor = Supervisor::new(&mission, options, &bin_dir, &record_path, epoch_ns)?;
+    if let Some(cpu) = set_cpu {
+        for p in ProcessId::ALL {
+            let args = &mut supervisor.children[p.index()].args;
+            args.extend(["--cpus".to_owned(), cpu.to_string()]);
+        }
+    }
     supervisor.start_recorder()?;
     // The mission's wall time starts with the set, as it did when the recorder was a
     // thread started before the supervisor.
@@ -1101,4 +1131,39 @@ fn settle_leftovers(names: &ServiceNames) -> Vec<PathBuf> {
     }
     runtime::ipc::remove_namespace_segment(names);
     runtime::ipc::leftover_files(names)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn lockstep_puts_an_unplaced_set_on_one_cpu_and_leaves_the_rest_alone() {
+        let cpus = runtime::rt::current_affinity();
+        let mut lockstep = MissionConfig::builtin_default();
+        lockstep.mode = Mode::Lockstep;
+        let placed = place_lockstep_set(&mut lockstep);
+        if cpus.len() < 2 {
+            assert_eq!(placed, None, "one CPU: nothing to choose");
+            return;
+        }
+        let last = *cpus.last().unwrap();
+        assert_eq!(placed, Some(last));
+        for p in ProcessId::ALL {
+            assert_eq!(lockstep.scheduling.of(p).cpus, Some(vec![last]), "{p}");
+        }
+        let mut realtime = MissionConfig::builtin_default();
+        realtime.mode = Mode::Realtime;
+        assert_eq!(place_lockstep_set(&mut realtime), None);
+        assert_eq!(realtime.scheduling.controller.cpus, None);
+        let mut own = MissionConfig::builtin_default();
+        own.mode = Mode::Lockstep;
+        own.scheduling.plant.cpus = Some(vec![cpus[0]]);
+        assert_eq!(
+            place_lockstep_set(&mut own),
+            None,
+            "the mission's placement wins"
+        );
+        assert_eq!(own.scheduling.controller.cpus, None);
+    }
 }

@@ -865,6 +865,15 @@ fn keep_off_the_controller(cpus: Option<&[usize]>) {
 }
 
 impl<'a> Supervisor<'a> {
+    /// The set's three processes on `cpu` ([`place_lockstep_set`]), if one was chosen.
+    fn pin_set(&mut self, cpu: Option<usize>) {
+        let Some(cpu) = cpu else { return };
+        for p in ProcessId::ALL {
+            let args = &mut self.children[p.index()].args;
+            args.extend(["--cpus".to_owned(), cpu.to_string()]);
+        }
+    }
+
     /// The set's three processes, not yet started, on the mission clock of `epoch_ns`.
     fn new(
         mission: &'a MissionConfig,
@@ -989,12 +998,7 @@ pub fn launch(options: &LaunchOptions, shutdown: &Shutdown) -> Result<LaunchOutc
     let resume = ResumeFile::of(&names);
     let epoch_ns = mission_epoch(&mission, &resume)?;
     let mut supervisor = Supervisor::new(&mission, options, &bin_dir, &record_path, epoch_ns)?;
-    if let Some(cpu) = set_cpu {
-        for p in ProcessId::ALL {
-            let args = &mut supervisor.children[p.index()].args;
-            args.extend(["--cpus".to_owned(), cpu.to_string()]);
-        }
-    }
+    supervisor.pin_set(set_cpu);
     supervisor.start_recorder()?;
     // The mission's wall time starts with the set, as it did when the recorder was a
     // thread started before the supervisor.

@@ -854,6 +854,19 @@ fn place_lockstep_set(mission: &mut MissionConfig) -> Option<usize> {
     Some(cpu)
 }
 
+/// The calling thread's CPUs, given back when a launch ends: a program that launches
+/// again (the lockstep bench, a test) must not find itself still off the set's CPU,
+/// nor start its next set there.
+struct RestoreAffinity(Vec<usize>);
+
+impl Drop for RestoreAffinity {
+    fn drop(&mut self) {
+        if !self.0.is_empty() {
+            let _ = runtime::rt::set_affinity(&self.0);
+        }
+    }
+}
+
 /// The launcher (and what it starts without a placement of its own) stays off the
 /// controller's CPUs, on `cpus`.
 fn keep_off_the_controller(cpus: Option<&[usize]>) {
@@ -989,6 +1002,7 @@ pub fn launch(options: &LaunchOptions, shutdown: &Shutdown) -> Result<LaunchOutc
     if let Some(dir) = &options.child_logs {
         std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     }
+    let _restore = RestoreAffinity(runtime::rt::current_affinity());
     keep_off_the_controller(
         crate::recorder::RecorderPlacement::of(&mission)
             .cpus

@@ -6,7 +6,7 @@ use crate::config::{ControllerConfig, LateralForce, SwayModel};
 use crate::pseudo_differentiator::FirstOrderLag;
 use crate::Reference;
 use vessel_model::params::ActuatorDynamics;
-use vessel_model::steady_turn::{solve_steady_turn_from, SteadyTurn};
+use vessel_model::steady_turn::{solve_turn_from, SteadyTurn};
 use vessel_model::VesselParams;
 
 /// Nominal heading psi_nom and its rate r_nom, with the sideslip that produced them.
@@ -40,6 +40,9 @@ pub struct LateralForceGeneration {
     model: VesselParams,
     /// The previous step's steady turn, the solver's start.
     last_turn: Option<SteadyTurn>,
+    /// Shaft speed (rad/s) and rudder angle (rad) the actuators can reach.
+    shaft_limit: f64,
+    rudder_limit: f64,
 }
 
 /// Linear fade to zero below `fade_speed`: the sideslip terms divide by u_nom (docs/controller.md C3).
@@ -113,27 +116,36 @@ impl LateralForceGeneration {
                 rudder: ActuatorDynamics::rudder(),
             },
             last_turn: None,
+            shaft_limit: config.model.shaft_speed_limit,
+            rudder_limit: config.model.rudder_angle_limit,
         }
     }
 
     /// Step 2's sway (28), or with `sway_model = "steady_turn"` the sway of the model's
-    /// steady turn at this speed and turn rate (C23); (28) where that has no solution.
-    fn sway_required(&mut self, speed: f64, course_rate: f64, lateral_force: f64) -> f64 {
+    /// turn at this speed, speed rate and turn rate (C23); (28) where that turn has no
+    /// solution or needs more shaft or rudder than the actuators have (a path the vessel
+    /// cannot follow there, C20: the solver's sideslip is then no guide).
+    fn sway_required(
+        &mut self,
+        speed: f64,
+        speed_rate: f64,
+        course_rate: f64,
+        lateral_force: f64,
+    ) -> f64 {
         let by_damping = required_sway(self.Y_v, self.Y_absv_v, lateral_force); // (28)-(29)
         if self.config.sway_model == SwayModel::Damping || speed < self.fade_speed {
             self.last_turn = None;
             return by_damping;
         }
-        match solve_steady_turn_from(&self.model, speed, course_rate, self.last_turn.as_ref()) {
-            Ok(turn) => {
-                self.last_turn = Some(turn);
-                turn.v
-            }
-            Err(_) => {
-                self.last_turn = None;
-                by_damping
-            }
-        }
+        let start = self.last_turn.as_ref();
+        let turn = solve_turn_from(&self.model, speed, speed_rate, course_rate, start).ok();
+        self.last_turn = turn.filter(|t| self.within_reach(t));
+        self.last_turn.map_or(by_damping, |t| t.v)
+    }
+
+    fn within_reach(&self, turn: &SteadyTurn) -> bool {
+        (0.0..=self.shaft_limit).contains(&turn.shaft_speed)
+            && turn.rudder_angle.abs() <= self.rudder_limit
     }
 
     /// Starts psi_nom at `psi` (the measured heading), so the first command has no jump.
@@ -155,7 +167,7 @@ impl LateralForceGeneration {
             };
         }
         let force = required_force(self.m, speed, speed_rate, course_rate); // (25)-(27)
-        let v_req = self.sway_required(speed, course_rate, force[1]); // (28)-(29), C23
+        let v_req = self.sway_required(speed, speed_rate, course_rate, force[1]); // (28)-(29), C23
         let beta_req = v_req.atan2(u_nom.max(1e-9)) * low_speed_fade(u_nom, self.fade_speed); // (30)
         let psi_req = chi - beta_req; // (31)
         let feedforward = if self.config.course_rate_feedforward {

@@ -35,14 +35,34 @@ pub fn solve_steady_turn_from(
     yaw_rate: f64,
     start: Option<&SteadyTurn>,
 ) -> Result<SteadyTurn, ModelError> {
+    solve_turn_from(params, speed, 0.0, yaw_rate, start)
+}
+
+/// A turn at speed `speed` gaining `speed_rate` (m/s^2) along the path: the sideslip,
+/// shaft speed and rudder angle that give nudot = U-dot [cos beta, sin beta, 0] at a
+/// constant sideslip. With `speed_rate` = 0 it is the steady turn; while the vessel
+/// speeds up the shaft turns faster than the steady turn's, so the rudder has more wash
+/// and the turn needs less sideslip.
+pub fn solve_turn_from(
+    params: &VesselParams,
+    speed: f64,
+    speed_rate: f64,
+    yaw_rate: f64,
+    start: Option<&SteadyTurn>,
+) -> Result<SteadyTurn, ModelError> {
     let residual = |x: &Vector3<f64>| -> Vector3<f64> {
         let (beta, w, delta) = (x[0], x[1], x[2]);
-        let nu = Vector3::new(speed * beta.cos(), speed * beta.sin(), yaw_rate);
+        let (sin_b, cos_b) = beta.sin_cos();
+        let nu = Vector3::new(speed * cos_b, speed * sin_b, yaw_rate);
         let tau = actuator::control_force(&params.propeller_rudder, w, delta);
         let nu_dot =
             model::body_acceleration(&params.rigid_body, &params.damping, &nu, [0.0, 0.0], &tau);
         // Scale yaw so the three residuals are of like size.
-        Vector3::new(nu_dot[0], nu_dot[1], nu_dot[2] * 0.5)
+        Vector3::new(
+            nu_dot[0] - speed_rate * cos_b,
+            nu_dot[1] - speed_rate * sin_b,
+            nu_dot[2] * 0.5,
+        )
     };
     let mut x = match start {
         Some(t) => Vector3::new(t.sideslip, t.shaft_speed, t.rudder_angle),

@@ -2,7 +2,7 @@
 //! independent solve or a property the physics demands.
 
 use vessel_model::actuator::thrust;
-use vessel_model::steady_turn::solve_steady_turn;
+use vessel_model::steady_turn::{solve_steady_turn, solve_turn_from};
 use vessel_model::{ActuatorInput, DampingSet, ModelError, PlantState, Vessel, VesselParams};
 
 fn vessel(params: VesselParams, initial: PlantState) -> Vessel {
@@ -283,4 +283,51 @@ fn a_current_carries_the_drifting_vessel_along() {
         (v_ned[1] - 0.05).abs() < 1e-4 && v_ned[0].abs() < 1e-4,
         "{v_ned:?}"
     );
+}
+
+/// The turn of a vessel gaining speed along the path (docs/controller.md C23): the model's
+/// acceleration at the solution is the speed rate along the velocity with no yaw
+/// acceleration, and the shaft turns faster than in the steady turn at that speed, so
+/// the rudder's wash is larger and the turn needs less sideslip.
+#[test]
+fn an_accelerating_turn_needs_more_shaft_and_less_sideslip_than_the_steady_one() {
+    let params = VesselParams::cybership2(DampingSet::B);
+    let (speed, radius, speed_rate) = (0.04, 11.0, 0.013);
+    let steady = solve_steady_turn(&params, speed, speed / radius).unwrap();
+    let turn = solve_turn_from(&params, speed, speed_rate, speed / radius, None).unwrap();
+    println!(
+        "U = {speed} m/s, U-dot = {speed_rate} m/s^2: beta {:.2} deg (steady {:.2}), shaft {:.3} rad/s (steady {:.3})",
+        turn.sideslip.to_degrees(),
+        steady.sideslip.to_degrees(),
+        turn.shaft_speed,
+        steady.shaft_speed
+    );
+    let nu = nalgebra::Vector3::new(turn.u, turn.v, turn.r);
+    let tau = vessel_model::actuator::control_force(
+        &params.propeller_rudder,
+        turn.shaft_speed,
+        turn.rudder_angle,
+    );
+    let nu_dot = vessel_model::model::body_acceleration(
+        &params.rigid_body,
+        &params.damping,
+        &nu,
+        [0.0, 0.0],
+        &tau,
+    );
+    let along = [turn.u / speed, turn.v / speed];
+    assert!(
+        (nu_dot[0] - speed_rate * along[0]).abs() < 1e-10,
+        "{nu_dot:?}"
+    );
+    assert!(
+        (nu_dot[1] - speed_rate * along[1]).abs() < 1e-10,
+        "{nu_dot:?}"
+    );
+    assert!(nu_dot[2].abs() < 1e-10, "{nu_dot:?}");
+    assert!(turn.shaft_speed > steady.shaft_speed);
+    assert!(turn.sideslip.abs() < steady.sideslip.abs());
+    // Without a speed rate it is the steady turn.
+    let same = solve_turn_from(&params, speed, 0.0, speed / radius, None).unwrap();
+    assert!((same.sideslip - steady.sideslip).abs() < 1e-9);
 }

@@ -75,7 +75,13 @@ fn range(values: impl Iterator<Item = f64>) -> (f64, f64) {
     if !lo.is_finite() || !hi.is_finite() {
         return (-1.0, 1.0);
     }
-    let pad = ((hi - lo) * 0.06).max(1e-6);
+    // A flat series (no wind, say: its force is zero throughout) gets a span of its
+    // own; a pad of 1e-6 had every tick of the axis labelled "0.0".
+    if hi - lo <= 1e-9 * hi.abs().max(lo.abs()).max(1.0) {
+        let pad = (hi.abs() * 0.1).max(1.0);
+        return (lo - pad, hi + pad);
+    }
+    let pad = (hi - lo) * 0.06;
     (lo - pad, hi + pad)
 }
 
@@ -428,4 +434,19 @@ pub fn histograms(
     }
     root.present()?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::range;
+
+    #[test]
+    fn a_flat_series_gets_an_axis_span_of_its_own() {
+        assert_eq!(range([0.0, 0.0].into_iter()), (-1.0, 1.0));
+        let (lo, hi) = range([5.0].into_iter());
+        assert!(lo < 5.0 - 0.4 && hi > 5.0 + 0.4, "{lo}..{hi}");
+        let (lo, hi) = range([1e-4, 3e-4].into_iter());
+        assert!(lo < 1e-4 && hi > 3e-4 && hi - lo < 1e-3, "{lo}..{hi}");
+        assert_eq!(range(std::iter::empty()), (-1.0, 1.0));
+    }
 }

@@ -14,15 +14,35 @@ pub struct Norms {
 
 impl Norms {
     pub fn of(values: impl Iterator<Item = f64>) -> Self {
-        let (mut inf, mut sum, mut n) = (0.0f64, 0.0, 0usize);
-        for v in values {
-            inf = inf.max(v.abs());
-            sum += v * v;
-            n += 1;
-        }
-        Self {
-            inf,
-            rms: if n > 0 { (sum / n as f64).sqrt() } else { 0.0 },
+        let mut norms = NormsSoFar::default();
+        values.for_each(|v| norms.push(v));
+        norms.norms()
+    }
+}
+
+/// [`Norms`] of the values pushed so far.
+#[derive(Debug, Clone, Copy, Default)]
+struct NormsSoFar {
+    inf: f64,
+    sum: f64,
+    n: usize,
+}
+
+impl NormsSoFar {
+    fn push(&mut self, v: f64) {
+        self.inf = self.inf.max(v.abs());
+        self.sum += v * v;
+        self.n += 1;
+    }
+
+    fn norms(&self) -> Norms {
+        Norms {
+            inf: self.inf,
+            rms: if self.n > 0 {
+                (self.sum / self.n as f64).sqrt()
+            } else {
+                0.0
+            },
         }
     }
 }
@@ -109,61 +129,140 @@ pub const TRANSIENT_S: f64 = 100.0;
 /// Reduces a trace to metrics. `steady_window_s` is the length of the last lap or
 /// period (or any window the caller chooses) for the steady sideslip.
 pub fn compute(scenario: &str, rows: &[TraceRow], steady_window_s: f64) -> Metrics {
-    let duration = rows.last().map_or(0.0, |r| r.t) - rows.first().map_or(0.0, |r| r.t);
-    let dt = if rows.len() > 1 {
-        duration / (rows.len() - 1) as f64
-    } else {
-        0.0
-    };
-    let errors = ErrorMetrics {
-        x_b: Norms::of(rows.iter().map(|r| r.e_xb)),
-        y_b: Norms::of(rows.iter().map(|r| r.e_yb)),
-        psi: Norms::of(rows.iter().map(|r| r.e_psi)),
-        psi_nom: Norms::of(rows.iter().map(|r| r.e_psi_nom)),
-        u: Norms::of(rows.iter().map(|r| r.e_u)),
-        v: Norms::of(rows.iter().map(|r| r.e_v)),
-        r: Norms::of(rows.iter().map(|r| r.e_r)),
-    };
-    let t_end = rows.last().map_or(0.0, |r| r.t);
-    let window = steady_window_s.min(duration);
-    let steady: Vec<f64> = rows
-        .iter()
-        .filter(|r| r.t >= t_end - window)
-        .map(|r| r.sideslip())
-        .collect();
-    let steady_sideslip = steady.iter().sum::<f64>() / steady.len().max(1) as f64;
-    let after = |r: &&TraceRow| r.t >= TRANSIENT_S;
-    let actuators = ActuatorMetrics {
-        peak_rudder_deg: rows
-            .iter()
-            .map(|r| r.rudder_angle.abs())
-            .fold(0.0, f64::max)
-            .to_degrees(),
-        peak_rudder_after_transient_deg: rows
-            .iter()
-            .filter(after)
-            .map(|r| r.rudder_angle.abs())
-            .fold(0.0, f64::max)
-            .to_degrees(),
-        peak_shaft_speed_rad_s: rows.iter().map(|r| r.shaft_speed.abs()).fold(0.0, f64::max),
-        rudder_saturated_s: rows.iter().filter(|r| r.rudder_saturated).count() as f64 * dt,
-        rudder_saturated_after_transient_s: rows
-            .iter()
-            .filter(after)
-            .filter(|r| r.rudder_saturated)
-            .count() as f64
-            * dt,
-        shaft_saturated_s: rows.iter().filter(|r| r.shaft_saturated).count() as f64 * dt,
-        transient_s: TRANSIENT_S,
-    };
-    Metrics {
-        scenario: scenario.to_owned(),
-        duration_s: duration,
-        errors,
-        steady_sideslip_deg: steady_sideslip.to_degrees(),
-        steady_window_s: window,
-        actuators,
-        estimation: None,
+    let first = rows.first().map_or(0.0, |r| r.t);
+    let last = rows.last().map_or(0.0, |r| r.t);
+    let mut metrics = MetricsSoFar::new(first, last, steady_window_s);
+    rows.iter().for_each(|r| metrics.push(r));
+    metrics.metrics(scenario)
+}
+
+/// The metrics of a run one row at a time, so that a long run need not keep its rows
+/// (`vessel sim` keeps only those it writes). The run's first and last times must be
+/// known before: the steady sideslip is the mean over the window that ends at the last.
+#[derive(Debug, Clone)]
+pub struct MetricsSoFar {
+    first: f64,
+    last: f64,
+    window: f64,
+    rows: usize,
+    errors: [NormsSoFar; 7],
+    steady_sum: f64,
+    steady_rows: usize,
+    peak_rudder: f64,
+    peak_rudder_after: f64,
+    peak_shaft: f64,
+    rudder_saturated: usize,
+    rudder_saturated_after: usize,
+    shaft_saturated: usize,
+    estimation: [NormsSoFar; 6],
+    dead_reckoning: usize,
+}
+
+impl MetricsSoFar {
+    pub fn new(first_t: f64, last_t: f64, steady_window_s: f64) -> Self {
+        Self {
+            first: first_t,
+            last: last_t,
+            window: steady_window_s.min(last_t - first_t),
+            rows: 0,
+            errors: Default::default(),
+            steady_sum: 0.0,
+            steady_rows: 0,
+            peak_rudder: 0.0,
+            peak_rudder_after: 0.0,
+            peak_shaft: 0.0,
+            rudder_saturated: 0,
+            rudder_saturated_after: 0,
+            shaft_saturated: 0,
+            estimation: Default::default(),
+            dead_reckoning: 0,
+        }
+    }
+
+    pub fn push(&mut self, r: &TraceRow) {
+        self.rows += 1;
+        let errors = [r.e_xb, r.e_yb, r.e_psi, r.e_psi_nom, r.e_u, r.e_v, r.e_r];
+        for (norms, e) in self.errors.iter_mut().zip(errors) {
+            norms.push(e);
+        }
+        if r.t >= self.last - self.window {
+            self.steady_sum += r.sideslip();
+            self.steady_rows += 1;
+        }
+        let after = r.t >= TRANSIENT_S;
+        self.peak_rudder = self.peak_rudder.max(r.rudder_angle.abs());
+        if after {
+            self.peak_rudder_after = self.peak_rudder_after.max(r.rudder_angle.abs());
+        }
+        self.peak_shaft = self.peak_shaft.max(r.shaft_speed.abs());
+        self.rudder_saturated += usize::from(r.rudder_saturated);
+        self.rudder_saturated_after += usize::from(r.rudder_saturated && after);
+        self.shaft_saturated += usize::from(r.shaft_saturated);
+        let estimation = [
+            r.est_err_x,
+            r.est_err_y,
+            r.est_err_psi,
+            r.est_err_u,
+            r.est_err_v,
+            r.est_err_r,
+        ];
+        for (norms, e) in self.estimation.iter_mut().zip(estimation) {
+            norms.push(e);
+        }
+        self.dead_reckoning += usize::from(r.dead_reckoning);
+    }
+
+    /// The time a row stands for: the run's length over its rows.
+    fn row_time(&self) -> f64 {
+        match self.rows {
+            0 | 1 => 0.0,
+            n => (self.last - self.first) / (n - 1) as f64,
+        }
+    }
+
+    pub fn metrics(&self, scenario: &str) -> Metrics {
+        let [x_b, y_b, psi, psi_nom, u, v, r] = self.errors.map(|n| n.norms());
+        let dt = self.row_time();
+        let steady_sideslip = self.steady_sum / self.steady_rows.max(1) as f64;
+        Metrics {
+            scenario: scenario.to_owned(),
+            duration_s: self.last - self.first,
+            errors: ErrorMetrics {
+                x_b,
+                y_b,
+                psi,
+                psi_nom,
+                u,
+                v,
+                r,
+            },
+            steady_sideslip_deg: steady_sideslip.to_degrees(),
+            steady_window_s: self.window,
+            actuators: ActuatorMetrics {
+                peak_rudder_deg: self.peak_rudder.to_degrees(),
+                peak_rudder_after_transient_deg: self.peak_rudder_after.to_degrees(),
+                peak_shaft_speed_rad_s: self.peak_shaft,
+                rudder_saturated_s: self.rudder_saturated as f64 * dt,
+                rudder_saturated_after_transient_s: self.rudder_saturated_after as f64 * dt,
+                shaft_saturated_s: self.shaft_saturated as f64 * dt,
+                transient_s: TRANSIENT_S,
+            },
+            estimation: None,
+        }
+    }
+
+    /// The estimation figures, for rows that carry the truth beside the estimate.
+    pub fn estimation(&self) -> EstimationMetrics {
+        let [x, y, psi, u, v, r] = self.estimation.map(|n| n.norms().rms);
+        EstimationMetrics {
+            x_m: x,
+            y_m: y,
+            psi_rad: psi,
+            u_m_s: u,
+            v_m_s: v,
+            r_rad_s: r,
+            dead_reckoning_s: self.dead_reckoning as f64 * self.row_time(),
+        }
     }
 }
 

@@ -20,6 +20,7 @@ use vessel_model::model::ned_to_body;
 use vessel_model::sensors::{SensorProfile, Sensors};
 use vessel_model::{PlantState, VesselParams};
 
+use crate::metrics::{Metrics, MetricsSoFar};
 use crate::trace::TraceRow;
 
 /// One simulation run.
@@ -230,22 +231,74 @@ impl InProcess {
 
 /// Runs the closed loop for `config.duration` and returns one row per controller step.
 /// `progress` is called now and then with the fraction done.
-pub fn simulate(
+pub fn simulate(config: &SimConfig, progress: impl FnMut(f64)) -> Result<Vec<TraceRow>, SimError> {
+    let steps = step_count(config)?;
+    let mut rows = Vec::with_capacity(steps as usize + 1);
+    ask_for_huge_pages(&rows);
+    run_steps(config, steps, progress, |_, row| rows.push(row))?;
+    Ok(rows)
+}
+
+/// A run reduced as it goes: the metrics of every step, and only every `keep_every`-th
+/// row (and the last), for the trace and the plots.
+#[derive(Debug, Clone)]
+pub struct SimSummary {
+    pub rows: Vec<TraceRow>,
+    pub metrics: Metrics,
+}
+
+/// [`simulate`] without keeping every row: a 2000 s run's rows are 70 MB, and the
+/// kernel's zeroing of their pages alone took a fifth of the run. The metrics are
+/// those of [`crate::metrics::compute`] over every row, bit for bit; with sensors they
+/// carry the estimation figures.
+pub fn simulate_summary(
     config: &SimConfig,
-    mut progress: impl FnMut(f64),
-) -> Result<Vec<TraceRow>, SimError> {
+    steady_window_s: f64,
+    keep_every: u64,
+    progress: impl FnMut(f64),
+) -> Result<SimSummary, SimError> {
+    let steps = step_count(config)?;
+    let keep_every = keep_every.max(1);
+    let last_t = steps as f64 * config.controller.step;
+    let mut metrics = MetricsSoFar::new(0.0, last_t, steady_window_s);
+    let mut rows = Vec::with_capacity((steps / keep_every) as usize + 2);
+    run_steps(config, steps, progress, |k, row| {
+        metrics.push(&row);
+        if k % keep_every == 0 || k == steps {
+            rows.push(row);
+        }
+    })?;
+    let mut summary = metrics.metrics(&config.scenario);
+    if config.sensors.is_some() {
+        summary.estimation = Some(metrics.estimation());
+    }
+    Ok(SimSummary {
+        rows,
+        metrics: summary,
+    })
+}
+
+/// The number of controller steps a run takes, or why it cannot be run.
+fn step_count(config: &SimConfig) -> Result<u64, SimError> {
     if !(config.duration.is_finite() && config.duration > 0.0) {
         return Err(SimError::BadDuration(config.duration));
     }
-    let dt = config.controller.step;
-    let steps = (config.duration / dt).round();
+    let steps = (config.duration / config.controller.step).round();
     if steps > MAX_STEPS as f64 {
         return Err(SimError::TooLong { steps });
     }
-    let steps = steps as u64;
+    Ok(steps as u64)
+}
+
+/// Steps 0..=steps of the closed loop, each step's row handed to `on_row`.
+fn run_steps(
+    config: &SimConfig,
+    steps: u64,
+    mut progress: impl FnMut(f64),
+    mut on_row: impl FnMut(u64, TraceRow),
+) -> Result<(), SimError> {
+    let dt = config.controller.step;
     let mut set = InProcess::new(config)?;
-    let mut rows = Vec::with_capacity(steps as usize + 1);
-    ask_for_huge_pages(&rows);
     for k in 0..=steps {
         // Mission time from the step index, not by accumulation: lockstep does the same.
         let tick = Tick {
@@ -255,13 +308,13 @@ pub fn simulate(
             since_last: (k > 0).then_some(dt),
             sequence: k,
         };
-        rows.push(set.step(&tick)?);
+        on_row(k, set.step(&tick)?);
         if k % 2000 == 0 {
             progress(k as f64 / steps as f64);
         }
     }
     progress(1.0);
-    Ok(rows)
+    Ok(())
 }
 
 /// A long run's trace is tens of MB, each page touched once, and its page faults were

@@ -13,8 +13,7 @@ use serde::Serialize;
 use vessel_model::environment::SeaState;
 use vessel_model::DampingSet;
 
-use crate::metrics::compute;
-use crate::sim::{simulate, SimConfig, SimError};
+use crate::sim::{simulate_summary, SimConfig, SimError};
 
 /// One draw: what differs from the controller's own model, and the weather.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -142,12 +141,13 @@ impl Draw {
             .ok()
             .and_then(|m| m.path_feasibility().ok())
             .map_or(0, |s| s.len());
+        // Only the metrics are needed: no row is kept but the first and the last.
         let result = self
             .sim_config(duration, controller_file)
-            .and_then(|config| simulate(&config, |_| {}));
+            .and_then(|config| simulate_summary(&config, 100.0, u64::MAX, |_| {}));
         match result {
-            Ok(rows) => {
-                let m = compute("sweep", &rows, 100.0);
+            Ok(summary) => {
+                let m = summary.metrics;
                 Outcome {
                     draw: *self,
                     y_b_rms: m.errors.y_b.rms,

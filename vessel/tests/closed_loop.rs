@@ -218,3 +218,34 @@ fn the_steady_turn_sway_model_shrinks_the_circle_s_sway_offset() {
     println!("circle, mean e_v after 300 s: (28) {a:.5}, steady turn {b:.5} m/s");
     assert!(a < -0.003 && b.abs() < 0.5 * a.abs());
 }
+
+/// `vessel sim` keeps only the rows it writes and reduces the rest as they come: its
+/// metrics must be those of every row, as `compute` gives them, bit for bit; and the
+/// rows it keeps are the full run's at the stride, with the last.
+#[test]
+fn the_summarised_run_has_the_metrics_of_every_row() {
+    let mut config = SimConfig::with(
+        "circle",
+        TrajectoryConfig::paper_circle(),
+        ControllerConfig::default(),
+        VesselParams::default(),
+        250.0,
+    );
+    config.environment.current.speed = 0.02;
+    config.environment.current.direction = 1.0;
+    let rows = simulate(&config, |_| {}).unwrap();
+    let summary = vessel::sim::simulate_summary(&config, 100.0, 7, |_| {}).unwrap();
+    assert_eq!(summary.metrics, compute("circle", &rows, 100.0));
+    let kept: Vec<f64> = summary.rows.iter().map(|r| r.t).collect();
+    let expected: Vec<f64> = rows
+        .iter()
+        .enumerate()
+        .filter(|(i, _)| i % 7 == 0 || i + 1 == rows.len())
+        .map(|(_, r)| r.t)
+        .collect();
+    assert_eq!(kept, expected);
+    assert_eq!(
+        summary.rows.last().map(|r| r.e_yb),
+        rows.last().map(|r| r.e_yb)
+    );
+}

@@ -8,8 +8,8 @@ use clap::Args;
 use runtime::mission::{parse_enum, EnvironmentSection, Scenario};
 use runtime::MissionConfig;
 use tracing::{info, warn};
-use vessel::metrics::{self, Metrics};
-use vessel::sim::{simulate, SimConfig};
+use vessel::metrics::Metrics;
+use vessel::sim::{simulate_summary, SimConfig};
 use vessel::trace::TraceRow;
 use vessel::{output, scenario, table2};
 use vessel_model::environment::SeaState;
@@ -238,7 +238,7 @@ pub fn run(args: SimArgs) -> Result<()> {
         .unwrap_or_else(|| PathBuf::from("out").join(&name));
     let bar = progress_bar(100, &format!("simulating {name}"));
     let started = std::time::Instant::now();
-    let (rows, metrics) = run_case(&config, &bar, 0)?;
+    let (rows, metrics) = run_case(&config, args.trace_every, &bar, 0)?;
     bar.finish_and_clear();
     let wall = started.elapsed().as_secs_f64();
     write_run(&dir, &args, &config, &rows, &metrics)?;
@@ -253,19 +253,16 @@ pub fn run(args: SimArgs) -> Result<()> {
 
 fn run_case(
     config: &SimConfig,
+    keep_every: u64,
     bar: &indicatif::ProgressBar,
     offset: u64,
 ) -> Result<(Vec<TraceRow>, Metrics)> {
-    let rows = simulate(config, |fraction| {
+    let window = scenario::steady_window(&config.trajectory, config.duration);
+    let summary = simulate_summary(config, window, keep_every, |fraction| {
         bar.set_position(offset + (fraction * 100.0) as u64)
     })
     .with_context(|| format!("simulating {}", config.scenario))?;
-    let window = scenario::steady_window(&config.trajectory, config.duration);
-    let mut metrics = metrics::compute(&config.scenario, &rows, window);
-    if config.sensors.is_some() {
-        metrics.estimation = Some(metrics::estimation(&rows));
-    }
-    Ok((rows, metrics))
+    Ok((summary.rows, summary.metrics))
 }
 
 fn write_run(
@@ -276,7 +273,7 @@ fn write_run(
     metrics: &Metrics,
 ) -> Result<()> {
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
-    output::write_trace(dir, rows, args.trace_every as usize)?;
+    output::write_trace(dir, rows, 1)?; // already every trace_every-th
     output::write_metrics(dir, metrics)?;
     if !args.no_plots {
         let limits = (config.vessel.shaft.limit, config.vessel.rudder.limit);
@@ -338,7 +335,7 @@ fn table2_for(args: &SimArgs, mission: &MissionConfig, dir: &Path) -> Result<Str
         })?;
         let mut config = SimConfig::from_mission(&case_mission)?;
         config.scenario = case.name.to_owned();
-        let (rows, metrics) = run_case(&config, &bar, 100 * i as u64)?;
+        let (rows, metrics) = run_case(&config, args.trace_every, &bar, 100 * i as u64)?;
         let case_dir = dir.join(case.name.replace([',', ' '], "_").replace("__", "_"));
         write_run(&case_dir, args, &config, &rows, &metrics)?;
         results.push((*case, metrics));

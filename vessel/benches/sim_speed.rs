@@ -14,7 +14,7 @@ use plant_proc::node::state_sample;
 use reference_proc::reference_sample;
 use services::Header;
 use trajectory::{Trajectory, TrajectoryConfig};
-use vessel::sim::{simulate, SimConfig};
+use vessel::sim::{simulate, simulate_summary, SimConfig};
 use vessel_model::{ActuatorInput, Vessel, VesselParams};
 
 fn main() {
@@ -25,30 +25,39 @@ fn main() {
         VesselParams::default(),
         2000.0,
     );
-    let mut rates = Vec::new();
-    let mut ratios = Vec::new();
+    // Interleaved, so both ways see the same machine: the run as `vessel sim` does it
+    // (every step reduced, every 10th row kept), and simulate() keeping every row.
+    let (mut summarised, mut every_row, mut ratios) = (Vec::new(), Vec::new(), Vec::new());
     for _ in 0..7 {
         let started = Instant::now();
         black_box(baseline(200_000));
         let baseline_wall = started.elapsed().as_secs_f64();
         let started = Instant::now();
-        let rows = simulate(&config, |_| {}).unwrap();
+        let summary = simulate_summary(&config, 531.7, 10, |_| {}).unwrap();
         let wall = started.elapsed().as_secs_f64();
-        black_box(rows.len());
-        rates.push(config.duration / wall);
+        black_box(summary.rows.len());
+        summarised.push(config.duration / wall);
         ratios.push(wall / baseline_wall);
+        let started = Instant::now();
+        let rows = simulate(&config, |_| {}).unwrap();
+        every_row.push(config.duration / started.elapsed().as_secs_f64());
+        black_box(rows.len());
     }
     let median = |v: &mut Vec<f64>| {
         v.sort_by(|a, b| a.partial_cmp(b).unwrap());
         (v[v.len() / 2], v[0], v[v.len() - 1])
     };
-    let (rate, lo, hi) = median(&mut rates);
+    let (rate, lo, hi) = median(&mut summarised);
     println!(
-        "vessel sim, circle 2000 s (controller + plant + trace rows): median {rate:.0} simulated s per wall s (min {lo:.0}, max {hi:.0}, 7 runs)"
+        "vessel sim, circle 2000 s (controller + plant, metrics of every step, every 10th row kept): median {rate:.0} simulated s per wall s (min {lo:.0}, max {hi:.0}, 7 runs)"
+    );
+    let (rate, lo, hi) = median(&mut every_row);
+    println!(
+        "  the same keeping every row (simulate(), as the tests do): median {rate:.0} simulated s per wall s (min {lo:.0}, max {hi:.0})"
     );
     let (ratio, lo, hi) = median(&mut ratios);
     println!(
-        "  against the baseline (200 000 RK4 steps of a fixed 10-state pendulum chain, run just before each): median {ratio:.2}x its time (min {lo:.2}, max {hi:.2})"
+        "  vessel sim against the baseline (200 000 RK4 steps of a fixed 10-state pendulum chain, run just before each): median {ratio:.2}x its time (min {lo:.2}, max {hi:.2})"
     );
 
     // One controller step and one plant step, interleaved so both see the same machine.

@@ -19,6 +19,7 @@ use tracing::warn;
 use vessel_model::ModelError;
 
 use crate::node::{PlantNode, PlantOutput};
+use crate::watchdog::Rejection;
 
 #[derive(Debug, thiserror::Error)]
 pub enum PlantError {
@@ -73,6 +74,7 @@ pub struct PlantPorts {
     wake_controller_after_ns: u64,
     /// The state is out and the controller's wake-up not yet called.
     wake_pending: bool,
+    rejections: RejectionLog,
     period_ns: u64,
     timing_warmup: f64,
     pub timing: PlantTiming,
@@ -125,6 +127,7 @@ impl PlantPorts {
             wake_controller_after_ns: mission
                 .wall_budget_ns(mission.plant.wake_controller_after_us),
             wake_pending: false,
+            rejections: RejectionLog::default(),
             period_ns: (period / setup.clock.time_scale * 1e9) as u64,
             timing_warmup,
             timing: PlantTiming::default(),
@@ -177,6 +180,52 @@ pub fn take_shore_orders(
     Ok(())
 }
 
+/// Logs refused commands without flooding the log: the first of a run of refusals, a
+/// reminder every `REMIND_EVERY`, and the run's length and reasons once a command is
+/// applied again. A restarted plant, say, refuses the commands its predecessor's
+/// controller sent ahead of the state it resumed from (Future), a line each before.
+/// Every refusal is counted in `PlantStatus` all the same.
+#[derive(Debug, Clone, Default)]
+pub struct RejectionLog {
+    in_a_row: u64,
+    /// Invalid, stale, future, ahead, in this run.
+    by_reason: [u64; 4],
+}
+
+impl RejectionLog {
+    const REMIND_EVERY: u64 = 1000;
+
+    pub fn rejected(&mut self, sequence: u64, why: &Rejection) {
+        let reason = match why {
+            Rejection::Invalid(_) => 0,
+            Rejection::Stale => 1,
+            Rejection::Future => 2,
+            Rejection::Ahead => 3,
+        };
+        self.by_reason[reason] += 1;
+        self.in_a_row += 1;
+        if self.in_a_row == 1 {
+            warn!("rejected command {sequence}: {why:?} (the refusals that follow it are counted, and reported when a command is applied again)");
+        } else if self.in_a_row.is_multiple_of(Self::REMIND_EVERY) {
+            warn!(
+                "{} commands rejected in a row, the last {sequence}: {why:?}",
+                self.in_a_row
+            );
+        }
+    }
+
+    pub fn applied(&mut self, sequence: u64) {
+        if self.in_a_row > 1 {
+            let [invalid, stale, future, ahead] = self.by_reason;
+            warn!(
+                "{} commands rejected in a row before command {sequence} was applied (invalid {invalid}, stale {stale}, answering no published state {future}, stamped too far ahead {ahead})",
+                self.in_a_row
+            );
+        }
+        *self = Self::default();
+    }
+}
+
 /// Takes the command stream into the watchdog; true if the answer to the newest state
 /// is among what came. The wait for that answer stops at it (`until_answer`), so the
 /// empty receive that would end the drain is not on the sensor-to-actuator path; a
@@ -185,14 +234,18 @@ pub fn take_shore_orders(
 fn take_commands(
     commands: &Inlet<ActuatorCommand>,
     node: &mut PlantNode,
+    log: &mut RejectionLog,
     until_answer: bool,
 ) -> Result<bool, IpcError> {
     let newest = node.newest_state();
     let mut answered = false;
     commands.drain_held_until(|c| {
         match node.offer_command(c) {
-            Ok(()) => answered |= c.state_sequence == newest,
-            Err(why) => warn!("rejected command {}: {why:?}", c.header.sequence),
+            Ok(()) => {
+                log.applied(c.header.sequence);
+                answered |= c.state_sequence == newest;
+            }
+            Err(why) => log.rejected(c.header.sequence, &why),
         }
         until_answer && answered
     })?;
@@ -204,13 +257,14 @@ struct AnswerWait<'a> {
     commands: &'a Inlet<ActuatorCommand>,
     inbox: &'a Inbox,
     node: &'a mut PlantNode,
+    rejections: &'a mut RejectionLog,
     answered_ns: Option<u64>,
     error: Option<IpcError>,
 }
 
 impl WaitHooks for AnswerWait<'_> {
     fn poll(&mut self) -> bool {
-        match take_commands(self.commands, self.node, true) {
+        match take_commands(self.commands, self.node, self.rejections, true) {
             Ok(true) => {
                 self.answered_ns.get_or_insert_with(monotonic_ns);
                 true
@@ -251,7 +305,7 @@ impl Ports<PlantNode> for PlantPorts {
     type Error = PlantError;
 
     fn take(&mut self, node: &mut PlantNode) -> Result<(), PlantError> {
-        take_commands(&self.commands, node, false)?;
+        take_commands(&self.commands, node, &mut self.rejections, false)?;
         Ok(())
     }
 
@@ -295,6 +349,7 @@ impl Ports<PlantNode> for PlantPorts {
             commands: &self.commands,
             inbox: &self.inbox,
             node,
+            rejections: &mut self.rejections,
             answered_ns: None,
             error: None,
         };
@@ -381,7 +436,7 @@ impl Ports<PlantNode> for PlantPorts {
         };
         let out = wait.wait(tick_ns, tick_ns, &mut hooks);
         self.tick_lead.observe_wait(&out);
-        take_commands(&self.commands, node, false)?;
+        take_commands(&self.commands, node, &mut self.rejections, false)?;
         Ok(Release {
             tick_ns,
             woke_ns: out.woke_ns,
@@ -419,5 +474,27 @@ impl PlantPorts {
             std::fs::write(path, text)?;
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod rejection_log_tests {
+    use super::*;
+
+    #[test]
+    fn a_run_of_refusals_is_counted_by_reason_and_ends_with_an_applied_command() {
+        let mut log = RejectionLog::default();
+        for (sequence, why) in [
+            (7, Rejection::Future),
+            (8, Rejection::Future),
+            (9, Rejection::Ahead),
+        ] {
+            log.rejected(sequence, &why);
+        }
+        assert_eq!((log.in_a_row, log.by_reason), (3, [0, 0, 2, 1]));
+        log.applied(10);
+        assert_eq!((log.in_a_row, log.by_reason), (0, [0; 4]));
+        log.rejected(11, &Rejection::Stale);
+        assert_eq!((log.in_a_row, log.by_reason), (1, [0, 1, 0, 0]));
     }
 }

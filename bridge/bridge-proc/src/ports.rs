@@ -70,6 +70,7 @@ pub struct BridgePorts {
     pub nmea: NmeaInput,
     pub board: Option<BoardLink>,
     reports: u64,
+    rejections: plant_proc::ports::RejectionLog,
 }
 
 impl NmeaInput {
@@ -200,15 +201,16 @@ impl BridgePorts {
             nmea: NmeaInput::open(bridge, frame)?,
             board: BoardLink::open(bridge, frame)?,
             reports: 0,
+            rejections: Default::default(),
         })
     }
 
-    fn take_commands(&self, node: &mut BridgeNode) -> Result<(), IpcError> {
+    fn take_commands(&mut self, node: &mut BridgeNode) -> Result<(), IpcError> {
         plant_proc::ports::take_shore_orders(&self.shore, &mut node.watchdog)?;
-        self.commands.drain(|c| {
-            if let Err(why) = node.offer_command(c) {
-                warn!("rejected command {}: {why:?}", c.header.sequence);
-            }
+        let log = &mut self.rejections;
+        self.commands.drain(|c| match node.offer_command(c) {
+            Ok(()) => log.applied(c.header.sequence),
+            Err(why) => log.rejected(c.header.sequence, &why),
         })?;
         Ok(())
     }

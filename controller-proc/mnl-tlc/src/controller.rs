@@ -181,9 +181,10 @@ impl MnlTlc {
         let current = self.current.current();
         let water = relative_velocity_at(&measured_heading, measured, current);
 
-        let heading = self
-            .lateral_force
-            .update(&through_water(reference, current), previous.loop1.v_nom[0]); // (25)-(32)
+        let heading = self.lateral_force.update(
+            &through_water(reference, current, self.config.guards.fade_speed),
+            previous.loop1.v_nom[0],
+        ); // (25)-(32)
         let command = LoopOneCommand {
             p_com: reference.position,
             psi_nom: heading.psi_nom,

@@ -66,16 +66,22 @@ pub fn reference_kinematics(reference: &Reference) -> (f64, f64, f64) {
 
 /// The reference as the water sees it (docs/controller.md C18): its velocity less the
 /// current, its course that velocity's, kept continuous with the path's. The acceleration
-/// is unchanged: the current is taken as constant over the ground.
-pub fn through_water(reference: &Reference, current: [f64; 2]) -> Reference {
+/// is unchanged: the current is taken as constant over the ground. Below `fade_speed`
+/// through the water the course blends back to the path's (C3, C18): the course of a
+/// velocity of a few mm/s is the direction of the estimate's noise. Started from rest
+/// on sensors, the through-water course swung by up to 0.8 rad in the first 0.2 s and
+/// the heading command by 0.16 rad.
+pub fn through_water(reference: &Reference, current: [f64; 2], fade_speed: f64) -> Reference {
     let velocity = [
         reference.velocity[0] - current[0],
         reference.velocity[1] - current[1],
     ];
+    let speed = velocity[0].hypot(velocity[1]);
     let mut course = reference.course;
-    if velocity[0].hypot(velocity[1]) > 1e-9 {
+    if speed > 1e-9 {
         let turn = velocity[1].atan2(velocity[0]) - reference.course;
-        course += crate::rotational_kinematics::wrap_angle(turn);
+        course +=
+            crate::rotational_kinematics::wrap_angle(turn) * low_speed_fade(speed, fade_speed);
     }
     Reference {
         velocity,
@@ -228,5 +234,27 @@ mod tests {
         let (u, ud, r) = reference_kinematics(&reference);
         assert!((u - 0.13).abs() < 1e-15 && ud.abs() < 1e-15);
         assert!((r - 0.13 / 11.0).abs() < 1e-15);
+    }
+
+    /// Started from rest, the velocity through the water is the current estimate's noise:
+    /// its direction must not steer. Above the fade speed the course is the water's.
+    #[test]
+    fn the_course_through_the_water_follows_the_path_when_there_is_no_way_on() {
+        let at = |speed: f64| Reference {
+            time: 0.0,
+            position: [0.0, 0.0],
+            velocity: [speed * 0.8f64.cos(), speed * 0.8f64.sin()],
+            acceleration: [0.0, 0.0],
+            course: 0.8,
+        };
+        let noise = [2e-4, -3e-4];
+        let creeping = through_water(&at(1e-4), noise, 0.02);
+        assert!((creeping.course - 0.8).abs() < 0.03, "{}", creeping.course);
+        let under_way = through_water(&at(0.13), [0.0, 0.05], 0.02);
+        let expected = (0.13 * 0.8f64.sin() - 0.05).atan2(0.13 * 0.8f64.cos());
+        assert!((under_way.course - expected).abs() < 1e-12);
+        // The blend is continuous in the speed through the water.
+        let below = through_water(&at(0.02 - 1e-9), [0.0, 0.0], 0.02);
+        assert!((below.course - 0.8).abs() < 1e-12);
     }
 }

@@ -105,22 +105,14 @@ pub struct EstimationMetrics {
     pub dead_reckoning_s: f64,
 }
 
-/// The estimation figures of rows that carry the truth beside the estimate.
+/// The estimation figures of rows that carry the truth beside the estimate: the same
+/// reduction as [`MetricsSoFar::estimation`], over a slice.
 pub fn estimation(rows: &[TraceRow]) -> EstimationMetrics {
-    let rms = |f: fn(&TraceRow) -> f64| Norms::of(rows.iter().map(f)).rms;
-    let dt = match rows {
-        [a, b, ..] => b.t - a.t,
-        _ => 0.0,
-    };
-    EstimationMetrics {
-        x_m: rms(|r| r.est_err_x),
-        y_m: rms(|r| r.est_err_y),
-        psi_rad: rms(|r| r.est_err_psi),
-        u_m_s: rms(|r| r.est_err_u),
-        v_m_s: rms(|r| r.est_err_v),
-        r_rad_s: rms(|r| r.est_err_r),
-        dead_reckoning_s: rows.iter().filter(|r| r.dead_reckoning).count() as f64 * dt,
-    }
+    let first = rows.first().map_or(0.0, |r| r.t);
+    let last = rows.last().map_or(0.0, |r| r.t);
+    let mut metrics = MetricsSoFar::new(first, last, 0.0);
+    rows.iter().for_each(|r| metrics.push(r));
+    metrics.estimation()
 }
 
 /// Start-up transient excluded from the "after transient" actuator figures, s.

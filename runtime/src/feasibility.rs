@@ -4,9 +4,14 @@
 //! turn needs more rudder or shaft speed than the vessel has, the path asks too much. In
 //! a current the turn through the water is not the turn over the ground: upstream the
 //! hull goes faster through the water and turns wider, downstream slower and tighter.
+//! Wind and waves add their mean force, which the turn must hold against: abeam it asks
+//! for sideslip, and the sideslip for rudder.
 
+use nalgebra::Vector3;
 use trajectory::{Trajectory, TrajectoryPoint};
-use vessel_model::steady_turn::solve_steady_turn;
+use vessel_model::environment::Environment;
+use vessel_model::model::Heading;
+use vessel_model::steady_turn::{solve_turn_against, SteadyTurn};
 use vessel_model::VesselParams;
 
 /// A stretch of the path the vessel cannot follow.
@@ -24,6 +29,8 @@ pub struct Infeasible {
     /// no steady turn exists at all.
     pub rudder_angle: Option<f64>,
     pub shaft_speed: Option<f64>,
+    /// The mean wind and wave drift on the hull there, N (0 without them).
+    pub environment_force: f64,
 }
 
 impl std::fmt::Display for Infeasible {
@@ -41,7 +48,15 @@ impl std::fmt::Display for Infeasible {
                 w
             ),
             _ => write!(f, "has no steady solution"),
+        }?;
+        if self.environment_force > 0.0 {
+            write!(
+                f,
+                " against {:.2} N of mean wind and wave drift",
+                self.environment_force
+            )?;
         }
+        Ok(())
     }
 }
 
@@ -61,17 +76,56 @@ pub fn through_water(p: &TrajectoryPoint, current: [f64; 2]) -> (f64, f64) {
     (speed, (v[0] * ay - v[1] * ax) / (speed * speed))
 }
 
-/// One sample: None if the vessel can make this turn, else what it would need.
-fn demand(vessel: &VesselParams, p: &TrajectoryPoint, current: [f64; 2]) -> Option<Infeasible> {
+/// What the sea around the path does to the hull: the mean current over the ground
+/// (NED, m/s) and, for wind and waves, their mean force.
+#[derive(Clone, Copy, Default)]
+pub struct Surroundings<'a> {
+    pub current: [f64; 2],
+    pub forces: Option<&'a Environment>,
+}
+
+impl Surroundings<'_> {
+    /// The mean force on a hull at heading `psi` moving at `nu` through the water (body
+    /// frame): wind acts on the velocity over the ground, the current's added.
+    fn mean_force(&self, psi: f64, nu: &Vector3<f64>) -> Vector3<f64> {
+        let Some(environment) = self.forces else {
+            return Vector3::zeros();
+        };
+        let current = Heading::of(psi).to_body(self.current);
+        Vector3::from(environment.mean_force(psi, [nu[0] + current[0], nu[1] + current[1]]))
+    }
+}
+
+/// One sample: None if the vessel can make this turn, else what it would need. The
+/// solve starts from the last sample's turn, where there was one: far from it, against
+/// a strong force, Newton's method from a cold start can miss a turn that exists.
+fn demand(
+    vessel: &VesselParams,
+    p: &TrajectoryPoint,
+    surroundings: &Surroundings,
+    last: &mut Option<SteadyTurn>,
+) -> Option<Infeasible> {
+    let current = surroundings.current;
     let (speed, turn_rate) = through_water(p, current);
     if speed < 1e-3 {
         return None;
     }
+    let course = (p.velocity[1] - current[1]).atan2(p.velocity[0] - current[0]);
+    let external = |beta: f64, nu: &Vector3<f64>| surroundings.mean_force(course - beta, nu);
     let within = |d: f64, w: f64| d.abs() <= vessel.rudder.limit && w.abs() <= vessel.shaft.limit;
-    let turn = solve_steady_turn(vessel, speed, turn_rate).ok();
+    let solve = |start| solve_turn_against(vessel, speed, 0.0, turn_rate, &external, start).ok();
+    let turn = last
+        .as_ref()
+        .and_then(|t| solve(Some(t)))
+        .or_else(|| solve(None));
+    *last = turn;
     if matches!(turn, Some(t) if within(t.rudder_angle, t.shaft_speed)) {
         return None;
     }
+    let environment_force = turn.map_or(0.0, |t| {
+        let f = external(t.sideslip, &Vector3::new(t.u, t.v, t.r));
+        f[0].hypot(f[1])
+    });
     Some(Infeasible {
         from: p.time,
         to: p.time,
@@ -80,6 +134,7 @@ fn demand(vessel: &VesselParams, p: &TrajectoryPoint, current: [f64; 2]) -> Opti
         turn_rate,
         rudder_angle: turn.map(|t| t.rudder_angle),
         shaft_speed: turn.map(|t| t.shaft_speed),
+        environment_force,
     })
 }
 
@@ -92,22 +147,23 @@ fn excess(vessel: &VesselParams, d: &Infeasible) -> f64 {
 }
 
 /// The stretches of the first `duration` s of `trajectory` (after its start ramp) that
-/// the vessel cannot follow in a constant `current`, worst sample of each reported.
+/// the vessel cannot follow in its `surroundings`, worst sample of each reported.
 pub fn check_path(
     trajectory: &Trajectory,
     duration: f64,
     vessel: &VesselParams,
-    current: [f64; 2],
+    surroundings: &Surroundings,
 ) -> Vec<Infeasible> {
     let samples = ((duration / SAMPLE_S) as usize).min(MAX_SAMPLES);
     let mut stretches: Vec<Infeasible> = Vec::new();
     let mut open = false;
+    let mut last = None;
     for k in 0..=samples {
         let p = trajectory.at(k as f64 * duration / samples.max(1) as f64);
         let found = if p.ramping {
             None
         } else {
-            demand(vessel, &p, current)
+            demand(vessel, &p, surroundings, &mut last)
         };
         match (found, open, stretches.last_mut()) {
             (Some(d), true, Some(last)) => {
@@ -145,8 +201,9 @@ mod tests {
     #[test]
     fn the_paper_circle_is_feasible_in_calm_water_and_a_tight_one_is_not() {
         let vessel = VesselParams::default();
-        assert!(check_path(&circle(11.0), 600.0, &vessel, [0.0, 0.0]).is_empty());
-        let tight = check_path(&circle(1.5), 600.0, &vessel, [0.0, 0.0]);
+        let calm = Surroundings::default();
+        assert!(check_path(&circle(11.0), 600.0, &vessel, &calm).is_empty());
+        let tight = check_path(&circle(1.5), 600.0, &vessel, &calm);
         assert_eq!(tight.len(), 1, "one stretch, the whole circle: {tight:?}");
         let rudder = tight[0].rudder_angle.unwrap_or(f64::INFINITY).abs();
         assert!(rudder > vessel.rudder.limit, "{}", tight[0]);
@@ -156,14 +213,53 @@ mod tests {
     #[test]
     fn a_current_makes_the_downstream_turn_too_tight() {
         let vessel = VesselParams::default();
-        let east = [0.0, 0.06];
-        let found = check_path(&circle(11.0), 600.0, &vessel, east);
+        let east = Surroundings {
+            current: [0.0, 0.06],
+            forces: None,
+        };
+        let found = check_path(&circle(11.0), 600.0, &vessel, &east);
         assert!(!found.is_empty(), "0.06 m/s across an 0.13 m/s circle");
         for stretch in &found {
             println!("{stretch}");
             // Downstream: slower through the water than over the ground.
             assert!(stretch.speed < 0.13, "{stretch}");
         }
-        assert!(check_path(&circle(11.0), 600.0, &vessel, [0.0, 0.03]).is_empty());
+        let slower = Surroundings {
+            current: [0.0, 0.03],
+            forces: None,
+        };
+        assert!(check_path(&circle(11.0), 600.0, &vessel, &slower).is_empty());
+    }
+
+    /// The `moderate` sea's waves alone, no current and no wind: from ahead of the
+    /// paper's sine its mean drift is held; from abeam, where the hull meets them with
+    /// its whole length, it is not, on one leg of each wavelength.
+    #[test]
+    fn beam_waves_make_the_sine_infeasible_where_head_waves_do_not() {
+        use vessel_model::environment::{CurrentConfig, SeaState, WindConfig};
+        let vessel = VesselParams::default();
+        let sine = Trajectory::new(&TrajectoryConfig::paper_sine()).unwrap();
+        let waves_from = |deg: f64| {
+            let mut config = SeaState::Moderate.environment(7);
+            config.current = CurrentConfig::default();
+            config.wind = WindConfig::default();
+            config.waves.from = deg.to_radians();
+            Environment::new(config).unwrap()
+        };
+        let check = |environment: &Environment| {
+            let surroundings = Surroundings {
+                current: [0.0, 0.0],
+                forces: Some(environment),
+            };
+            check_path(&sine, 800.0, &vessel, &surroundings)
+        };
+        let head = check(&waves_from(0.0));
+        assert!(head.is_empty(), "{head:?}");
+        let beam = check(&waves_from(90.0));
+        assert!(!beam.is_empty());
+        for stretch in &beam {
+            println!("{stretch}");
+            assert!(stretch.environment_force > 0.2, "{stretch}");
+        }
     }
 }

@@ -216,14 +216,18 @@ impl MissionConfig {
     /// mission's mean current (docs/controller.md C20).
     pub fn path_feasibility(&self) -> Result<Vec<crate::feasibility::Infeasible>, ConfigError> {
         let trajectory = trajectory::Trajectory::new(&self.trajectory_config()?)?;
-        let c = self.environment_config()?.current;
-        let current = [c.speed * c.direction.cos(), c.speed * c.direction.sin()];
+        let environment = vessel_model::environment::Environment::new(self.environment_config()?)?;
+        let c = environment.config().current;
+        let surroundings = crate::feasibility::Surroundings {
+            current: [c.speed * c.direction.cos(), c.speed * c.direction.sin()],
+            forces: Some(&environment),
+        };
         let vessel = self.vessel_params()?;
         Ok(crate::feasibility::check_path(
             &trajectory,
             self.duration,
             &vessel,
-            current,
+            &surroundings,
         ))
     }
 

@@ -429,14 +429,9 @@ impl Environment {
         if self.waves.is_empty() {
             return ([0.0; 2], [0.0; 2], [0.0; 2]);
         }
-        let h = &self.config.hull;
         let towards = self.config.waves.from + std::f64::consts::PI;
         let e = [towards.cos(), towards.sin()];
-        let relative = towards - psi;
-        // The hull's extent along the waves (it averages the orbits over it) and across
-        // them (what the waves push against).
-        let along = h.length * relative.cos().abs() + h.beam * relative.sin().abs();
-        let across = h.length * relative.sin().abs() + h.beam * relative.cos().abs();
+        let (along, across) = self.exposure(psi);
         let distance = position[0] * e[0] + position[1] * e[1];
         let (mut xi, mut xi_dot, mut re, mut im) = (0.0, 0.0, 0.0, 0.0);
         for (w, &(k, reflection)) in self.waves.iter().zip(&self.wave_numbers) {
@@ -454,6 +449,48 @@ impl Environment {
             [xi_dot * e[0], xi_dot * e[1]],
             [drift * e[0], drift * e[1]],
         )
+    }
+}
+
+impl Environment {
+    /// The hull's extent along the waves (it averages the orbits over it) and across
+    /// them (what the waves push against), m, heading `psi` (M11).
+    fn exposure(&self, psi: f64) -> (f64, f64) {
+        let h = &self.config.hull;
+        let relative = self.config.waves.from + std::f64::consts::PI - psi;
+        let (sin, cos) = relative.sin_cos();
+        (
+            h.length * cos.abs() + h.beam * sin.abs(),
+            h.length * sin.abs() + h.beam * cos.abs(),
+        )
+    }
+
+    /// The mean wave drift, NED, N: 1/2 rho g w sum a_i^2 R_i^2 along the waves (M11).
+    pub fn mean_drift_ned(&self, psi: f64) -> [f64; 2] {
+        if self.waves.is_empty() {
+            return [0.0; 2];
+        }
+        let energy: f64 = self
+            .waves
+            .iter()
+            .zip(&self.wave_numbers)
+            .map(|(w, &(_, reflection))| (w.amplitude * reflection).powi(2))
+            .sum();
+        let drift = 0.5 * RHO_WATER * GRAVITY * self.exposure(psi).1 * energy;
+        polar(drift, self.config.waves.from + std::f64::consts::PI)
+    }
+
+    /// What a steady turn must hold against (docs/controller.md C20): the mean wind, its
+    /// gusts left out, and the mean wave drift, body frame [X, Y, N], on the hull heading
+    /// `psi` and moving at `nu` over the ground (body frame, m/s).
+    pub fn mean_force(&self, psi: f64, nu: [f64; 2]) -> [f64; 3] {
+        let wind = self.config.wind;
+        let sample = EnvironmentSample {
+            wind_ned: polar(wind.speed, wind.from + std::f64::consts::PI),
+            wave_drift_ned: self.mean_drift_ned(psi),
+            ..Default::default()
+        };
+        environment_force(&self.config.hull, &sample, &Heading::of(psi), nu)
     }
 }
 
@@ -650,6 +687,21 @@ mod tests {
         assert!(
             (mean / want - 1.0).abs() < 0.05,
             "mean drift {mean} N vs {want} N"
+        );
+        // What the feasibility check takes for it: the same mean, pushing south (-X
+        // heading north), nothing abeam.
+        let steady = env.mean_force(0.0, [0.0, 0.0]);
+        assert!(
+            (-steady[0] / want - 1.0).abs() < 1e-12,
+            "{steady:?} vs {want}"
+        );
+        assert!(steady[1].abs() < 1e-12 && steady[2] == 0.0, "{steady:?}");
+        // Abeam the waves meet the hull's length instead of its beam.
+        let abeam = env.mean_force(std::f64::consts::FRAC_PI_2, [0.0, 0.0]);
+        let ratio = abeam[1] / -steady[0];
+        assert!(
+            (ratio - h.length / h.beam).abs() < 1e-9,
+            "{abeam:?}: {ratio}"
         );
         // The harmonics carry the spectrum's energy: sum a_i^2 / 2 = m0 within the band.
         let m0: f64 = env.waves.iter().map(|w| w.amplitude.powi(2) / 2.0).sum();

@@ -50,11 +50,27 @@ pub fn solve_turn_from(
     yaw_rate: f64,
     start: Option<&SteadyTurn>,
 ) -> Result<SteadyTurn, ModelError> {
+    let still = |_: f64, _: &Vector3<f64>| Vector3::zeros();
+    solve_turn_against(params, speed, speed_rate, yaw_rate, &still, start)
+}
+
+/// [`solve_turn_from`] holding against a steady force on the hull: `external(beta, nu)`
+/// is that force, body frame [X, Y, N], for a trial sideslip and the body velocity
+/// through the water it gives (a force fixed over the ground, such as the mean wind and
+/// wave drift, turns with the heading, which is the course less the sideslip).
+pub fn solve_turn_against(
+    params: &VesselParams,
+    speed: f64,
+    speed_rate: f64,
+    yaw_rate: f64,
+    external: &dyn Fn(f64, &Vector3<f64>) -> Vector3<f64>,
+    start: Option<&SteadyTurn>,
+) -> Result<SteadyTurn, ModelError> {
     let residual = |x: &Vector3<f64>| -> Vector3<f64> {
         let (beta, w, delta) = (x[0], x[1], x[2]);
         let (sin_b, cos_b) = beta.sin_cos();
         let nu = Vector3::new(speed * cos_b, speed * sin_b, yaw_rate);
-        let tau = actuator::control_force(&params.propeller_rudder, w, delta);
+        let tau = actuator::control_force(&params.propeller_rudder, w, delta) + external(beta, &nu);
         let nu_dot =
             model::body_acceleration(&params.rigid_body, &params.damping, &nu, [0.0, 0.0], &tau);
         // Scale yaw so the three residuals are of like size.

@@ -331,3 +331,86 @@ fn an_accelerating_turn_needs_more_shaft_and_less_sideslip_than_the_steady_one()
     let same = solve_turn_from(&params, speed, 0.0, speed / radius, None).unwrap();
     assert!((same.sideslip - steady.sideslip).abs() < 1e-9);
 }
+
+/// A straight run holding against a steady beam wind (docs/controller.md C20): the solve
+/// against the environment's mean force crabs into the wind, and the plant, given that
+/// crab, heading, shaft and rudder, stays on it (its own wind force, from its own state).
+#[test]
+fn a_straight_run_against_a_beam_wind_holds_the_solved_crab() {
+    use vessel_model::actuator::ActuatorState;
+    use vessel_model::environment::{Environment, EnvironmentConfig, WindConfig};
+    use vessel_model::steady_turn::solve_turn_against;
+    let params = VesselParams::default();
+    let config = EnvironmentConfig {
+        wind: WindConfig {
+            speed: 1.8,
+            from: std::f64::consts::FRAC_PI_2, // from the east, across a run north
+            gusts: false,
+        },
+        ..Default::default()
+    };
+    let environment = Environment::new(config).unwrap();
+    let (speed, course) = (0.13, 0.0);
+    let external = |beta: f64, nu: &nalgebra::Vector3<f64>| {
+        nalgebra::Vector3::from(environment.mean_force(course - beta, [nu[0], nu[1]]))
+    };
+    let run = solve_turn_against(&params, speed, 0.0, 0.0, &external, None).unwrap();
+    let calm = solve_steady_turn(&params, speed, 0.0).unwrap();
+    println!(
+        "beam wind 1.8 m/s: sideslip {:.2} deg, rudder {:.2} deg, shaft {:.3} rad/s (calm: {:.2}, {:.2}, {:.3})",
+        run.sideslip.to_degrees(),
+        run.rudder_angle.to_degrees(),
+        run.shaft_speed,
+        calm.sideslip.to_degrees(),
+        calm.rudder_angle.to_degrees(),
+        calm.shaft_speed,
+    );
+    // The wind pushes west, to port of a run north: the hull supplies the force to
+    // starboard by moving to port through the water, its bow turned to windward.
+    assert!(run.v < -1e-2 && course - run.sideslip > 0.1, "{run:?}");
+    assert!(calm.v.abs() < 1e-12 && calm.rudder_angle.abs() < 1e-12);
+    let psi = course - run.sideslip;
+    let mut boat = vessel(
+        params,
+        PlantState {
+            psi,
+            u: run.u,
+            v: run.v,
+            shaft: ActuatorState {
+                position: run.shaft_speed,
+                rate: 0.0,
+            },
+            rudder: ActuatorState {
+                position: run.rudder_angle,
+                rate: 0.0,
+            },
+            ..PlantState::default()
+        },
+    );
+    let input = ActuatorInput {
+        shaft_speed: run.shaft_speed,
+        rudder_angle: run.rudder_angle,
+    };
+    let still_air_but_wind = vessel_model::environment::EnvironmentSample {
+        wind_ned: [0.0, -1.8], // blowing towards the west
+        ..Default::default()
+    };
+    boat.set_surroundings(config.hull, still_air_but_wind);
+    for _ in 0..1000 {
+        boat.step(input, 0.01).unwrap();
+    }
+    let s = boat.state();
+    let course_over_ground =
+        (s.psi.sin() * s.u + s.psi.cos() * s.v).atan2(s.psi.cos() * s.u - s.psi.sin() * s.v);
+    assert!(
+        (s.u - run.u).abs() < 1e-6 && (s.v - run.v).abs() < 1e-6 && s.r.abs() < 1e-6,
+        "after 10 s: u {} v {} r {} against {run:?}",
+        s.u,
+        s.v,
+        s.r
+    );
+    assert!(
+        course_over_ground.abs() < 1e-5,
+        "course {course_over_ground}"
+    );
+}

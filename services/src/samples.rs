@@ -415,47 +415,60 @@ pub struct ControllerTelemetry {
     pub mode: u32,
 }
 
+/// Returns [`ValidationError::NonFinite`] naming the first of `self`'s listed fields that
+/// is not finite.
+macro_rules! finite_fields {
+    ($sample:ident, $($field:ident),+ $(,)?) => {
+        $(
+            if !$sample.$field.is_finite() {
+                return Err(ValidationError::NonFinite {
+                    field: stringify!($field),
+                    value: $sample.$field,
+                });
+            }
+        )+
+    };
+}
+
 impl ControllerTelemetry {
     /// Finite numbers, known flags and mode. Not range-checked: telemetry reports what the
     /// controller computed, however far off, so that a viewer shows it.
     pub fn validate(&self) -> Result<(), ValidationError> {
         self.header.validate()?;
-        let numbers = [
-            ("x_nom", self.x_nom),
-            ("y_nom", self.y_nom),
-            ("chi_nom", self.chi_nom),
-            ("x", self.x),
-            ("y", self.y),
-            ("psi", self.psi),
-            ("u", self.u),
-            ("v", self.v),
-            ("r", self.r),
-            ("shaft_speed", self.shaft_speed),
-            ("rudder_angle", self.rudder_angle),
-            ("shaft_speed_cmd", self.shaft_speed_cmd),
-            ("rudder_angle_cmd", self.rudder_angle_cmd),
-            ("psi_nom", self.psi_nom),
-            ("psi_com", self.psi_com),
-            ("beta_nom", self.beta_nom),
-            ("beta_ctrl", self.beta_ctrl),
-            ("u_com", self.u_com),
-            ("v_com", self.v_com),
-            ("r_com", self.r_com),
-            ("e_xb", self.e_xb),
-            ("e_yb", self.e_yb),
-            ("e_psi", self.e_psi),
-            ("e_psi_nom", self.e_psi_nom),
-            ("e_u", self.e_u),
-            ("e_v", self.e_v),
-            ("e_r", self.e_r),
-            ("current_north", self.current_north),
-            ("current_east", self.current_east),
-        ];
-        for (field, value) in numbers {
-            if !value.is_finite() {
-                return Err(ValidationError::NonFinite { field, value });
-            }
-        }
+        // One branch per field, no table of names built per sample: every step of
+        // `vessel sim` validates one.
+        finite_fields!(
+            self,
+            x_nom,
+            y_nom,
+            chi_nom,
+            x,
+            y,
+            psi,
+            u,
+            v,
+            r,
+            shaft_speed,
+            rudder_angle,
+            shaft_speed_cmd,
+            rudder_angle_cmd,
+            psi_nom,
+            psi_com,
+            beta_nom,
+            beta_ctrl,
+            u_com,
+            v_com,
+            r_com,
+            e_xb,
+            e_yb,
+            e_psi,
+            e_psi_nom,
+            e_u,
+            e_v,
+            e_r,
+            current_north,
+            current_east,
+        );
         check_flags("flags", self.flags, telemetry_flags::ALL)?;
         ControllerMode::from_u32(self.mode)
             .map(|_| ())
@@ -637,6 +650,31 @@ mod tests {
         };
         assert_eq!(command.validate(), Ok(()));
         assert_eq!(ControllerStatus::default().validate(), Ok(()));
+    }
+
+    #[test]
+    fn a_non_finite_telemetry_field_is_named() {
+        assert_eq!(ControllerTelemetry::default().validate(), Ok(()));
+        let mut t = ControllerTelemetry {
+            e_psi_nom: f64::NAN,
+            current_east: f64::INFINITY,
+            ..Default::default()
+        };
+        assert!(matches!(
+            t.validate(),
+            Err(ValidationError::NonFinite {
+                field: "e_psi_nom",
+                ..
+            })
+        ));
+        t.e_psi_nom = 0.0;
+        assert!(matches!(
+            t.validate(),
+            Err(ValidationError::NonFinite {
+                field: "current_east",
+                ..
+            })
+        ));
     }
 
     #[test]

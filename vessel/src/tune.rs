@@ -126,18 +126,24 @@ impl Scenario {
 /// The training set: calm water on both paths, two currents, a mismatched hull on both
 /// paths, and a sea (so that the tuner pays for answering waves with the rudder). The
 /// current along the sine slows the hull through the water to 0.09 m/s, where faster loops
-/// first ring; the set-A hull's slower sway is what limits the sideslip lag (C22).
+/// first ring; the set-A hull's slower sway is what limits the sideslip lag (C22). The
+/// sea's weather comes from the north-east: from the east, abeam of the sine, its drift
+/// is more than the vessel can hold on one leg (C20), and no gains can buy that back.
 pub fn training(duration: f64) -> Vec<Scenario> {
     let (circle, sine) = (TrajectoryConfig::paper_circle, TrajectoryConfig::paper_sine);
     let mut mismatched = Scenario::new("sine, damping set A", sine(), duration);
     mismatched.vessel = VesselParams::cybership2(DampingSet::A);
     let mut mismatched_circle = Scenario::new("circle, damping set A", circle(), duration);
     mismatched_circle.vessel = VesselParams::cybership2(DampingSet::A);
-    let mut sea = Scenario::new("sine, moderate, weather from the east", sine(), duration);
+    let mut sea = Scenario::new(
+        "sine, moderate, weather from the north-east, current towards west",
+        sine(),
+        duration,
+    );
     sea.environment = SeaState::Moderate.environment(1);
-    sea.environment.wind.from = std::f64::consts::FRAC_PI_2;
-    sea.environment.waves.from = std::f64::consts::FRAC_PI_2;
-    sea.environment.current.direction = std::f64::consts::PI;
+    sea.environment.wind.from = std::f64::consts::FRAC_PI_4;
+    sea.environment.waves.from = std::f64::consts::FRAC_PI_4;
+    sea.environment.current.direction = -std::f64::consts::FRAC_PI_2;
     vec![
         Scenario::new("circle, calm", circle(), duration),
         Scenario::new("sine, calm", sine(), duration),
@@ -240,15 +246,31 @@ pub fn score(controller: &ControllerConfig, s: &Scenario) -> Score {
     }
 }
 
+/// Rudder rate below which the rudder counts as at rest in the price, deg/s: after the
+/// start in calm water the default's is 0.001 deg/s, and a ratio against that would make
+/// a few thousandths of a degree per second cost more than a halved error.
+const RUDDER_AT_REST_DEG_S: f64 = 0.05;
+
+/// How much busier than the default's the rudder may be after the start before the
+/// price climbs steeply: the issue asks for better tracking without more rudder activity.
+const RUDDER_SLACK: f64 = 1.2;
+
 /// The price of one score against the default controller's on the same scenario:
-/// cross-track error, a quarter of along-track, half of rudder activity, and saturation.
-fn price(s: &Score, reference: &Score, duration: f64) -> f64 {
+/// cross-track error, a quarter of along-track, rudder activity (a quarter over the run;
+/// a quarter after the start, where the start-up no longer outweighs the waves, and
+/// five times its excess beyond [`RUDDER_SLACK`]), and saturation (docs/controller.md C22).
+pub fn price(s: &Score, reference: &Score, duration: f64) -> f64 {
     if s.failed {
         return 1e3;
     }
+    let rest = RUDDER_AT_REST_DEG_S;
+    let busier = (s.rudder_rate_rms_after_start_deg_s + rest)
+        / (reference.rudder_rate_rms_after_start_deg_s + rest);
     s.y_b_rms / reference.y_b_rms
         + 0.25 * s.x_b_rms / reference.x_b_rms
-        + 0.5 * s.rudder_rate_rms_deg_s / reference.rudder_rate_rms_deg_s
+        + 0.25 * s.rudder_rate_rms_deg_s / reference.rudder_rate_rms_deg_s
+        + 0.25 * busier
+        + 5.0 * (busier - RUDDER_SLACK).max(0.0)
         + 20.0 * s.rudder_saturated_after_start_s / duration
 }
 

@@ -28,3 +28,51 @@ fn a_short_tune_is_deterministic_improves_its_training_cost_and_writes_a_true_ov
         runtime::resolve::controller_overlay(&text, std::path::Path::new("tuned.toml")).unwrap();
     assert_eq!(parsed, a.controller);
 }
+
+/// A scenario no gains can hold would teach the tuner nothing (docs/controller.md C20):
+/// every training and held-out path is one the vessel can turn in its water, against the
+/// mean wind and wave drift as well as the current.
+#[test]
+fn every_tuning_scenario_is_a_path_the_vessel_can_hold() {
+    use runtime::feasibility::{check_path, Surroundings};
+    use vessel_model::environment::Environment;
+    for s in tune::training(600.0).iter().chain(&tune::held_out(2000.0)) {
+        let trajectory = trajectory::Trajectory::new(&s.trajectory).unwrap();
+        let environment = Environment::new(s.environment).unwrap();
+        let c = s.environment.current;
+        let surroundings = Surroundings {
+            current: [c.speed * c.direction.cos(), c.speed * c.direction.sin()],
+            forces: Some(&environment),
+        };
+        let stretches = check_path(&trajectory, s.duration, &s.vessel, &surroundings);
+        assert!(stretches.is_empty(), "{}: {}", s.name, stretches[0]);
+    }
+}
+
+/// The rudder's activity after the start is priced against the default's with a floor:
+/// a rudder at rest in calm water (thousandths of a degree per second) costs as the
+/// default's does, while one that answers waves pays for it.
+#[test]
+fn a_resting_rudder_costs_nothing_more_and_a_busy_one_does() {
+    let reference = tune::Score {
+        y_b_rms: 0.06,
+        y_b_inf: 0.2,
+        x_b_rms: 0.1,
+        rudder_rate_rms_deg_s: 0.5,
+        rudder_rate_rms_after_start_deg_s: 0.001,
+        rudder_saturated_after_start_s: 0.0,
+        failed: false,
+    };
+    let base = tune::price(&reference, &reference, 2000.0);
+    assert!((base - 1.75).abs() < 1e-12, "{base}");
+    let resting = tune::Score {
+        rudder_rate_rms_after_start_deg_s: 0.002,
+        ..reference
+    };
+    assert!(tune::price(&resting, &reference, 2000.0) - base < 0.01);
+    let busy = tune::Score {
+        rudder_rate_rms_after_start_deg_s: 0.5,
+        ..reference
+    };
+    assert!(tune::price(&busy, &reference, 2000.0) - base > 2.0);
+}

@@ -383,15 +383,33 @@ pub fn environment(
 /// Bins of [`histograms`] per panel.
 const BINS: usize = 24;
 
+/// One panel of [`histograms`]: its caption, and the values with a flag each; flagged
+/// values are stacked on top in a colour of their own.
+pub struct HistogramGroup {
+    pub label: String,
+    pub values: Vec<(f64, bool)>,
+}
+
+/// Counts of unflagged and flagged values per bin of `width`; beyond the last bin, in it.
+fn bin_counts(values: &[(f64, bool)], width: f64) -> [[usize; BINS]; 2] {
+    let mut counts = [[0usize; BINS]; 2];
+    for &(v, flagged) in values.iter().filter(|(v, _)| v.is_finite()) {
+        counts[usize::from(flagged)][((v / width) as usize).min(BINS - 1)] += 1;
+    }
+    counts
+}
+
 /// One histogram panel per group of values, on a shared axis from 0 to `x_max`; values
-/// beyond it fall in the last bin. `mark` is drawn as a dashed red line (a target).
+/// beyond it fall in the last bin. `mark` is drawn as a dashed red line (a target);
+/// `flagged` names the values stacked on top (in the legend).
 pub fn histograms(
     path: &Path,
     title: &str,
     x_label: &str,
-    groups: &[(String, Vec<f64>)],
+    groups: &[HistogramGroup],
     x_max: f64,
     mark: f64,
+    flagged: &str,
 ) -> Result<(), Box<dyn std::error::Error>> {
     font();
     let height = 200 * groups.len().max(1) as u32 + 40;
@@ -399,19 +417,17 @@ pub fn histograms(
     root.fill(&WHITE)?;
     let root = root.titled(title, ("sans-serif", 22))?;
     let width = x_max / BINS as f64;
-    for (area, (label, values)) in root
+    for (area, group) in root
         .split_evenly((groups.len().max(1), 1))
         .iter()
         .zip(groups)
     {
-        let mut counts = [0usize; BINS];
-        for v in values.iter().filter(|v| v.is_finite()) {
-            counts[((v / width) as usize).min(BINS - 1)] += 1;
-        }
-        let top = *counts.iter().max().unwrap_or(&1) as f64 * 1.15 + 1.0;
+        let [plain, marked] = bin_counts(&group.values, width);
+        let total = |i: usize| plain[i] + marked[i];
+        let top = (0..BINS).map(total).max().unwrap_or(1) as f64 * 1.15 + 1.0;
         let mut chart = ChartBuilder::on(area)
             .margin(8)
-            .caption(label, ("sans-serif", 16))
+            .caption(&group.label, ("sans-serif", 16))
             .x_label_area_size(34)
             .y_label_area_size(50)
             .build_cartesian_2d(0.0..x_max, 0.0..top)?;
@@ -421,16 +437,31 @@ pub fn histograms(
             .y_desc("draws")
             .label_style(("sans-serif", 13))
             .draw()?;
-        chart.draw_series(counts.iter().enumerate().map(|(i, &c)| {
+        let bar = |i: usize, from: usize, to: usize, colour: RGBColor| {
             let x0 = i as f64 * width;
-            Rectangle::new([(x0, 0.0), (x0 + width * 0.92, c as f64)], VESSEL.filled())
-        }))?;
+            Rectangle::new(
+                [(x0, from as f64), (x0 + width * 0.92, to as f64)],
+                colour.filled(),
+            )
+        };
+        chart.draw_series((0..BINS).map(|i| bar(i, 0, plain[i], VESSEL)))?;
+        chart
+            .draw_series((0..BINS).map(|i| bar(i, plain[i], total(i), COMMAND)))?
+            .label(flagged)
+            .legend(|(x, y)| Rectangle::new([(x, y - 5), (x + 12, y + 5)], COMMAND.filled()));
         chart.draw_series(DashedLineSeries::new(
             vec![(mark, 0.0), (mark, top)],
             6,
             4,
             LIMIT.stroke_width(2),
         ))?;
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .label_font(("sans-serif", 14))
+            .position(SeriesLabelPosition::UpperMiddle)
+            .draw()?;
     }
     root.present()?;
     Ok(())
@@ -439,6 +470,25 @@ pub fn histograms(
 #[cfg(test)]
 mod tests {
     use super::range;
+
+    #[test]
+    fn flagged_values_are_counted_apart_and_the_far_ones_fall_in_the_last_bin() {
+        let values = [
+            (0.01, false),
+            (0.02, true),
+            (0.5, false),
+            (9.0, true),
+            (f64::NAN, true),
+        ];
+        let [plain, flagged] = super::bin_counts(&values, 0.1);
+        assert_eq!((plain[0], flagged[0]), (1, 1));
+        assert_eq!(plain[5], 1);
+        assert_eq!(flagged[super::BINS - 1], 1);
+        assert_eq!(
+            plain.iter().sum::<usize>() + flagged.iter().sum::<usize>(),
+            4
+        );
+    }
 
     #[test]
     fn a_flat_series_gets_an_axis_span_of_its_own() {

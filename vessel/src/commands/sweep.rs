@@ -194,17 +194,15 @@ fn write_draws(path: &Path, outcomes: &[Outcome]) -> Result<()> {
 /// The histogram of y_b rms per path and sea state; a plot that cannot be drawn is
 /// reported, the numbers are on disk already.
 fn draw_histograms(dir: &Path, outcomes: &[Outcome], groups: &[Group]) {
-    let histograms: Vec<(String, Vec<f64>)> = groups
+    let histograms: Vec<plots::HistogramGroup> = groups
         .iter()
-        .map(|g| {
-            let label =
-                format!("{:?}, {:?}: {} draws", g.scenario, g.sea_state, g.draws).to_lowercase();
-            let values = outcomes
+        .map(|g| plots::HistogramGroup {
+            label: format!("{:?}, {:?}: {} draws", g.scenario, g.sea_state, g.draws).to_lowercase(),
+            values: outcomes
                 .iter()
                 .filter(|o| o.draw.scenario == g.scenario && o.draw.sea_state == g.sea_state)
-                .map(|o| o.y_b_rms)
-                .collect();
-            (label, values)
+                .map(|o| (o.y_b_rms, o.infeasible_stretches > 0))
+                .collect(),
         })
         .collect();
     let drawn = output::write_whole(&dir.join("y_b_rms.png"), |p| {
@@ -215,6 +213,7 @@ fn draw_histograms(dir: &Path, outcomes: &[Outcome], groups: &[Group]) {
             &histograms,
             2.0,
             0.5,
+            "path infeasible (C20)",
         )
     });
     if let Err(e) = drawn {

@@ -44,7 +44,7 @@ fn read(what: &'static str, path: &Path) -> Result<String, ConfigError> {
 pub const START_THRUST_SHARE: f64 = 0.5;
 
 /// Merges `overlay` into `base`: tables field by field, anything else replaced.
-fn merge(base: &mut toml::Value, overlay: toml::Value) {
+pub fn merge(base: &mut toml::Value, overlay: toml::Value) {
     match (base, overlay) {
         (toml::Value::Table(base), toml::Value::Table(overlay)) => {
             for (key, value) in overlay {

@@ -95,6 +95,25 @@ pub fn overlay(c: &ControllerConfig, note: &str) -> String {
     )
 }
 
+/// [`overlay`] on top of the overlay the search started from (`vessel tune --config`):
+/// the base's fields kept (a wave filter, say), the searched bandwidths replaced.
+pub fn overlay_on(
+    base: Option<&str>,
+    c: &ControllerConfig,
+    note: &str,
+) -> Result<String, Box<dyn std::error::Error>> {
+    let knobs = overlay(c, note);
+    let Some(base) = base else {
+        return Ok(knobs);
+    };
+    let mut merged: toml::Value = toml::from_str(base)?;
+    runtime::resolve::merge(&mut merged, toml::from_str(&knobs)?);
+    Ok(format!(
+        "# vessel tune: {note}\n# An overlay on Table I (config/controller/table1.toml); docs/controller.md C22.\n# The base overlay's fields, with the searched bandwidths replaced.\n\n{}",
+        toml::to_string(&merged)?
+    ))
+}
+
 /// One scenario the controller is trained or judged on.
 #[derive(Debug, Clone)]
 pub struct Scenario {

@@ -52,3 +52,30 @@ fn values_that_cannot_run_get_one_error_line() {
         assert_eq!(errors, 1, "{args:?}: {stderr}");
     }
 }
+
+#[test]
+fn tune_refuses_a_bad_base_in_one_line_and_leaves_nothing_behind() {
+    for (base, needle) in [
+        (
+            "no/such/overlay.toml",
+            "controller file no/such/overlay.toml",
+        ),
+        ("Cargo.toml", "unknown field `"),
+    ] {
+        let out_dir = std::env::temp_dir().join(format!("vessel-tune-{}", std::process::id()));
+        let out = Command::new(env!("CARGO_BIN_EXE_vessel"))
+            .args(["tune", "--config", base, "--out"])
+            .arg(out_dir.join("tuned.toml"))
+            .output()
+            .expect("vessel runs");
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success(), "{base}: tuned");
+        assert!(stderr.contains(needle), "{base}: {stderr}");
+        assert_eq!(stderr.lines().filter(|l| l.starts_with("error")).count(), 1);
+        assert!(
+            !out_dir.exists(),
+            "{base}: {} left behind",
+            out_dir.display()
+        );
+    }
+}

@@ -76,3 +76,25 @@ fn a_resting_rudder_costs_nothing_more_and_a_busy_one_does() {
     };
     assert!(tune::price(&busy, &reference, 2000.0) - base > 2.0);
 }
+
+/// Tuned from a base overlay (`vessel tune --config`), the overlay written keeps the
+/// base's other fields and replaces the searched ones: read back, it is the controller
+/// the search found.
+#[test]
+fn an_overlay_tuned_from_a_base_keeps_the_base_and_gives_back_the_tuned_controller() {
+    let base_text = "[wave_filter]\nenabled = true\nomega = 2.5\nzeta = 0.7\n\n[sideslip_feedback]\nlag_omega = 0.04\n";
+    let path = std::path::Path::new("base.toml");
+    let base = runtime::resolve::controller_overlay(base_text, path).unwrap();
+    let mut factors = vec![1.3; tune::KNOBS.len()];
+    factors[4] = 0.5; // the sideslip lag
+    let tuned = tune::apply(&base, &factors);
+    let text = tune::overlay_on(Some(base_text), &tuned, "test").unwrap();
+    let parsed = runtime::resolve::controller_overlay(&text, path).unwrap();
+    assert_eq!(parsed, tuned);
+    assert!(parsed.wave_filter.enabled && parsed.wave_filter.omega == 2.5);
+    assert_eq!(parsed.sideslip_feedback.lag_omega, 0.02);
+    // Without a base, the overlay alone on Table I loses the filter: the base matters.
+    let alone = tune::overlay_on(None, &tuned, "test").unwrap();
+    let parsed = runtime::resolve::controller_overlay(&alone, path).unwrap();
+    assert!(!parsed.wave_filter.enabled);
+}

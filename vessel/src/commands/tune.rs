@@ -26,16 +26,32 @@ pub struct TuneArgs {
     /// Simulated time of each held-out scenario, s.
     #[arg(long, default_value_t = 2000.0, value_name = "SECONDS")]
     test_duration: f64,
+    /// Controller to start the search from: an overlay on Table I
+    /// (config/controller/table1.toml), e.g. with the wave filter on. Its other fields are
+    /// kept in the tuned overlay; the held-out table still compares with Table I.
+    #[arg(long, value_name = "FILE")]
+    config: Option<PathBuf>,
+}
+
+/// The base controller and its overlay's text: Table I without `--config`.
+fn base_controller(file: Option<&PathBuf>) -> Result<(ControllerConfig, Option<String>)> {
+    let Some(file) = file else {
+        return Ok((ControllerConfig::default(), None));
+    };
+    let text = std::fs::read_to_string(file)
+        .with_context(|| format!("controller file {}", file.display()))?;
+    let base = runtime::resolve::controller_overlay(&text, file)?;
+    Ok((base, Some(text)))
 }
 
 pub fn run(args: TuneArgs) -> Result<()> {
     if args.iterations == 0 || !(args.train_duration > 0.0 && args.test_duration > 0.0) {
         bail!("--iterations and both durations must be positive");
     }
+    let (base, base_text) = base_controller(args.config.as_ref())?;
     if let Some(dir) = args.out.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     }
-    let base = ControllerConfig::default();
     let training = tune::training(args.train_duration);
     // The default, the grid, then one to two points per iteration (a shrink one per knob).
     let grid_points = (tune::LOOP_SCALES.len() * tune::LAG_SCALES.len()) as u64;
@@ -50,7 +66,7 @@ pub fn run(args: TuneArgs) -> Result<()> {
     .map_err(|e| anyhow::anyhow!("the search failed: {e}"))?;
     bar.finish_and_clear();
     info!(
-        "{} evaluations in {:.0} s: training cost {:.3} (default controller) -> {:.3}",
+        "{} evaluations in {:.0} s: training cost {:.3} (the controller it started from) -> {:.3}",
         tuned.evaluations,
         started.elapsed().as_secs_f64(),
         tuned.initial_cost,
@@ -65,18 +81,24 @@ pub fn run(args: TuneArgs) -> Result<()> {
     for (knob, f) in KNOBS.iter().zip(&tuned.factors) {
         println!("  {knob:<38} x{f:.3}");
     }
+    let started_from = args
+        .config
+        .as_ref()
+        .map_or("Table I".to_owned(), |f| f.display().to_string());
     let note = format!(
-        "a grid, then {} Nelder-Mead iterations from k {k}, l {lag}, on {} training scenarios of {:.0} s; training cost {:.3} -> {:.3}",
+        "{started_from} x factors found by a grid, then {} Nelder-Mead iterations from k {k}, l {lag}, on {} training scenarios of {:.0} s; training cost {:.3} -> {:.3}",
         args.iterations,
         training.len(),
         args.train_duration,
         tuned.initial_cost,
         tuned.cost
     );
-    std::fs::write(&args.out, tune::overlay(&tuned.controller, &note))
+    let text = tune::overlay_on(base_text.as_deref(), &tuned.controller, &note)
+        .map_err(|e| anyhow::anyhow!("cannot write the tuned overlay: {e}"))?;
+    std::fs::write(&args.out, text)
         .with_context(|| format!("cannot write {}", args.out.display()))?;
     let report = judge(
-        &base,
+        &ControllerConfig::default(),
         &tuned.controller,
         &tune::held_out(args.test_duration),
     );

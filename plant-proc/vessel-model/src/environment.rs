@@ -346,6 +346,8 @@ pub struct Environment {
     /// Per wave harmonic: the deep-water wave number k = w^2 / g, rad/m, and the
     /// reflection R = sqrt(1 - exp(-2 k T)) of the hull's draft (M11).
     wave_numbers: Vec<(f64, f64)>,
+    /// sum a_i^2 R_i^2, m^2: the mean drift's share of the waves (M11).
+    reflected_energy: f64,
 }
 
 impl Environment {
@@ -386,7 +388,12 @@ impl Environment {
                 let k = w.omega * w.omega / GRAVITY;
                 (k, (1.0 - (-2.0 * k * draft).exp()).sqrt())
             })
-            .collect();
+            .collect::<Vec<_>>();
+        let reflected_energy = waves
+            .iter()
+            .zip(&wave_numbers)
+            .map(|(w, &(_, reflection))| (w.amplitude * reflection).powi(2))
+            .sum();
         Ok(Self {
             config,
             current_speed,
@@ -394,6 +401,7 @@ impl Environment {
             gusts,
             waves,
             wave_numbers,
+            reflected_energy,
         })
     }
 
@@ -450,9 +458,7 @@ impl Environment {
             [drift * e[0], drift * e[1]],
         )
     }
-}
 
-impl Environment {
     /// The hull's extent along the waves (it averages the orbits over it) and across
     /// them (what the waves push against), m, heading `psi` (M11).
     fn exposure(&self, psi: f64) -> (f64, f64) {
@@ -470,13 +476,7 @@ impl Environment {
         if self.waves.is_empty() {
             return [0.0; 2];
         }
-        let energy: f64 = self
-            .waves
-            .iter()
-            .zip(&self.wave_numbers)
-            .map(|(w, &(_, reflection))| (w.amplitude * reflection).powi(2))
-            .sum();
-        let drift = 0.5 * RHO_WATER * GRAVITY * self.exposure(psi).1 * energy;
+        let drift = 0.5 * RHO_WATER * GRAVITY * self.exposure(psi).1 * self.reflected_energy;
         polar(drift, self.config.waves.from + std::f64::consts::PI)
     }
 

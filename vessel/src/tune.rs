@@ -271,7 +271,7 @@ pub fn score(controller: &ControllerConfig, s: &Scenario) -> Score {
 const RUDDER_AT_REST_DEG_S: f64 = 0.05;
 
 /// How much busier than the default's the rudder may be after the start before the
-/// price climbs steeply: the issue asks for better tracking without more rudder activity.
+/// price climbs steeply: better tracking is not to be bought with rudder activity (C22).
 const RUDDER_SLACK: f64 = 1.2;
 
 /// The price of one score against the default controller's on the same scenario:

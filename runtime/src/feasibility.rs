@@ -14,22 +14,31 @@ use vessel_model::model::Heading;
 use vessel_model::steady_turn::{solve_turn_against, SteadyTurn};
 use vessel_model::VesselParams;
 
-/// A stretch of the path the vessel cannot follow.
-#[derive(Debug, Clone, PartialEq)]
+/// A stretch of the path the vessel cannot follow (in `metrics.json` with its units in
+/// the field names).
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct Infeasible {
     /// Mission times of the first and last sample found infeasible, s.
+    #[serde(rename = "from_s")]
     pub from: f64,
+    #[serde(rename = "to_s")]
     pub to: f64,
     /// Where the worst sample is, NED, m.
+    #[serde(rename = "position_ned_m")]
     pub position: [f64; 2],
     /// The worst sample's speed and turn rate through the water, m/s and rad/s.
+    #[serde(rename = "speed_through_water_m_s")]
     pub speed: f64,
+    #[serde(rename = "turn_rate_rad_s")]
     pub turn_rate: f64,
     /// The rudder angle and shaft speed its steady turn needs (rad, rad/s); None where
     /// no steady turn exists at all.
+    #[serde(rename = "rudder_angle_rad")]
     pub rudder_angle: Option<f64>,
+    #[serde(rename = "shaft_speed_rad_s")]
     pub shaft_speed: Option<f64>,
     /// The mean wind and wave drift on the hull there, N (0 without them).
+    #[serde(rename = "environment_force_n")]
     pub environment_force: f64,
 }
 

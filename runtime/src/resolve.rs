@@ -231,8 +231,9 @@ impl MissionConfig {
         ))
     }
 
-    /// Warns, naming each stretch, where the path asks more than the vessel can turn.
-    pub fn warn_if_infeasible(&self) -> Result<(), ConfigError> {
+    /// Warns, naming each stretch, where the path asks more than the vessel can turn;
+    /// returns the stretches.
+    pub fn warn_if_infeasible(&self) -> Result<Vec<crate::feasibility::Infeasible>, ConfigError> {
         let stretches = self.path_feasibility()?;
         if let Some(first) = stretches.first() {
             tracing::warn!(
@@ -243,7 +244,7 @@ impl MissionConfig {
                 tracing::warn!("  also {s}");
             }
         }
-        Ok(())
+        Ok(stretches)
     }
 
     /// The default start from rest (docs/controller.md C14): the shortest C2 speed ramp

@@ -26,8 +26,25 @@ pub fn write_trace(dir: &Path, rows: &[TraceRow], trace_every: usize) -> Result<
 }
 
 pub fn write_metrics(dir: &Path, metrics: &Metrics) -> Result<()> {
-    let path = dir.join("metrics.json");
-    fs::write(&path, serde_json::to_string_pretty(metrics)? + "\n")
+    write_json(&dir.join("metrics.json"), &serde_json::to_value(metrics)?)
+}
+
+/// metrics.json with the stretches of the path the vessel could not follow beside the
+/// figures (docs/controller.md C20): an empty list for a feasible path.
+pub fn write_metrics_of_path(
+    dir: &Path,
+    metrics: &Metrics,
+    infeasible: &[runtime::feasibility::Infeasible],
+) -> Result<()> {
+    let mut value = serde_json::to_value(metrics)?;
+    if let serde_json::Value::Object(fields) = &mut value {
+        fields.insert("path_infeasible".into(), serde_json::to_value(infeasible)?);
+    }
+    write_json(&dir.join("metrics.json"), &value)
+}
+
+fn write_json(path: &Path, value: &serde_json::Value) -> Result<()> {
+    fs::write(path, serde_json::to_string_pretty(value)? + "\n")
         .with_context(|| format!("cannot write {}", path.display()))
 }
 

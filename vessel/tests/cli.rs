@@ -79,3 +79,42 @@ fn tune_refuses_a_bad_base_in_one_line_and_leaves_nothing_behind() {
         );
     }
 }
+
+/// metrics.json carries the path check's verdict (docs/controller.md C20): the
+/// lawnmower's six short turns each named with the rudder they would need, the paper's
+/// circle none.
+#[test]
+fn metrics_json_names_the_stretches_a_path_asks_too_much_of() {
+    let run = |extra: &[&str]| {
+        let out_dir = std::env::temp_dir().join(format!(
+            "vessel-feasible-{}-{}",
+            std::process::id(),
+            extra.len()
+        ));
+        let status = Command::new(env!("CARGO_BIN_EXE_vessel"))
+            .arg("sim")
+            .args(extra)
+            .args(["--no-plots", "--out"])
+            .arg(&out_dir)
+            .output()
+            .expect("vessel runs");
+        assert!(status.status.success(), "{extra:?}");
+        let text = std::fs::read_to_string(out_dir.join("metrics.json")).unwrap();
+        let _ = std::fs::remove_dir_all(&out_dir);
+        let metrics: serde_json::Value = serde_json::from_str(&text).unwrap();
+        metrics["path_infeasible"].as_array().unwrap().clone()
+    };
+    let lawnmower = run(&[
+        "--path",
+        "../config/paths/lawnmower.toml",
+        "--duration",
+        "1200",
+    ]);
+    assert_eq!(lawnmower.len(), 6, "{lawnmower:?}");
+    for stretch in &lawnmower {
+        let rudder = stretch["rudder_angle_rad"].as_f64().unwrap().abs();
+        assert!(rudder > 30f64.to_radians(), "{stretch}");
+        assert!(stretch["to_s"].as_f64() >= stretch["from_s"].as_f64());
+    }
+    assert!(run(&["--duration", "600"]).is_empty());
+}

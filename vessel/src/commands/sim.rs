@@ -229,7 +229,7 @@ pub fn run(args: SimArgs) -> Result<()> {
         return run_table2(&args, &mission);
     }
     let name = args.name(&mission);
-    mission.warn_if_infeasible()?;
+    let infeasible = mission.warn_if_infeasible()?;
     let mut config = SimConfig::from_mission(&mission)?;
     config.scenario = name.clone();
     let dir = args
@@ -241,7 +241,7 @@ pub fn run(args: SimArgs) -> Result<()> {
     let (rows, metrics) = run_case(&config, args.trace_every, &bar, 0)?;
     bar.finish_and_clear();
     let wall = started.elapsed().as_secs_f64();
-    write_run(&dir, &args, &config, &rows, &metrics)?;
+    write_run(&dir, &args, &config, (&rows, &metrics), Some(&infeasible))?;
     print_metrics(&metrics);
     info!(
         "{:.0} simulated seconds in {wall:.2} s wall; results in {}",
@@ -269,12 +269,15 @@ fn write_run(
     dir: &Path,
     args: &SimArgs,
     config: &SimConfig,
-    rows: &[TraceRow],
-    metrics: &Metrics,
+    (rows, metrics): (&[TraceRow], &Metrics),
+    infeasible: Option<&[runtime::feasibility::Infeasible]>,
 ) -> Result<()> {
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     output::write_trace(dir, rows, 1)?; // already every trace_every-th
-    output::write_metrics(dir, metrics)?;
+    match infeasible {
+        Some(stretches) => output::write_metrics_of_path(dir, metrics, stretches)?,
+        None => output::write_metrics(dir, metrics)?,
+    }
     if !args.no_plots {
         let limits = (config.vessel.shaft.limit, config.vessel.rudder.limit);
         for failure in output::write_plots(dir, &config.scenario, rows, limits.0, limits.1) {
@@ -337,7 +340,7 @@ fn table2_for(args: &SimArgs, mission: &MissionConfig, dir: &Path) -> Result<Str
         config.scenario = case.name.to_owned();
         let (rows, metrics) = run_case(&config, args.trace_every, &bar, 100 * i as u64)?;
         let case_dir = dir.join(case.name.replace([',', ' '], "_").replace("__", "_"));
-        write_run(&case_dir, args, &config, &rows, &metrics)?;
+        write_run(&case_dir, args, &config, (&rows, &metrics), None)?;
         results.push((*case, metrics));
     }
     bar.finish_and_clear();

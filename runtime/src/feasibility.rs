@@ -93,7 +93,16 @@ pub struct Surroundings<'a> {
     pub forces: Option<&'a Environment>,
 }
 
-impl Surroundings<'_> {
+impl<'a> Surroundings<'a> {
+    /// The surroundings an environment makes: its mean current, its wind and waves.
+    pub fn of(environment: &'a Environment) -> Self {
+        let c = environment.config().current;
+        Self {
+            current: [c.speed * c.direction.cos(), c.speed * c.direction.sin()],
+            forces: Some(environment),
+        }
+    }
+
     /// The mean force on a hull at heading `psi` moving at `nu` through the water (body
     /// frame): wind acts on the velocity over the ground, the current's added.
     fn mean_force(&self, psi: f64, nu: &Vector3<f64>) -> Vector3<f64> {
@@ -256,11 +265,7 @@ mod tests {
             Environment::new(config).unwrap()
         };
         let check = |environment: &Environment| {
-            let surroundings = Surroundings {
-                current: [0.0, 0.0],
-                forces: Some(environment),
-            };
-            check_path(&sine, 800.0, &vessel, &surroundings)
+            check_path(&sine, 800.0, &vessel, &Surroundings::of(environment))
         };
         let head = check(&waves_from(0.0));
         assert!(head.is_empty(), "{head:?}");

@@ -217,11 +217,7 @@ impl MissionConfig {
     pub fn path_feasibility(&self) -> Result<Vec<crate::feasibility::Infeasible>, ConfigError> {
         let trajectory = trajectory::Trajectory::new(&self.trajectory_config()?)?;
         let environment = vessel_model::environment::Environment::new(self.environment_config()?)?;
-        let c = environment.config().current;
-        let surroundings = crate::feasibility::Surroundings {
-            current: [c.speed * c.direction.cos(), c.speed * c.direction.sin()],
-            forces: Some(&environment),
-        };
+        let surroundings = crate::feasibility::Surroundings::of(&environment);
         let vessel = self.vessel_params()?;
         Ok(crate::feasibility::check_path(
             &trajectory,

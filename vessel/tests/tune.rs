@@ -39,11 +39,7 @@ fn every_tuning_scenario_is_a_path_the_vessel_can_hold() {
     for s in tune::training(600.0).iter().chain(&tune::held_out(2000.0)) {
         let trajectory = trajectory::Trajectory::new(&s.trajectory).unwrap();
         let environment = Environment::new(s.environment).unwrap();
-        let c = s.environment.current;
-        let surroundings = Surroundings {
-            current: [c.speed * c.direction.cos(), c.speed * c.direction.sin()],
-            forces: Some(&environment),
-        };
+        let surroundings = Surroundings::of(&environment);
         let stretches = check_path(&trajectory, s.duration, &s.vessel, &surroundings);
         assert!(stretches.is_empty(), "{}: {}", s.name, stretches[0]);
     }

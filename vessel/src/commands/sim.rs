@@ -241,7 +241,7 @@ pub fn run(args: SimArgs) -> Result<()> {
     let (rows, metrics) = run_case(&config, args.trace_every, &bar, 0)?;
     bar.finish_and_clear();
     let wall = started.elapsed().as_secs_f64();
-    write_run(&dir, &args, &config, (&rows, &metrics), Some(&infeasible))?;
+    write_run(&dir, &args, &config, &rows, &metrics, Some(&infeasible))?;
     print_metrics(&metrics);
     info!(
         "{:.0} simulated seconds in {wall:.2} s wall; results in {}",
@@ -269,7 +269,8 @@ fn write_run(
     dir: &Path,
     args: &SimArgs,
     config: &SimConfig,
-    (rows, metrics): (&[TraceRow], &Metrics),
+    rows: &[TraceRow],
+    metrics: &Metrics,
     infeasible: Option<&[runtime::feasibility::Infeasible]>,
 ) -> Result<()> {
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
@@ -340,7 +341,7 @@ fn table2_for(args: &SimArgs, mission: &MissionConfig, dir: &Path) -> Result<Str
         config.scenario = case.name.to_owned();
         let (rows, metrics) = run_case(&config, args.trace_every, &bar, 100 * i as u64)?;
         let case_dir = dir.join(case.name.replace([',', ' '], "_").replace("__", "_"));
-        write_run(&case_dir, args, &config, (&rows, &metrics), None)?;
+        write_run(&case_dir, args, &config, &rows, &metrics, None)?;
         results.push((*case, metrics));
     }
     bar.finish_and_clear();

@@ -219,6 +219,28 @@ fn the_steady_turn_sway_model_shrinks_the_circle_s_sway_offset() {
     assert!(a < -0.003 && b.abs() < 0.5 * a.abs());
 }
 
+/// On the sine the sideslip a turn needs changes all along the path, in calm water too:
+/// step 2 from the sliding turn (docs/controller.md C23), which also supplies the sway
+/// inertia of that change, tracks it closer than the steady turn does.
+#[test]
+fn the_sliding_turn_tracks_the_sine_closer_than_the_steady_turn() {
+    use mnl_tlc::config::SwayModel;
+    let with = |sway_model| {
+        let mut controller = ControllerConfig::default();
+        controller.lateral_force.sway_model = sway_model;
+        let (_, m) = run(
+            TrajectoryConfig::paper_sine(),
+            controller,
+            VesselParams::default(),
+            1000.0,
+        );
+        m.errors.y_b.rms
+    };
+    let (steady, sliding) = (with(SwayModel::SteadyTurn), with(SwayModel::SlidingTurn));
+    println!("sine, 1000 s, y_b rms: steady turn {steady:.4} m, sliding turn {sliding:.4} m");
+    assert!(sliding < 0.85 * steady);
+}
+
 /// `vessel sim` keeps only the rows it writes and reduces the rest as they come: its
 /// metrics must be those of every row, as `compute` gives them, bit for bit; and the
 /// rows it keeps are the full run's at the stride, with the last.

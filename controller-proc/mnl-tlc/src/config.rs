@@ -71,6 +71,9 @@ pub enum SwayModel {
     /// The controller's own model's steady turn at the reference's speed and turn rate
     /// through the water: every term of the sway and yaw balance, the rudder's too.
     SteadyTurn,
+    /// The steady turn, then the turn whose sideslip changes as fast as the steady
+    /// turn's does along the path: the sway inertia of a changing sideslip too (C23).
+    SlidingTurn,
 }
 
 /// Lateral-force generation, steps 1-5 (25)-(32).

@@ -6,7 +6,7 @@ use crate::config::{ControllerConfig, LateralForce, SwayModel};
 use crate::pseudo_differentiator::FirstOrderLag;
 use crate::Reference;
 use vessel_model::params::ActuatorDynamics;
-use vessel_model::steady_turn::{solve_turn_from, SteadyTurn};
+use vessel_model::steady_turn::{solve_sliding_turn, solve_turn_from, PathMotion, SteadyTurn};
 use vessel_model::VesselParams;
 
 /// Nominal heading psi_nom and its rate r_nom, with the sideslip that produced them.
@@ -40,10 +40,19 @@ pub struct LateralForceGeneration {
     model: VesselParams,
     /// The previous step's steady turn, the solver's start.
     last_turn: Option<SteadyTurn>,
+    /// The steady turn's sideslip through a lag: its rate is beta-dot (C23).
+    sideslip: FirstOrderLag,
+    /// The previous step's sliding turn, the solver's start.
+    last_sliding: Option<SteadyTurn>,
     /// Shaft speed (rad/s) and rudder angle (rad) the actuators can reach.
     shaft_limit: f64,
     rudder_limit: f64,
 }
+
+/// Bandwidth of the lag whose rate is the steady turn's beta-dot, rad/s (C23): a lag of
+/// 10 s on a sideslip that changes over minutes (the circle's lap in a current is 535 s).
+/// 0.5 gave the same tracking and a higher heading peak on the ramp from rest.
+const SIDESLIP_RATE_OMEGA: f64 = 0.1;
 
 /// Linear fade to zero below `fade_speed`: the sideslip terms divide by u_nom (docs/controller.md C3).
 pub fn low_speed_fade(u_nom: f64, fade_speed: f64) -> f64 {
@@ -122,6 +131,8 @@ impl LateralForceGeneration {
                 rudder: ActuatorDynamics::rudder(),
             },
             last_turn: None,
+            sideslip: FirstOrderLag::new(SIDESLIP_RATE_OMEGA, config.step),
+            last_sliding: None,
             shaft_limit: config.model.shaft_speed_limit,
             rudder_limit: config.model.rudder_angle_limit,
         }
@@ -130,7 +141,8 @@ impl LateralForceGeneration {
     /// Step 2's sway (28), or with `sway_model = "steady_turn"` the sway of the model's
     /// turn at this speed, speed rate and turn rate (C23); (28) where that turn has no
     /// solution or needs more shaft or rudder than the actuators have (a path the vessel
-    /// cannot follow there, C20: the solver's sideslip is then no guide).
+    /// cannot follow there, C20: the solver's sideslip is then no guide). With
+    /// `"sliding_turn"`, that turn's sideslip rate is then put into the turn (C23).
     fn sway_required(
         &mut self,
         speed: f64,
@@ -141,12 +153,46 @@ impl LateralForceGeneration {
         let by_damping = required_sway(self.Y_v, self.Y_absv_v, lateral_force); // (28)-(29)
         if self.config.sway_model == SwayModel::Damping || speed < self.fade_speed {
             self.last_turn = None;
+            self.last_sliding = None;
             return by_damping;
         }
         let start = self.last_turn.as_ref();
         let turn = solve_turn_from(&self.model, speed, speed_rate, course_rate, start).ok();
         self.last_turn = turn.filter(|t| self.within_reach(t));
-        self.last_turn.map_or(by_damping, |t| t.v)
+        let Some(steady) = self.last_turn else {
+            self.last_sliding = None;
+            return by_damping;
+        };
+        if self.config.sway_model == SwayModel::SteadyTurn {
+            return steady.v;
+        }
+        self.sliding_sway(speed, speed_rate, course_rate, &steady)
+            .unwrap_or(steady.v)
+    }
+
+    /// The sway of the turn whose sideslip changes at the steady turn's rate (C23).
+    fn sliding_sway(
+        &mut self,
+        speed: f64,
+        speed_rate: f64,
+        course_rate: f64,
+        steady: &SteadyTurn,
+    ) -> Option<f64> {
+        if self.last_sliding.is_none() {
+            self.sideslip.value = steady.sideslip;
+        }
+        let motion = PathMotion {
+            speed,
+            speed_rate,
+            course_rate,
+            sideslip_rate: self.sideslip.rate(steady.sideslip),
+        };
+        self.sideslip.update(steady.sideslip);
+        let still = |_: f64, _: &nalgebra::Vector3<f64>| nalgebra::Vector3::zeros();
+        let start = self.last_sliding.as_ref().or(Some(steady));
+        let turn = solve_sliding_turn(&self.model, &motion, &still, start).ok();
+        self.last_sliding = turn.filter(|t| self.within_reach(t));
+        self.last_sliding.map(|t| t.v)
     }
 
     fn within_reach(&self, turn: &SteadyTurn) -> bool {

@@ -66,6 +66,43 @@ pub fn solve_turn_against(
     external: &dyn Fn(f64, &Vector3<f64>) -> Vector3<f64>,
     start: Option<&SteadyTurn>,
 ) -> Result<SteadyTurn, ModelError> {
+    let motion = PathMotion {
+        speed,
+        speed_rate,
+        course_rate: yaw_rate,
+        sideslip_rate: 0.0,
+    };
+    solve_sliding_turn(params, &motion, external, start)
+}
+
+/// How the velocity through the water moves: speed U and its rate, the course's rate
+/// chi-dot, and the rate at which the sideslip beta = chi - psi changes.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PathMotion {
+    pub speed: f64,
+    pub speed_rate: f64,
+    pub course_rate: f64,
+    pub sideslip_rate: f64,
+}
+
+/// A turn whose sideslip changes at `sideslip_rate` (docs/controller.md C23): the yaw
+/// rate is then chi-dot - beta-dot, and the body velocity [U cos beta, U sin beta]
+/// turns with beta-dot, so the hull must also supply the sway inertia of that change.
+/// With beta-dot = 0 it is [`solve_turn_against`]. The yaw acceleration is taken as
+/// zero: it enters through I_z - N_rdot only, a thousandth of the rudder's moment here.
+pub fn solve_sliding_turn(
+    params: &VesselParams,
+    motion: &PathMotion,
+    external: &dyn Fn(f64, &Vector3<f64>) -> Vector3<f64>,
+    start: Option<&SteadyTurn>,
+) -> Result<SteadyTurn, ModelError> {
+    let PathMotion {
+        speed,
+        speed_rate,
+        course_rate,
+        sideslip_rate,
+    } = *motion;
+    let yaw_rate = course_rate - sideslip_rate;
     let residual = |x: &Vector3<f64>| -> Vector3<f64> {
         let (beta, w, delta) = (x[0], x[1], x[2]);
         let (sin_b, cos_b) = beta.sin_cos();
@@ -73,10 +110,10 @@ pub fn solve_turn_against(
         let tau = actuator::control_force(&params.propeller_rudder, w, delta) + external(beta, &nu);
         let nu_dot =
             model::body_acceleration(&params.rigid_body, &params.damping, &nu, [0.0, 0.0], &tau);
-        // Scale yaw so the three residuals are of like size.
+        // d/dt [U cos beta, U sin beta]; yaw scaled so the three residuals are of like size.
         Vector3::new(
-            nu_dot[0] - speed_rate * cos_b,
-            nu_dot[1] - speed_rate * sin_b,
+            nu_dot[0] - (speed_rate * cos_b - speed * sideslip_rate * sin_b),
+            nu_dot[1] - (speed_rate * sin_b + speed * sideslip_rate * cos_b),
             nu_dot[2] * 0.5,
         )
     };

@@ -414,3 +414,77 @@ fn a_straight_run_against_a_beam_wind_holds_the_solved_crab() {
         "course {course_over_ground}"
     );
 }
+
+/// A turn that tightens (docs/controller.md C23): the course rate grows from 0.004 to
+/// 0.016 rad/s over 120 s at 0.13 m/s, so the sideslip the turn needs grows with it.
+/// The model, integrated (RK4) open loop on the shaft and rudder of each instant's
+/// solution, follows the sliding turn's sideslip; on the steady turn's it lags, by the
+/// sway inertia that the steady turn leaves out.
+#[test]
+fn a_tightening_turn_follows_the_sliding_turn_and_lags_the_steady_one() {
+    use nalgebra::Vector3;
+    use vessel_model::steady_turn::{solve_sliding_turn, PathMotion, SteadyTurn};
+    let params = VesselParams::default();
+    let (speed, duration, dt) = (0.13, 120.0, 0.01);
+    let course_rate = |t: f64| 0.004 + 0.012 * t / duration;
+    let still = |_: f64, _: &Vector3<f64>| Vector3::zeros();
+    let steady = |t: f64| solve_turn_from(&params, speed, 0.0, course_rate(t), None).unwrap();
+    let sliding = |t: f64| {
+        let h = 0.5;
+        let sideslip_rate = (steady(t + h).sideslip - steady(t - h).sideslip) / (2.0 * h);
+        let motion = PathMotion {
+            speed,
+            speed_rate: 0.0,
+            course_rate: course_rate(t),
+            sideslip_rate,
+        };
+        solve_sliding_turn(&params, &motion, &still, Some(&steady(t))).unwrap()
+    };
+    let drift = |turn_at: &dyn Fn(f64) -> SteadyTurn| {
+        let first = turn_at(0.0);
+        let mut nu = Vector3::new(first.u, first.v, first.r);
+        let acceleration = |nu: &Vector3<f64>, turn: &SteadyTurn| {
+            let tau = vessel_model::actuator::control_force(
+                &params.propeller_rudder,
+                turn.shaft_speed,
+                turn.rudder_angle,
+            );
+            vessel_model::model::body_acceleration(
+                &params.rigid_body,
+                &params.damping,
+                nu,
+                [0.0, 0.0],
+                &tau,
+            )
+        };
+        let steps = (duration / dt).round() as usize;
+        for k in 0..steps {
+            let t = k as f64 * dt;
+            let (now, mid, end) = (turn_at(t), turn_at(t + dt / 2.0), turn_at(t + dt));
+            let k1 = acceleration(&nu, &now);
+            let k2 = acceleration(&(nu + k1 * (dt / 2.0)), &mid);
+            let k3 = acceleration(&(nu + k2 * (dt / 2.0)), &mid);
+            let k4 = acceleration(&(nu + k3 * dt), &end);
+            nu += (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (dt / 6.0);
+        }
+        let last = turn_at(duration);
+        (
+            nu[1].atan2(nu[0]) - last.sideslip,
+            last.sideslip - first.sideslip,
+        )
+    };
+    let (sliding_error, change) = drift(&sliding);
+    let (steady_error, _) = drift(&steady);
+    println!(
+        "sideslip {change:.4} rad over {duration} s; the model's lag behind it: sliding turn {sliding_error:.5} rad, steady turn {steady_error:.5} rad"
+    );
+    assert!(
+        change.abs() > 0.1,
+        "the turn must ask for a changing sideslip"
+    );
+    assert!(steady_error.abs() > 0.1 * change.abs(), "{steady_error}");
+    assert!(
+        sliding_error.abs() < 0.1 * steady_error.abs(),
+        "{sliding_error}"
+    );
+}

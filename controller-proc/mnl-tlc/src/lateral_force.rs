@@ -44,6 +44,8 @@ pub struct LateralForceGeneration {
     sideslip: FirstOrderLag,
     /// The previous step's sliding turn, the solver's start.
     last_sliding: Option<SteadyTurn>,
+    /// Whether `sideslip` follows the steady turns of this stretch.
+    sideslip_primed: bool,
     /// Shaft speed (rad/s) and rudder angle (rad) the actuators can reach.
     shaft_limit: f64,
     rudder_limit: f64,
@@ -133,6 +135,7 @@ impl LateralForceGeneration {
             last_turn: None,
             sideslip: FirstOrderLag::new(SIDESLIP_RATE_OMEGA, config.step),
             last_sliding: None,
+            sideslip_primed: false,
             shaft_limit: config.model.shaft_speed_limit,
             rudder_limit: config.model.rudder_angle_limit,
         }
@@ -154,6 +157,7 @@ impl LateralForceGeneration {
         if self.config.sway_model == SwayModel::Damping || speed < self.fade_speed {
             self.last_turn = None;
             self.last_sliding = None;
+            self.sideslip_primed = false;
             return by_damping;
         }
         let start = self.last_turn.as_ref();
@@ -161,6 +165,7 @@ impl LateralForceGeneration {
         self.last_turn = turn.filter(|t| self.within_reach(t));
         let Some(steady) = self.last_turn else {
             self.last_sliding = None;
+            self.sideslip_primed = false;
             return by_damping;
         };
         if self.config.sway_model == SwayModel::SteadyTurn {
@@ -178,8 +183,10 @@ impl LateralForceGeneration {
         course_rate: f64,
         steady: &SteadyTurn,
     ) -> Option<f64> {
-        if self.last_sliding.is_none() {
+        // Primed once per stretch of steady turns: beta-dot stays continuous.
+        if !self.sideslip_primed {
             self.sideslip.value = steady.sideslip;
+            self.sideslip_primed = true;
         }
         let motion = PathMotion {
             speed,
@@ -191,7 +198,10 @@ impl LateralForceGeneration {
         let still = |_: f64, _: &nalgebra::Vector3<f64>| nalgebra::Vector3::zeros();
         let start = self.last_sliding.as_ref().or(Some(steady));
         let turn = solve_sliding_turn(&self.model, &motion, &still, start).ok();
-        self.last_sliding = turn.filter(|t| self.within_reach(t));
+        // No reach test of its own: the steady turn's decides the fallback to (28). A
+        // switch to the steady turn's sway where this turn's rudder passed 30 deg made a
+        // limit cycle once a lap in a current (C23).
+        self.last_sliding = turn;
         self.last_sliding.map(|t| t.v)
     }
 

@@ -135,6 +135,12 @@ impl Scenario {
         }
     }
 
+    /// Started as `vessel sim` and a mission start it: a speed ramp of `ramp` s (C14).
+    fn ramped(mut self, ramp: f64) -> Self {
+        self.trajectory.ramp_duration = ramp;
+        self
+    }
+
     fn in_current(mut self, speed: f64, towards_deg: f64) -> Self {
         self.environment.current.speed = speed;
         self.environment.current.direction = towards_deg.to_radians();
@@ -148,7 +154,7 @@ impl Scenario {
 /// first ring; the set-A hull's slower sway is what limits the sideslip lag (C22). The
 /// sea's weather comes from the north-east: from the east, abeam of the sine, its drift
 /// is more than the vessel can hold on one leg (C20), and no gains can buy that back.
-pub fn training(duration: f64) -> Vec<Scenario> {
+pub fn training(duration: f64, start_ramp: f64) -> Vec<Scenario> {
     let (circle, sine) = (TrajectoryConfig::paper_circle, TrajectoryConfig::paper_sine);
     let mut mismatched = Scenario::new("sine, damping set A", sine(), duration);
     mismatched.vessel = VesselParams::cybership2(DampingSet::A);
@@ -177,10 +183,13 @@ pub fn training(duration: f64) -> Vec<Scenario> {
         mismatched_circle,
         sea,
     ]
+    .into_iter()
+    .map(|s| s.ramped(start_ramp))
+    .collect()
 }
 
 /// Held-out scenarios the tuner never sees: other mismatch, other currents, a sea state.
-pub fn held_out(duration: f64) -> Vec<Scenario> {
+pub fn held_out(duration: f64, start_ramp: f64) -> Vec<Scenario> {
     let (circle, sine) = (TrajectoryConfig::paper_circle, TrajectoryConfig::paper_sine);
     let mut heavy = Scenario::new("circle, calm, I_z x6", circle(), duration);
     heavy.vessel.rigid_body.I_z *= 6.0;
@@ -200,6 +209,16 @@ pub fn held_out(duration: f64) -> Vec<Scenario> {
         Scenario::new("sine, 0.05 m/s towards 270 deg", sine(), duration).in_current(0.05, 270.0),
         sea,
     ]
+    .into_iter()
+    .map(|s| s.ramped(start_ramp))
+    .collect()
+}
+
+/// The default start of the paper's paths (C14): the ramp every scenario flies, so the
+/// tuner judges the start the vessel is given, not the step start of a bare path. Before
+/// this, every tuning run (C22) trained and judged on the step start.
+pub fn default_start_ramp() -> Result<f64, runtime::ConfigError> {
+    runtime::MissionConfig::builtin_default().start_ramp(TrajectoryConfig::paper_circle().speed)
 }
 
 /// What a controller did on one scenario.

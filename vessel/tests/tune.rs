@@ -7,7 +7,7 @@ use vessel::tune;
 #[test]
 fn a_short_tune_is_deterministic_improves_its_training_cost_and_writes_a_true_overlay() {
     let base = ControllerConfig::default();
-    let training = tune::training(120.0);
+    let training = tune::training(120.0, tune::default_start_ramp().unwrap());
     let run = || tune::tune(&base, &training, 4, &|_| {}).unwrap();
     let (a, b) = (run(), run());
     assert_eq!(a.factors, b.factors, "the search is deterministic");
@@ -36,7 +36,11 @@ fn a_short_tune_is_deterministic_improves_its_training_cost_and_writes_a_true_ov
 fn every_tuning_scenario_is_a_path_the_vessel_can_hold() {
     use runtime::feasibility::{check_path, Surroundings};
     use vessel_model::environment::Environment;
-    for s in tune::training(600.0).iter().chain(&tune::held_out(2000.0)) {
+    let ramp = tune::default_start_ramp().unwrap();
+    for s in tune::training(600.0, ramp)
+        .iter()
+        .chain(&tune::held_out(2000.0, ramp))
+    {
         let trajectory = trajectory::Trajectory::new(&s.trajectory).unwrap();
         let environment = Environment::new(s.environment).unwrap();
         let surroundings = Surroundings::of(&environment);

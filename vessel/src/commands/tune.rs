@@ -52,7 +52,8 @@ pub fn run(args: TuneArgs) -> Result<()> {
     if let Some(dir) = args.out.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     }
-    let training = tune::training(args.train_duration);
+    let start_ramp = tune::default_start_ramp().context("the default start (C14)")?;
+    let training = tune::training(args.train_duration, start_ramp);
     // The default, the grid, then one to two points per iteration (a shrink one per knob).
     let grid_points = (tune::LOOP_SCALES.len() * tune::LAG_SCALES.len()) as u64;
     let bar = progress_bar(
@@ -100,7 +101,7 @@ pub fn run(args: TuneArgs) -> Result<()> {
     let report = judge(
         &ControllerConfig::default(),
         &tuned.controller,
-        &tune::held_out(args.test_duration),
+        &tune::held_out(args.test_duration, start_ramp),
     );
     println!("{report}");
     let report_file = args.out.with_extension("md");

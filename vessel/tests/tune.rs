@@ -98,3 +98,22 @@ fn an_overlay_tuned_from_a_base_keeps_the_base_and_gives_back_the_tuned_controll
     let parsed = runtime::resolve::controller_overlay(&alone, path).unwrap();
     assert!(!parsed.wave_filter.enabled);
 }
+
+/// The tuner trains and judges on the start the vessel is given (docs/controller.md C14,
+/// C22): the ramp the built-in mission resolves to, not the bare path's step start.
+#[test]
+fn every_tuning_scenario_flies_the_mission_s_default_start() {
+    let mission = runtime::MissionConfig::builtin_default();
+    let ramp = mission.trajectory_config().unwrap().ramp_duration;
+    assert!(
+        ramp > 1.0,
+        "the default start is a ramp, not a step: {ramp} s"
+    );
+    let start = tune::default_start_ramp().unwrap();
+    for s in tune::training(600.0, start)
+        .iter()
+        .chain(&tune::held_out(2000.0, start))
+    {
+        assert_eq!(s.trajectory.ramp_duration, ramp, "{}", s.name);
+    }
+}

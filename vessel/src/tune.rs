@@ -160,6 +160,10 @@ pub fn training(duration: f64, start_ramp: f64) -> Vec<Scenario> {
     mismatched.vessel = VesselParams::cybership2(DampingSet::A);
     let mut mismatched_circle = Scenario::new("circle, damping set A", circle(), duration);
     mismatched_circle.vessel = VesselParams::cybership2(DampingSet::A);
+    // The sweep draws I_z up to x6; without yaw inertia in training, gains whose steering
+    // loops lose margin as I_z grows went unseen until held out (C22, run 7).
+    let mut heavy_circle = Scenario::new("circle, calm, I_z x4", circle(), duration);
+    heavy_circle.vessel.rigid_body.I_z *= 4.0;
     let mut sea = Scenario::new(
         "sine, moderate, weather from the north-east, current towards west",
         sine(),
@@ -181,6 +185,7 @@ pub fn training(duration: f64, start_ramp: f64) -> Vec<Scenario> {
         .in_current(0.04, 0.0),
         mismatched,
         mismatched_circle,
+        heavy_circle,
         sea,
     ]
     .into_iter()

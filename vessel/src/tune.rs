@@ -149,7 +149,7 @@ impl Scenario {
 }
 
 /// The training set: calm water on both paths, two currents, a mismatched hull on both
-/// paths, and a sea (so that the tuner pays for answering waves with the rudder). The
+/// paths, a heavy hull (I_z x4) on the circle, and a sea (so that the tuner pays for answering waves with the rudder). The
 /// current along the sine slows the hull through the water to 0.09 m/s, where faster loops
 /// first ring; the set-A hull's slower sway is what limits the sideslip lag (C22). The
 /// sea's weather comes from the north-east: from the east, abeam of the sine, its drift
@@ -315,6 +315,53 @@ pub fn price(s: &Score, reference: &Score, duration: f64) -> f64 {
         + 0.25 * busier
         + 5.0 * (busier - RUDDER_SLACK).max(0.0)
         + 20.0 * s.rudder_saturated_after_start_s / duration
+}
+
+/// The targets for tuned gains, judged on the held-out scenarios (docs/controller.md
+/// C22): each line what was asked, each scenario's figure, and how many hold; `scores`
+/// pairs the default's score with the tuned one's, scenario by scenario.
+pub fn verdict(scenarios: &[Scenario], scores: &[(Score, Score)]) -> Vec<String> {
+    let calm = |s: &Scenario| s.environment == EnvironmentConfig::default();
+    let rest = RUDDER_AT_REST_DEG_S;
+    let busier = |a: &Score, b: &Score| {
+        (b.rudder_rate_rms_after_start_deg_s + rest) / (a.rudder_rate_rms_after_start_deg_s + rest)
+    };
+    let pairs = || scenarios.iter().zip(scores);
+    let ratio = |a: &Score, b: &Score| a.y_b_rms / b.y_b_rms;
+    vec![
+        tally(
+            "calm water, y_b rms at least 3x lower than the default's",
+            pairs()
+                .filter(|(s, _)| calm(s))
+                .map(|(s, (a, b))| (s, !b.failed && ratio(a, b) >= 3.0, format!("{:.2}x", ratio(a, b)))),
+        ),
+        tally(
+            "rudder rate after the start no higher than the default's (below 0.05 deg/s counts as at rest)",
+            pairs().map(|(s, (a, b))| (s, !b.failed && busier(a, b) <= 1.0, format!("{:.2}x", busier(a, b)))),
+        ),
+        tally(
+            "in a current or a sea, y_b rms at most 0.5 m and the rudder off its stop after the start",
+            pairs().filter(|(s, _)| !calm(s)).map(|(s, (_, b))| {
+                let holds = !b.failed && b.y_b_rms <= 0.5 && b.rudder_saturated_after_start_s == 0.0;
+                let figure = format!("{:.3} m, {:.1} s", b.y_b_rms, b.rudder_saturated_after_start_s);
+                (s, holds, figure)
+            }),
+        ),
+    ]
+}
+
+/// "target: held of count (scenario figure; ...)".
+fn tally<'a>(target: &str, rows: impl Iterator<Item = (&'a Scenario, bool, String)>) -> String {
+    let (mut held, mut parts) = (0, Vec::new());
+    for (s, holds, figure) in rows {
+        held += usize::from(holds);
+        parts.push(format!(
+            "{} {figure}{}",
+            s.name,
+            if holds { "" } else { " (no)" }
+        ));
+    }
+    format!("{target}: {held} of {} ({})", parts.len(), parts.join("; "))
 }
 
 struct Problem<'a> {

@@ -117,3 +117,52 @@ fn every_tuning_scenario_flies_the_mission_s_default_start() {
         assert_eq!(s.trajectory.ramp_duration, ramp, "{}", s.name);
     }
 }
+
+/// The held-out report's verdict counts each target over the scenarios it is about: the
+/// 3x on calm water only, the rudder everywhere, the 0.5 m in a current or a sea; a lost
+/// boat holds none.
+#[test]
+fn the_verdict_counts_each_target_over_its_own_scenarios() {
+    let ramp = tune::default_start_ramp().unwrap();
+    let scenarios = tune::held_out(2000.0, ramp);
+    let default = tune::Score {
+        y_b_rms: 0.3,
+        y_b_inf: 1.0,
+        x_b_rms: 0.2,
+        rudder_rate_rms_deg_s: 0.5,
+        rudder_rate_rms_after_start_deg_s: 0.2,
+        rudder_saturated_after_start_s: 0.0,
+        failed: false,
+    };
+    // More than 3x better everywhere with the same rudder, except the last scenario (the sea): lost.
+    let better = tune::Score {
+        y_b_rms: 0.09,
+        ..default
+    };
+    let mut scores: Vec<_> = scenarios.iter().map(|_| (default, better)).collect();
+    let lost = tune::Score {
+        failed: true,
+        ..better
+    };
+    *scores.last_mut().unwrap() = (default, lost);
+    let calm = scenarios
+        .iter()
+        .filter(|s| s.environment == Default::default())
+        .count();
+    assert_eq!(calm, 3, "three calm held-out scenarios");
+    let lines = tune::verdict(&scenarios, &scores);
+    assert_eq!(lines.len(), 3);
+    assert!(lines[0].contains(": 3 of 3 ("), "{}", lines[0]);
+    let n = scenarios.len();
+    assert!(
+        lines[1].contains(&format!(": {} of {n} (", n - 1)),
+        "{}",
+        lines[1]
+    );
+    assert!(
+        lines[2].contains(&format!(": {} of {} (", n - 4, n - 3)),
+        "{}",
+        lines[2]
+    );
+    assert!(lines[2].ends_with("(no))"), "{}", lines[2]);
+}

@@ -143,5 +143,9 @@ fn judge(base: &ControllerConfig, tuned: &ControllerConfig, scenarios: &[Scenari
             b.rudder_saturated_after_start_s
         );
     }
+    table += "\nAgainst the issue's targets (docs/controller.md C22):\n\n";
+    for line in tune::verdict(scenarios, &scores) {
+        table += &format!("- {line}\n");
+    }
     table
 }

@@ -21,6 +21,7 @@ pub fn reference_of(s: &ReferenceSample) -> Reference {
         velocity: [s.x_dot, s.y_dot],
         acceleration: [s.x_ddot, s.y_ddot],
         course: s.course,
+        ramping: s.flags & services::reference_flags::RAMPING != 0,
     }
 }
 

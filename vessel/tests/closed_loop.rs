@@ -241,6 +241,37 @@ fn the_sliding_turn_tracks_the_sine_closer_than_the_steady_turn() {
     assert!(sliding < 0.85 * steady);
 }
 
+/// From rest on the start ramp (C14) the sliding turn's sideslip builds as the ramp
+/// ends, faster than the bow can follow; started on (28) and handed over after the ramp
+/// (docs/controller.md C23), its start-up peaks are (28)'s, and the handover is what
+/// makes them so: without it, at once, they are not.
+#[test]
+fn the_sliding_turn_handed_over_after_the_ramp_starts_as_28_does() {
+    use mnl_tlc::config::SwayModel;
+    let mut circle = TrajectoryConfig::paper_circle();
+    circle.ramp_duration = vessel::tune::default_start_ramp().unwrap();
+    let peaks = |sway_model, handover: f64| {
+        let mut controller = ControllerConfig::default();
+        controller.lateral_force.sway_model = sway_model;
+        controller.lateral_force.model_turn_handover = handover;
+        let (_, m) = run(circle.clone(), controller, VesselParams::default(), 300.0);
+        (m.errors.psi.inf, m.errors.v.inf)
+    };
+    let paper = peaks(SwayModel::Damping, 30.0);
+    let handed_over = peaks(SwayModel::SlidingTurn, 30.0);
+    let switched = peaks(SwayModel::SlidingTurn, 0.0);
+    println!("circle from rest, psi inf / v inf: (28) {paper:?}, sliding turn handed over in 30 s {handed_over:?}, switched at the ramp's end {switched:?}");
+    assert!(
+        handed_over.0 <= 1.02 * paper.0,
+        "{handed_over:?} against {paper:?}"
+    );
+    assert!(
+        handed_over.1 <= 1.05 * paper.1,
+        "{handed_over:?} against {paper:?}"
+    );
+    assert!(switched.1 > 2.0 * paper.1, "{switched:?} against {paper:?}");
+}
+
 /// `vessel sim` keeps only the rows it writes and reduces the rest as they come: its
 /// metrics must be those of every row, as `compute` gives them, bit for bit; and the
 /// rows it keeps are the full run's at the stride, with the last.

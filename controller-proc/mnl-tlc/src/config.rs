@@ -91,6 +91,14 @@ pub struct LateralForce {
     pub course_rate_feedforward: bool,
     /// Step 2's sway: the paper's (28), or the full steady turn (C23).
     pub sway_model: SwayModel,
+    /// With a model turn: seconds over which step 2 hands over from (28) to it once the
+    /// start-up ramp has ended; (28) alone while it lasts (C23).
+    #[serde(default = "default_model_turn_handover")]
+    pub model_turn_handover: f64,
+}
+
+fn default_model_turn_handover() -> f64 {
+    30.0
 }
 
 /// The sideslip-error path (44): beta_ctrl = atan(v_err / u_nom), through a first-order
@@ -267,6 +275,7 @@ impl Default for ControllerConfig {
                 omega_b: 1.0,
                 course_rate_feedforward: false,
                 sway_model: SwayModel::Damping,
+                model_turn_handover: default_model_turn_handover(),
             },
             sideslip_feedback: SideslipFeedback {
                 enabled: true,
@@ -311,6 +320,11 @@ impl ControllerConfig {
         positive("step", self.step)?;
         self.validate_loops()?;
         positive("lateral_force.omega_b", self.lateral_force.omega_b)?;
+        let handover = self.lateral_force.model_turn_handover;
+        if !(handover.is_finite() && handover >= 0.0) {
+            let why = format!("must be 0 or more seconds, got {handover}");
+            return Err(invalid("lateral_force.model_turn_handover", &why));
+        }
         let lag = self.sideslip_feedback.lag_omega;
         positive("sideslip_feedback.lag_omega", lag)?;
         positive("current_estimate.omega", self.current_estimate.omega)?;
@@ -487,6 +501,9 @@ mod tests {
         let bad = SHIPPED.replace("omega_b = 1.0", "omega_b = -1.0");
         let e = ControllerConfig::from_toml(&bad).unwrap_err().to_string();
         assert!(e.contains("lateral_force.omega_b"), "{e}");
+        let bad = SHIPPED.replace("model_turn_handover = 30.0", "model_turn_handover = -5.0");
+        let e = ControllerConfig::from_toml(&bad).unwrap_err().to_string();
+        assert!(e.contains("lateral_force.model_turn_handover"), "{e}");
 
         let e = ControllerConfig::from_toml("step = [")
             .unwrap_err()

@@ -110,7 +110,7 @@ impl MnlTlc {
         // A compass reads in [0, 2 pi) while psi_nom is integrated on from the heading it
         // starts at: start on the branch of the path's course (docs/controller.md C24).
         let psi = reference.course + wrap_angle(measured.psi - reference.course);
-        self.lateral_force.reset(psi);
+        self.lateral_force.reset(psi, reference.ramping);
         self.loop1.reset(
             reference.position,
             body_to_ned(measured.psi, [measured.u, measured.v]),

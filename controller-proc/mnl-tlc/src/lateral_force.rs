@@ -49,6 +49,8 @@ pub struct LateralForceGeneration {
     /// Shaft speed (rad/s) and rudder angle (rad) the actuators can reach.
     shaft_limit: f64,
     rudder_limit: f64,
+    /// How far step 2 has handed over from (28) to the model's turn, 0..=1 (C23).
+    handover: f64,
 }
 
 /// Bandwidth of the lag whose rate is the steady turn's beta-dot, rad/s (C23): a lag of
@@ -138,6 +140,7 @@ impl LateralForceGeneration {
             sideslip_primed: false,
             shaft_limit: config.model.shaft_speed_limit,
             rudder_limit: config.model.rudder_angle_limit,
+            handover: 1.0,
         }
     }
 
@@ -210,9 +213,30 @@ impl LateralForceGeneration {
             && turn.rudder_angle.abs() <= self.rudder_limit
     }
 
-    /// Starts psi_nom at `psi` (the measured heading), so the first command has no jump.
-    pub fn reset(&mut self, psi: f64) {
+    /// Starts psi_nom at `psi` (the measured heading), so the first command has no jump;
+    /// a start on the speed ramp from rest starts step 2 on (28) (C23).
+    pub fn reset(&mut self, psi: f64, ramping: bool) {
         self.heading.value = psi;
+        self.handover = if ramping { 0.0 } else { 1.0 };
+    }
+
+    /// Step 2's sway from (28) and from the configured model, handed over from the one
+    /// to the other after the start-up ramp (C23): on the ramp the accelerating turn
+    /// needs little sideslip, and as the ramp ends its sideslip builds faster than the
+    /// bow can follow; (28)'s builds with the speed instead.
+    fn handed_over(&mut self, reference: &Reference, by_damping: f64, by_model: f64) -> f64 {
+        let seconds = self.config.model_turn_handover;
+        if reference.ramping {
+            self.handover = 0.0;
+        } else if seconds > 0.0 {
+            self.handover = (self.handover + self.step / seconds).min(1.0);
+        } else {
+            self.handover = 1.0;
+        }
+        match self.handover {
+            h if h >= 1.0 => by_model,
+            h => by_damping + h * (by_model - by_damping),
+        }
     }
 
     /// One step. `u_nom` is loop 1's nominal surge speed from the step before: (30)
@@ -229,7 +253,9 @@ impl LateralForceGeneration {
             };
         }
         let force = required_force(self.m, speed, speed_rate, course_rate); // (25)-(27)
-        let v_req = self.sway_required(speed, speed_rate, course_rate, force[1]); // (28)-(29), C23
+        let by_model = self.sway_required(speed, speed_rate, course_rate, force[1]); // C23
+        let by_damping = required_sway(self.Y_v, self.Y_absv_v, force[1]); // (28)-(29)
+        let v_req = self.handed_over(reference, by_damping, by_model);
         let beta_req = v_req.atan2(u_nom.max(1e-9)) * low_speed_fade(u_nom, self.fade_speed); // (30)
         let psi_req = chi - beta_req; // (31)
         let feedforward = if self.config.course_rate_feedforward {
@@ -286,6 +312,7 @@ mod tests {
             velocity: [0.0, 0.13],
             acceleration: [-0.13 * 0.13 / 11.0, 0.0],
             course: std::f64::consts::FRAC_PI_2,
+            ramping: false,
         };
         let (u, ud, r) = reference_kinematics(&reference);
         assert!((u - 0.13).abs() < 1e-15 && ud.abs() < 1e-15);
@@ -302,6 +329,7 @@ mod tests {
             velocity: [speed * 0.8f64.cos(), speed * 0.8f64.sin()],
             acceleration: [0.0, 0.0],
             course: 0.8,
+            ramping: false,
         };
         let noise = [2e-4, -3e-4];
         let creeping = through_water(&at(1e-4), noise, 0.02);
@@ -312,5 +340,64 @@ mod tests {
         // The blend is continuous in the speed through the water.
         let below = through_water(&at(0.02 - 1e-9), [0.0, 0.0], 0.02);
         assert!((below.course - 0.8).abs() < 1e-12);
+    }
+
+    /// The paper's circle at 0.13 m/s, heading north at the origin.
+    fn circle(ramping: bool) -> Reference {
+        Reference {
+            time: 0.0,
+            position: [0.0, 0.0],
+            velocity: [0.0, 0.13],
+            acceleration: [-0.13 * 0.13 / 11.0, 0.0],
+            course: std::f64::consts::FRAC_PI_2,
+            ramping,
+        }
+    }
+
+    /// C23: a model turn waits for the start ramp to end, then takes over from (28)
+    /// linearly over `model_turn_handover` seconds.
+    #[test]
+    fn a_model_turn_takes_over_from_28_only_after_the_ramp_and_over_the_handover() {
+        let mut config = ControllerConfig::default();
+        config.lateral_force.sway_model = SwayModel::SlidingTurn;
+        config.lateral_force.model_turn_handover = 30.0;
+        let mut by_model = LateralForceGeneration::new(&config);
+        let mut paper = LateralForceGeneration::new(&ControllerConfig::default());
+        by_model.reset(0.0, true);
+        paper.reset(0.0, true);
+        let step =
+            |on_ramp: bool, a: &mut LateralForceGeneration, b: &mut LateralForceGeneration| {
+                let r = circle(on_ramp);
+                (
+                    a.update(&r, 0.13).sway_required,
+                    b.update(&r, 0.13).sway_required,
+                )
+            };
+        for _ in 0..500 {
+            let (model, damping) = step(true, &mut by_model, &mut paper);
+            assert_eq!(model, damping, "on the ramp, (28)");
+        }
+        let steps = (30.0 / config.step).round() as usize;
+        let mut halfway = (0.0, 0.0);
+        for k in 1..=steps {
+            let sways = step(false, &mut by_model, &mut paper);
+            if k == steps / 2 {
+                halfway = sways;
+            }
+        }
+        let (model, damping) = step(false, &mut by_model, &mut paper);
+        // The model's turn asks for about 12 % more sway than (28) on this circle (C16).
+        assert!(model / damping > 1.05, "{model} against {damping}");
+        let mid = 0.5 * (model + damping);
+        assert!(
+            (halfway.0 - mid).abs() < 1e-6,
+            "{} against {mid}",
+            halfway.0
+        );
+        // Started away from the ramp (a restart under way), the model's turn at once.
+        let mut restarted = LateralForceGeneration::new(&config);
+        restarted.reset(0.0, false);
+        let now = restarted.update(&circle(false), 0.13).sway_required;
+        assert!((now - model).abs() < 1e-6, "{now} against {model}");
     }
 }

@@ -43,6 +43,9 @@ pub struct Reference {
     pub acceleration: [f64; 2],
     /// Course chi_nom of the path, rad, continuous.
     pub course: f64,
+    /// Still on the start-up speed ramp from rest (C14): step 2's model turns wait for
+    /// its end (docs/controller.md C23).
+    pub ramping: bool,
 }
 
 impl Reference {
@@ -65,6 +68,7 @@ impl Reference {
             velocity: [v(0), v(1)],
             acceleration: self.acceleration,
             course: self.course + course_rate * tau,
+            ramping: self.ramping,
         }
     }
 
@@ -104,6 +108,7 @@ impl Reference {
             velocity,
             acceleration: [centripetal * normal[0], centripetal * normal[1]],
             course: self.course + turn,
+            ramping: self.ramping,
         }
     }
 }
@@ -134,6 +139,7 @@ mod tests {
             velocity: [-speed * theta.sin(), speed * theta.cos()],
             acceleration: [-speed * omega * theta.cos(), -speed * omega * theta.sin()],
             course: theta + std::f64::consts::FRAC_PI_2,
+            ramping: false,
         }
     }
 
@@ -164,6 +170,7 @@ mod tests {
             velocity: [0.3, 0.4],
             acceleration: [0.0, 0.0],
             course: 0.4f64.atan2(0.3),
+            ramping: false,
         };
         let coasted = line.coasted_to(10.0);
         assert!((coasted.position[0] - 4.0).abs() < 1e-12);

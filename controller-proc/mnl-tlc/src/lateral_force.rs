@@ -144,8 +144,8 @@ impl LateralForceGeneration {
         }
     }
 
-    /// Step 2's sway (28), or with `sway_model = "steady_turn"` the sway of the model's
-    /// turn at this speed, speed rate and turn rate (C23); (28) where that turn has no
+    /// Step 2's sway: `by_damping` (28), or with `sway_model = "steady_turn"` the sway of
+    /// the model's turn at this speed, speed rate and turn rate (C23); (28) where that turn has no
     /// solution or needs more shaft or rudder than the actuators have (a path the vessel
     /// cannot follow there, C20: the solver's sideslip is then no guide). With
     /// `"sliding_turn"`, that turn's sideslip rate is then put into the turn (C23).
@@ -154,9 +154,8 @@ impl LateralForceGeneration {
         speed: f64,
         speed_rate: f64,
         course_rate: f64,
-        lateral_force: f64,
+        by_damping: f64,
     ) -> f64 {
-        let by_damping = required_sway(self.Y_v, self.Y_absv_v, lateral_force); // (28)-(29)
         if self.config.sway_model == SwayModel::Damping || speed < self.fade_speed {
             self.last_turn = None;
             self.last_sliding = None;
@@ -253,8 +252,8 @@ impl LateralForceGeneration {
             };
         }
         let force = required_force(self.m, speed, speed_rate, course_rate); // (25)-(27)
-        let by_model = self.sway_required(speed, speed_rate, course_rate, force[1]); // C23
         let by_damping = required_sway(self.Y_v, self.Y_absv_v, force[1]); // (28)-(29)
+        let by_model = self.sway_required(speed, speed_rate, course_rate, by_damping); // C23
         let v_req = self.handed_over(reference, by_damping, by_model);
         let beta_req = v_req.atan2(u_nom.max(1e-9)) * low_speed_fade(u_nom, self.fade_speed); // (30)
         let psi_req = chi - beta_req; // (31)

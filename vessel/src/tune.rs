@@ -298,6 +298,14 @@ const RUDDER_AT_REST_DEG_S: f64 = 0.05;
 /// price climbs steeply: better tracking is not to be bought with rudder activity (C22).
 const RUDDER_SLACK: f64 = 1.2;
 
+/// How much busier `s`'s rudder is after the start than `reference`'s, a rudder below
+/// [`RUDDER_AT_REST_DEG_S`] counting as at rest.
+fn rudder_busier(s: &Score, reference: &Score) -> f64 {
+    let rest = RUDDER_AT_REST_DEG_S;
+    (s.rudder_rate_rms_after_start_deg_s + rest)
+        / (reference.rudder_rate_rms_after_start_deg_s + rest)
+}
+
 /// The price of one score against the default controller's on the same scenario:
 /// cross-track error, a quarter of along-track, rudder activity (a quarter over the run;
 /// a quarter after the start, where the start-up no longer outweighs the waves, and
@@ -306,9 +314,7 @@ pub fn price(s: &Score, reference: &Score, duration: f64) -> f64 {
     if s.failed {
         return 1e3;
     }
-    let rest = RUDDER_AT_REST_DEG_S;
-    let busier = (s.rudder_rate_rms_after_start_deg_s + rest)
-        / (reference.rudder_rate_rms_after_start_deg_s + rest);
+    let busier = rudder_busier(s, reference);
     s.y_b_rms / reference.y_b_rms
         + 0.25 * s.x_b_rms / reference.x_b_rms
         + 0.25 * s.rudder_rate_rms_deg_s / reference.rudder_rate_rms_deg_s
@@ -322,10 +328,7 @@ pub fn price(s: &Score, reference: &Score, duration: f64) -> f64 {
 /// pairs the default's score with the tuned one's, scenario by scenario.
 pub fn verdict(scenarios: &[Scenario], scores: &[(Score, Score)]) -> Vec<String> {
     let calm = |s: &Scenario| s.environment == EnvironmentConfig::default();
-    let rest = RUDDER_AT_REST_DEG_S;
-    let busier = |a: &Score, b: &Score| {
-        (b.rudder_rate_rms_after_start_deg_s + rest) / (a.rudder_rate_rms_after_start_deg_s + rest)
-    };
+    let busier = |a: &Score, b: &Score| rudder_busier(b, a);
     let pairs = || scenarios.iter().zip(scores);
     let ratio = |a: &Score, b: &Score| a.y_b_rms / b.y_b_rms;
     vec![

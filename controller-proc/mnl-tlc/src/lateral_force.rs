@@ -145,9 +145,9 @@ impl LateralForceGeneration {
     }
 
     /// Step 2's sway: `by_damping` (28), or with `sway_model = "steady_turn"` the sway of
-    /// the model's turn at this speed, speed rate and turn rate (C23); (28) where that turn has no
-    /// solution or needs more shaft or rudder than the actuators have (a path the vessel
-    /// cannot follow there, C20: the solver's sideslip is then no guide). With
+    /// the model's turn at this speed, speed rate and turn rate (C23); (28) where that
+    /// turn has no solution or needs more shaft or rudder than the actuators have (a path
+    /// the vessel cannot follow there, C20: the solver's sideslip is then no guide). With
     /// `"sliding_turn"`, that turn's sideslip rate is then put into the turn (C23).
     fn sway_required(
         &mut self,
@@ -305,15 +305,7 @@ mod tests {
 
     #[test]
     fn reference_kinematics_of_a_circle() {
-        let reference = Reference {
-            time: 0.0,
-            position: [0.0, 0.0],
-            velocity: [0.0, 0.13],
-            acceleration: [-0.13 * 0.13 / 11.0, 0.0],
-            course: std::f64::consts::FRAC_PI_2,
-            ramping: false,
-        };
-        let (u, ud, r) = reference_kinematics(&reference);
+        let (u, ud, r) = reference_kinematics(&circle(false));
         assert!((u - 0.13).abs() < 1e-15 && ud.abs() < 1e-15);
         assert!((r - 0.13 / 11.0).abs() < 1e-15);
     }

@@ -6,7 +6,7 @@ use crate::config::{ControllerConfig, LateralForce, SwayModel};
 use crate::pseudo_differentiator::FirstOrderLag;
 use crate::Reference;
 use vessel_model::params::ActuatorDynamics;
-use vessel_model::steady_turn::{solve_sliding_turn, solve_turn_from, PathMotion, SteadyTurn};
+use vessel_model::steady_turn::{solve_sliding_turn_reusing, PathMotion, SteadyTurn, TurnJacobian};
 use vessel_model::VesselParams;
 
 /// Nominal heading psi_nom and its rate r_nom, with the sideslip that produced them.
@@ -46,6 +46,8 @@ pub struct LateralForceGeneration {
     last_sliding: Option<SteadyTurn>,
     /// Whether `sideslip` follows the steady turns of this stretch.
     sideslip_primed: bool,
+    /// The two solvers' last Jacobians, each kept for its next step's solve.
+    jacobians: [TurnJacobian; 2],
     /// Shaft speed (rad/s) and rudder angle (rad) the actuators can reach.
     shaft_limit: f64,
     rudder_limit: f64,
@@ -103,6 +105,11 @@ pub fn through_water(reference: &Reference, current: [f64; 2], fade_speed: f64) 
     }
 }
 
+/// No force on the hull but the controller's own: its model is calm water (C18).
+fn still(_: f64, _: &nalgebra::Vector3<f64>) -> nalgebra::Vector3<f64> {
+    nalgebra::Vector3::zeros()
+}
+
 /// Required lateral force (27): F_req = m Vdot_ref - m S(r_ref) V_ref with V_ref = [U, 0].
 pub fn required_force(m: f64, speed: f64, speed_rate: f64, course_rate: f64) -> [f64; 2] {
     [m * speed_rate, m * course_rate * speed]
@@ -138,6 +145,7 @@ impl LateralForceGeneration {
             sideslip: FirstOrderLag::new(SIDESLIP_RATE_OMEGA, config.step),
             last_sliding: None,
             sideslip_primed: false,
+            jacobians: Default::default(),
             shaft_limit: config.model.shaft_speed_limit,
             rudder_limit: config.model.rudder_angle_limit,
             handover: 1.0,
@@ -162,8 +170,14 @@ impl LateralForceGeneration {
             self.sideslip_primed = false;
             return by_damping;
         }
-        let start = self.last_turn.as_ref();
-        let turn = solve_turn_from(&self.model, speed, speed_rate, course_rate, start).ok();
+        let motion = PathMotion {
+            speed,
+            speed_rate,
+            course_rate,
+            sideslip_rate: 0.0,
+        };
+        let (start, jacobian) = (self.last_turn.as_ref(), &mut self.jacobians[0]);
+        let turn = solve_sliding_turn_reusing(&self.model, &motion, &still, start, jacobian).ok();
         self.last_turn = turn.filter(|t| self.within_reach(t));
         let Some(steady) = self.last_turn else {
             self.last_sliding = None;
@@ -197,9 +211,9 @@ impl LateralForceGeneration {
             sideslip_rate: self.sideslip.rate(steady.sideslip),
         };
         self.sideslip.update(steady.sideslip);
-        let still = |_: f64, _: &nalgebra::Vector3<f64>| nalgebra::Vector3::zeros();
         let start = self.last_sliding.as_ref().or(Some(steady));
-        let turn = solve_sliding_turn(&self.model, &motion, &still, start).ok();
+        let jacobian = &mut self.jacobians[1];
+        let turn = solve_sliding_turn_reusing(&self.model, &motion, &still, start, jacobian).ok();
         // No reach test of its own: the steady turn's decides the fallback to (28). A
         // switch to the steady turn's sway where this turn's rudder passed 30 deg made a
         // limit cycle once a lap in a current (C23).
@@ -353,7 +367,9 @@ mod tests {
         config.lateral_force.sway_model = SwayModel::SlidingTurn;
         config.lateral_force.model_turn_handover = 30.0;
         let mut by_model = LateralForceGeneration::new(&config);
-        let mut paper = LateralForceGeneration::new(&ControllerConfig::default());
+        let mut damping_only = config;
+        damping_only.lateral_force.sway_model = SwayModel::Damping;
+        let mut paper = LateralForceGeneration::new(&damping_only);
         by_model.reset(0.0, true);
         paper.reset(0.0, true);
         let step =

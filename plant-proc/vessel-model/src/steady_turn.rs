@@ -96,6 +96,33 @@ pub fn solve_sliding_turn(
     external: &dyn Fn(f64, &Vector3<f64>) -> Vector3<f64>,
     start: Option<&SteadyTurn>,
 ) -> Result<SteadyTurn, ModelError> {
+    let mut jacobian = TurnJacobian::default();
+    solve_sliding_turn_reusing(params, motion, external, start, &mut jacobian)
+}
+
+/// Largest residual of a solved turn, m/s^2 (yaw rad/s^2, halved): the turn's own
+/// accelerations are of order 1e-3, and the sway it gives is good to about 1e-9 m/s.
+/// (1e-13 cost the controller a fourth residual a solve for nothing it could use.)
+const RESIDUAL_TOLERANCE: f64 = 1e-11;
+
+/// How much a kept Jacobian must shrink the residual in one step to be kept for the next.
+const KEPT_JACOBIAN_CONTRACTION: f64 = 0.01;
+
+/// The factored Jacobian of the last solve, kept for the next. A controller solving a
+/// turn every step starts a hair from the last answer, where the last Jacobian still
+/// serves: a solve then costs two or three residuals instead of five.
+#[derive(Debug, Clone, Default)]
+pub struct TurnJacobian(Option<nalgebra::LU<f64, nalgebra::U3, nalgebra::U3>>);
+
+/// [`solve_sliding_turn`] starting with the Jacobian `jacobian` holds, and leaving there
+/// the one it ends with. The answer is the same to the solve's tolerance either way.
+pub fn solve_sliding_turn_reusing(
+    params: &VesselParams,
+    motion: &PathMotion,
+    external: &dyn Fn(f64, &Vector3<f64>) -> Vector3<f64>,
+    start: Option<&SteadyTurn>,
+    jacobian: &mut TurnJacobian,
+) -> Result<SteadyTurn, ModelError> {
     let PathMotion {
         speed,
         speed_rate,
@@ -103,13 +130,16 @@ pub fn solve_sliding_turn(
         sideslip_rate,
     } = *motion;
     let yaw_rate = course_rate - sideslip_rate;
+    let m_inv = model::mass_matrix(&params.rigid_body)
+        .try_inverse()
+        .ok_or_else(|| ModelError::NoSteadyTurn("singular mass matrix".into()))?;
     let residual = |x: &Vector3<f64>| -> Vector3<f64> {
         let (beta, w, delta) = (x[0], x[1], x[2]);
         let (sin_b, cos_b) = beta.sin_cos();
         let nu = Vector3::new(speed * cos_b, speed * sin_b, yaw_rate);
         let tau = actuator::control_force(&params.propeller_rudder, w, delta) + external(beta, &nu);
-        let nu_dot =
-            model::body_acceleration(&params.rigid_body, &params.damping, &nu, [0.0, 0.0], &tau);
+        let (rb, damping) = (&params.rigid_body, &params.damping);
+        let nu_dot = model::body_acceleration_with(&m_inv, rb, damping, &nu, [0.0, 0.0], &tau);
         // d/dt [U cos beta, U sin beta]; yaw scaled so the three residuals are of like size.
         Vector3::new(
             nu_dot[0] - (speed_rate * cos_b - speed * sideslip_rate * sin_b),
@@ -121,9 +151,14 @@ pub fn solve_sliding_turn(
         Some(t) => Vector3::new(t.sideslip, t.shaft_speed, t.rudder_angle),
         None => Vector3::new(-0.1 * yaw_rate.signum(), 6.0, -0.04 * yaw_rate.signum()),
     };
+    // Newton's method with the Jacobian kept while it still shrinks the residual a
+    // hundredfold a step (a Jacobian costs three residuals, a step one).
+    let lu = &mut jacobian.0;
+    let mut last_norm = f64::INFINITY;
     for _ in 0..100 {
         let f = residual(&x);
-        if f.norm() < 1e-13 {
+        let norm = f.norm();
+        if norm < RESIDUAL_TOLERANCE {
             let (beta, w, delta) = (x[0], x[1], x[2]);
             return Ok(SteadyTurn {
                 sideslip: beta,
@@ -134,19 +169,34 @@ pub fn solve_sliding_turn(
                 rudder_angle: delta,
             });
         }
-        let mut jacobian = Matrix3::zeros();
-        for j in 0..3 {
-            let mut dx = Vector3::zeros();
-            dx[j] = 1e-7;
-            jacobian.set_column(j, &((residual(&(x + dx)) - residual(&(x - dx))) / 2e-7));
+        let kept = lu.is_some() && norm <= KEPT_JACOBIAN_CONTRACTION * last_norm;
+        if !kept {
+            *lu = Some(forward_difference_jacobian(&residual, &x, &f).lu());
         }
-        let step = jacobian
-            .lu()
-            .solve(&(-f))
-            .ok_or_else(|| ModelError::NoSteadyTurn("singular Jacobian".into()))?;
-        x += step;
+        last_norm = norm;
+        match lu.as_ref().and_then(|lu| lu.solve(&(-f))) {
+            Some(step) => x += step,
+            // A kept Jacobian gone singular is replaced on the next pass.
+            None if kept => *lu = None,
+            None => return Err(ModelError::NoSteadyTurn("singular Jacobian".into())),
+        }
     }
     Err(ModelError::NoSteadyTurn(format!(
         "no convergence for U = {speed} m/s, r = {yaw_rate} rad/s"
     )))
+}
+
+/// The residual's Jacobian at `x` by forward differences from its value `f` there.
+fn forward_difference_jacobian(
+    residual: &dyn Fn(&Vector3<f64>) -> Vector3<f64>,
+    x: &Vector3<f64>,
+    f: &Vector3<f64>,
+) -> Matrix3<f64> {
+    let mut jacobian = Matrix3::zeros();
+    for j in 0..3 {
+        let mut dx = Vector3::zeros();
+        dx[j] = 1e-7;
+        jacobian.set_column(j, &((residual(&(x + dx)) - f) / 1e-7));
+    }
+    jacobian
 }

@@ -289,9 +289,10 @@ pub fn score(controller: &ControllerConfig, s: &Scenario) -> Score {
     }
 }
 
-/// Rudder rate below which the rudder counts as at rest in the price, deg/s: after the
-/// start in calm water the default's is 0.001 deg/s, and a ratio against that would make
-/// a few thousandths of a degree per second cost more than a halved error.
+/// Rudder rate added to both sides of the ratio in the price and the verdict, deg/s, so
+/// that a rudder near rest weighs little: after the start in calm water the default's is
+/// 0.001 deg/s, and a bare ratio against that would make a few thousandths of a degree
+/// per second cost more than a halved error.
 const RUDDER_AT_REST_DEG_S: f64 = 0.05;
 
 /// How much busier than the default's the rudder may be after the start before the
@@ -339,7 +340,7 @@ pub fn verdict(scenarios: &[Scenario], scores: &[(Score, Score)]) -> Vec<String>
                 .map(|(s, (a, b))| (s, !b.failed && ratio(a, b) >= 3.0, format!("{:.2}x", ratio(a, b)))),
         ),
         tally(
-            "rudder rate after the start no higher than the default's (below 0.05 deg/s counts as at rest)",
+            "rudder rate after the start no higher than the default's (0.05 deg/s added to both)",
             pairs().map(|(s, (a, b))| (s, !b.failed && busier(a, b) <= 1.0, format!("{:.2}x", busier(a, b)))),
         ),
         tally(

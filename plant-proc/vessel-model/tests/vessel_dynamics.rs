@@ -369,7 +369,10 @@ fn a_straight_run_against_a_beam_wind_holds_the_solved_crab() {
     // starboard by moving to port through the water, its bow turned to windward.
     assert!(run.v < -1e-2 && course - run.sideslip > 0.1, "{run:?}");
     // Calm water: no crab, to the solver's tolerance (sway good to about 1e-9 m/s).
-    assert!(calm.v.abs() < 1e-9 && calm.rudder_angle.abs() < 1e-9, "{calm:?}");
+    assert!(
+        calm.v.abs() < 1e-9 && calm.rudder_angle.abs() < 1e-9,
+        "{calm:?}"
+    );
     let psi = course - run.sideslip;
     let mut boat = vessel(
         params,

@@ -205,15 +205,14 @@ fn the_steady_turn_sway_model_shrinks_the_circle_s_sway_offset() {
             .collect();
         late.iter().sum::<f64>() / late.len() as f64
     };
-    let mut full = ControllerConfig::default();
-    full.lateral_force.sway_model = mnl_tlc::config::SwayModel::SteadyTurn;
-    let (paper, _) = circle(600.0);
-    let (model, _) = run(
-        TrajectoryConfig::paper_circle(),
-        full,
-        VesselParams::default(),
-        600.0,
-    );
+    let with = |sway_model| {
+        let mut controller = ControllerConfig::default();
+        controller.lateral_force.sway_model = sway_model;
+        let circle = TrajectoryConfig::paper_circle();
+        run(circle, controller, VesselParams::default(), 600.0).0
+    };
+    let paper = with(mnl_tlc::config::SwayModel::Damping);
+    let model = with(mnl_tlc::config::SwayModel::SteadyTurn);
     let (a, b) = (steady_v(&paper), steady_v(&model));
     println!("circle, mean e_v after 300 s: (28) {a:.5}, steady turn {b:.5} m/s");
     assert!(a < -0.003 && b.abs() < 0.5 * a.abs());

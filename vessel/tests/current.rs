@@ -65,7 +65,7 @@ fn a_current_from_eight_directions_leaves_the_boat_on_track_and_is_estimated() {
 }
 
 /// With the sideslip lag of Table I's lateral bandwidth (1/75 rad/s, this project's
-/// first choice) and no remedy, the boat is lost; anti-windup alone keeps it near the
+/// first choice), the paper's (28) and no remedy, the boat is lost; anti-windup alone keeps it near the
 /// path, and so does steerage first alone (C27); the default controller needs the
 /// estimate to meet the bound above.
 #[test]
@@ -73,6 +73,7 @@ fn the_paper_controller_loses_the_boat_and_each_remedy_is_needed() {
     let circle = TrajectoryConfig::paper_circle;
     let configure = |lag_omega: f64, estimate: bool, anti_windup: bool, steerage: bool| {
         let mut c = ControllerConfig::default();
+        c.lateral_force.sway_model = mnl_tlc::config::SwayModel::Damping;
         c.sideslip_feedback.lag_omega = lag_omega;
         c.current_estimate.enabled = estimate;
         c.anti_windup.enabled = anti_windup;

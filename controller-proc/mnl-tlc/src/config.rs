@@ -89,7 +89,8 @@ pub struct LateralForce {
     /// (psi_req - psi_nom). Not in the paper (false reproduces (32) as printed); with it,
     /// omega_B shapes only the start-up and psi_nom has no steady lag r / omega_B in turns.
     pub course_rate_feedforward: bool,
-    /// Step 2's sway: the paper's (28), or the full steady turn (C23).
+    /// Step 2's sway: the sliding turn by default, or the paper's (28), or the steady
+    /// turn (C23).
     pub sway_model: SwayModel,
     /// With a model turn: seconds over which step 2 hands over from (28) to it once the
     /// start-up ramp has ended; (28) alone while it lasts (C23).
@@ -274,7 +275,7 @@ impl Default for ControllerConfig {
                 enabled: true,
                 omega_b: 1.0,
                 course_rate_feedforward: false,
-                sway_model: SwayModel::Damping,
+                sway_model: SwayModel::SlidingTurn,
                 model_turn_handover: default_model_turn_handover(),
             },
             sideslip_feedback: SideslipFeedback {

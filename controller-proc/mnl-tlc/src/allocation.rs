@@ -110,7 +110,11 @@ pub fn allocate(
         rudder_saturated,
         surge_floored: false,
     };
-    if guards.yaw_priority && (rudder_saturated || (shaft_speed < 0.0 && yaw_moment != 0.0)) {
+    // Engaged where the rudder passes the share steerage would give it, not at its stop:
+    // there the shaft steerage needs is the allocated one, and the commands stay
+    // continuous as it engages and lets go (C27).
+    let beyond_share = rudder_angle.abs() > STEERAGE_RUDDER_SHARE * m.rudder_angle_limit;
+    if guards.yaw_priority && (beyond_share || (shaft_speed < 0.0 && yaw_moment != 0.0)) {
         with_steerage(m, guards, allocation, yaw_moment)
     } else {
         allocation
@@ -135,8 +139,8 @@ fn rudder_angle_for(
 const STEERAGE_RUDDER_SHARE: f64 = 0.8;
 
 /// Yaw priority (docs/controller.md C27): the rudder's lift is in the propeller's wash, so
-/// a moment beyond the rudder at the allocated thrust (or any moment astern) needs the
-/// shaft faster. It turns at the speed whose thrust gives `yaw_moment` at 80 % of the
+/// a moment beyond 80 % of the rudder at the allocated thrust (or any moment astern) needs
+/// the shaft faster. It turns at the speed whose thrust gives `yaw_moment` at 80 % of the
 /// rudder's travel, up to its limit; the surge force then comes out larger than asked.
 fn with_steerage(
     m: &ControllerModel,
@@ -231,6 +235,31 @@ mod tests {
         assert!(a.rudder_saturated);
         let a = allocate(&c.model, &c.guards, 10.0, 0.0, 0.0);
         assert!(a.shaft_saturated && a.shaft_speed == c.model.shaft_speed_limit);
+    }
+
+    /// C27: as the moment asked grows past what the rudder gives at 80 % of its travel,
+    /// steerage takes over without a jump in either command.
+    #[test]
+    fn steerage_first_engages_without_a_jump_in_the_commands() {
+        let c = ControllerConfig::default();
+        let surge_force = 0.05;
+        let at = |n: f64| allocate(&c.model, &c.guards, surge_force, n, 0.0);
+        let (mut last, mut engaged) = (at(0.0), false);
+        for k in 1..=4000 {
+            let a = at(k as f64 * 1e-5);
+            engaged |= a.surge_floored;
+            let (d_rudder, d_shaft) = (
+                (a.rudder_angle - last.rudder_angle).abs(),
+                (a.shaft_speed - last.shaft_speed).abs(),
+            );
+            assert!(
+                d_rudder < 0.2_f64.to_radians() && d_shaft < 0.05,
+                "at N = {:e}: {last:?} -> {a:?}",
+                k as f64 * 1e-5
+            );
+            last = a;
+        }
+        assert!(engaged && !last.rudder_saturated, "{last:?}");
     }
 
     #[test]

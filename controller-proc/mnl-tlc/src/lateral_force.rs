@@ -6,7 +6,9 @@ use crate::config::{ControllerConfig, LateralForce, SwayModel};
 use crate::pseudo_differentiator::FirstOrderLag;
 use crate::Reference;
 use vessel_model::params::ActuatorDynamics;
-use vessel_model::steady_turn::{solve_sliding_turn_reusing, PathMotion, SteadyTurn, TurnJacobian};
+use vessel_model::steady_turn::{
+    calm_water, solve_sliding_turn_reusing, PathMotion, SteadyTurn, TurnJacobian,
+};
 use vessel_model::VesselParams;
 
 /// Nominal heading psi_nom and its rate r_nom, with the sideslip that produced them.
@@ -105,11 +107,6 @@ pub fn through_water(reference: &Reference, current: [f64; 2], fade_speed: f64) 
     }
 }
 
-/// No force on the hull but the controller's own: its model is calm water (C18).
-fn still(_: f64, _: &nalgebra::Vector3<f64>) -> nalgebra::Vector3<f64> {
-    nalgebra::Vector3::zeros()
-}
-
 /// Required lateral force (27): F_req = m Vdot_ref - m S(r_ref) V_ref with V_ref = [U, 0].
 pub fn required_force(m: f64, speed: f64, speed_rate: f64, course_rate: f64) -> [f64; 2] {
     [m * speed_rate, m * course_rate * speed]
@@ -170,14 +167,11 @@ impl LateralForceGeneration {
             self.sideslip_primed = false;
             return by_damping;
         }
-        let motion = PathMotion {
-            speed,
-            speed_rate,
-            course_rate,
-            sideslip_rate: 0.0,
-        };
+        // The controller's model is calm water (C18).
+        let motion = PathMotion::at_constant_sideslip(speed, speed_rate, course_rate);
         let (start, jacobian) = (self.last_turn.as_ref(), &mut self.jacobians[0]);
-        let turn = solve_sliding_turn_reusing(&self.model, &motion, &still, start, jacobian).ok();
+        let turn =
+            solve_sliding_turn_reusing(&self.model, &motion, &calm_water, start, jacobian).ok();
         self.last_turn = turn.filter(|t| self.within_reach(t));
         let Some(steady) = self.last_turn else {
             self.last_sliding = None;
@@ -213,7 +207,8 @@ impl LateralForceGeneration {
         self.sideslip.update(steady.sideslip);
         let start = self.last_sliding.as_ref().or(Some(steady));
         let jacobian = &mut self.jacobians[1];
-        let turn = solve_sliding_turn_reusing(&self.model, &motion, &still, start, jacobian).ok();
+        let turn =
+            solve_sliding_turn_reusing(&self.model, &motion, &calm_water, start, jacobian).ok();
         // No reach test of its own: the steady turn's decides the fallback to (28). A
         // switch to the steady turn's sway where this turn's rudder passed 30 deg made a
         // limit cycle once a lap in a current (C23).

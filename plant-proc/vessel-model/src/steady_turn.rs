@@ -50,8 +50,7 @@ pub fn solve_turn_from(
     yaw_rate: f64,
     start: Option<&SteadyTurn>,
 ) -> Result<SteadyTurn, ModelError> {
-    let still = |_: f64, _: &Vector3<f64>| Vector3::zeros();
-    solve_turn_against(params, speed, speed_rate, yaw_rate, &still, start)
+    solve_turn_against(params, speed, speed_rate, yaw_rate, &calm_water, start)
 }
 
 /// [`solve_turn_from`] holding against a steady force on the hull: `external(beta, nu)`
@@ -66,12 +65,7 @@ pub fn solve_turn_against(
     external: &dyn Fn(f64, &Vector3<f64>) -> Vector3<f64>,
     start: Option<&SteadyTurn>,
 ) -> Result<SteadyTurn, ModelError> {
-    let motion = PathMotion {
-        speed,
-        speed_rate,
-        course_rate: yaw_rate,
-        sideslip_rate: 0.0,
-    };
+    let motion = PathMotion::at_constant_sideslip(speed, speed_rate, yaw_rate);
     solve_sliding_turn(params, &motion, external, start)
 }
 
@@ -83,6 +77,23 @@ pub struct PathMotion {
     pub speed_rate: f64,
     pub course_rate: f64,
     pub sideslip_rate: f64,
+}
+
+impl PathMotion {
+    /// The motion of a turn whose sideslip holds still (beta-dot = 0).
+    pub fn at_constant_sideslip(speed: f64, speed_rate: f64, course_rate: f64) -> Self {
+        Self {
+            speed,
+            speed_rate,
+            course_rate,
+            sideslip_rate: 0.0,
+        }
+    }
+}
+
+/// No force on the hull but the actuators': `external` for a turn in calm water.
+pub fn calm_water(_: f64, _: &Vector3<f64>) -> Vector3<f64> {
+    Vector3::zeros()
 }
 
 /// A turn whose sideslip changes at `sideslip_rate` (docs/controller.md C23): the yaw

@@ -301,3 +301,34 @@ fn the_summarised_run_has_the_metrics_of_every_row() {
         rows.last().map(|r| r.e_yb)
     );
 }
+
+/// The figure-eight's corners ask for more moment than 80 % of the rudder gives at the
+/// cruising thrust, and steerage first (C27) turns the shaft up for it: the boat gains on
+/// its schedule at every corner. Loop 2's integrator now integrates under that boost
+/// (C19), so the lead is given back; while it held, the lead grew from corner to corner,
+/// to 4.4 m over 800-1000 s.
+#[test]
+fn the_lead_steerage_first_gives_on_the_figure_eight_is_given_back() {
+    let text = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../config/paths/figure-eight.toml"
+    ))
+    .unwrap();
+    let path = TrajectoryConfig::from_path_toml(&text).unwrap();
+    let (rows, m) = run(
+        path,
+        ControllerConfig::default(),
+        VesselParams::default(),
+        1000.0,
+    );
+    let lead = rows
+        .iter()
+        .filter(|r| r.t >= 800.0)
+        .map(|r| r.e_xb.abs())
+        .fold(0.0, f64::max);
+    println!(
+        "figure-eight: |x_b| over 800-1000 s at most {lead:.2} m; {:?}",
+        m.errors
+    );
+    assert!(lead < 1.5, "the boat kept a lead of {lead:.2} m");
+}

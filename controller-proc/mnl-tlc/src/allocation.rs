@@ -26,7 +26,12 @@ pub struct Allocation {
 /// direction cannot be had, 0 when the actuator has room.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Saturation {
+    /// The shaft at its limit, or steerage first (C27) giving more surge force than asked.
     pub surge: f64,
+    /// The shaft at its limit alone. Loop 2's integrator goes on under steerage's floor:
+    /// it keeps the surge the boost gave in memory, so the boat gives the lead back
+    /// after the boost instead of keeping it (C19, C27).
+    pub shaft: f64,
     pub yaw: f64,
 }
 
@@ -37,12 +42,15 @@ impl Saturation {
         if !enabled {
             return Self::default();
         }
-        let surge = if allocation.shaft_saturated {
+        let shaft = if allocation.shaft_saturated {
             allocation.shaft_speed.signum()
-        } else if allocation.surge_floored {
-            -1.0
         } else {
             0.0
+        };
+        let surge = if shaft == 0.0 && allocation.surge_floored {
+            -1.0
+        } else {
+            shaft
         };
         let yaw_stuck = allocation.rudder_saturated || allocation.shaft_speed < 0.0;
         let yaw = if yaw_stuck && yaw_moment != 0.0 {
@@ -50,7 +58,7 @@ impl Saturation {
         } else {
             0.0
         };
-        Self { surge, yaw }
+        Self { surge, shaft, yaw }
     }
 
     /// Conditional integration: an integrator whose step would push the actuator with
@@ -284,9 +292,11 @@ mod tests {
             let tau = control_force(p, a.shaft_speed, a.rudder_angle);
             assert!((tau[2] - n).abs() < 1e-9 * n.abs(), "N: {n} -> {}", tau[2]);
             assert!(tau[0] > f, "more surge force than asked: {f} -> {}", tau[0]);
-            // Less surge force cannot be had: the surge integrators may not push for it.
+            // Less surge force cannot be had: loop 1's integrator may not push for it;
+            // loop 2's, on the shaft's own limit alone, integrates on.
             let s = Saturation::of(&a, n, true);
             assert!(!Saturation::allows(-1.0, s.surge) && Saturation::allows(1.0, s.surge));
+            assert_eq!(s.shaft, 0.0, "{a:?}");
         }
         // A moment the rudder can give at the asked thrust is allocated as printed.
         let a = allocate(&c.model, &c.guards, 0.13, 0.003, 0.0);
@@ -305,7 +315,7 @@ mod tests {
         let c = ControllerConfig::default();
         let full_ahead = allocate(&c.model, &c.guards, 10.0, 0.0, 0.0);
         let s = Saturation::of(&full_ahead, 0.0, true);
-        assert_eq!((s.surge, s.yaw), (1.0, 0.0));
+        assert_eq!((s.surge, s.shaft, s.yaw), (1.0, 1.0, 0.0));
         assert!(
             !Saturation::allows(1.0, s.surge),
             "more thrust cannot be had"

@@ -115,7 +115,9 @@ impl TranslationalDynamics {
             // the coupling of (39).
             force_ctrl = -self.gain_mass
                 * (a1 * velocity_error[0] + r_nom * velocity_error[1] + a2 * self.integral);
-            if Saturation::allows(-velocity_error[0], saturation.surge) {
+            // Held on the shaft's limit only: under steerage's floor (C27) the boat runs
+            // faster than commanded, and the integral keeps that for after the boost (C19).
+            if Saturation::allows(-velocity_error[0], saturation.shaft) {
                 self.integral += velocity_error[0] * self.step;
             }
         }
@@ -125,5 +127,48 @@ impl TranslationalDynamics {
             force_ctrl,
             velocity_error,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::allocation::allocate;
+
+    /// One step of loop 2 at the paper's speed with the boat `surge_error` m/s off its
+    /// command, under `saturation`; the integral it leaves.
+    fn integral_after(surge_error: f64, saturation: &Saturation) -> f64 {
+        let config = ControllerConfig::default();
+        let mut lp = TranslationalDynamics::new(&config);
+        lp.reset([0.13, 0.0]);
+        let v_sen = [0.13 + surge_error, 0.0];
+        lp.update(0.0, &config.model, [0.13, 0.0], 0.0, 0.0, v_sen, saturation);
+        lp.integral()
+    }
+
+    /// Steerage first (C27) turns the shaft faster than the surge force asks: the boat runs
+    /// ahead of its command. Loop 1's integrator holds (less force cannot be had), but
+    /// loop 2's integrates on, so the boat gives the lead back once the boost ends (C19).
+    /// At the shaft's own limit it holds as before.
+    #[test]
+    fn loop_2_integrates_under_steerage_s_floor_and_holds_at_the_shaft_s_limit() {
+        let c = ControllerConfig::default();
+        let floored = allocate(&c.model, &c.guards, 0.05, 0.02, 0.0);
+        assert!(
+            floored.surge_floored && !floored.shaft_saturated,
+            "{floored:?}"
+        );
+        let s = Saturation::of(&floored, 0.02, true);
+        assert_eq!((s.surge, s.shaft), (-1.0, 0.0));
+        assert!(integral_after(0.01, &s) > 0.0, "runs ahead: integrates");
+        let full_ahead = allocate(&c.model, &c.guards, 10.0, 0.0, 0.0);
+        let s = Saturation::of(&full_ahead, 0.0, true);
+        assert_eq!(s.shaft, 1.0);
+        assert_eq!(
+            integral_after(-0.01, &s),
+            0.0,
+            "too slow at full shaft: holds"
+        );
+        assert!(integral_after(0.01, &s) > 0.0, "less thrust can be had");
     }
 }

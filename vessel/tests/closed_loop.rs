@@ -145,16 +145,17 @@ fn open_loop_drifts_but_stays_finite() {
     );
 }
 
+/// A path shipped in `config/paths/`.
+fn shipped_path(name: &str) -> TrajectoryConfig {
+    let file = format!("{}/../config/paths/{name}.toml", env!("CARGO_MANIFEST_DIR"));
+    let text = std::fs::read_to_string(&file).unwrap();
+    TrajectoryConfig::from_path_toml(&text).unwrap()
+}
+
 #[test]
 fn user_path_is_tracked() {
-    let text = std::fs::read_to_string(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../config/paths/harbour-loop.toml"
-    ))
-    .unwrap();
-    let path = TrajectoryConfig::from_path_toml(&text).unwrap();
     let (_, m) = run(
-        path,
+        shipped_path("harbour-loop"),
         ControllerConfig::default(),
         VesselParams::default(),
         1200.0,
@@ -309,14 +310,8 @@ fn the_summarised_run_has_the_metrics_of_every_row() {
 /// to 4.4 m over 800-1000 s.
 #[test]
 fn the_lead_steerage_first_gives_on_the_figure_eight_is_given_back() {
-    let text = std::fs::read_to_string(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../config/paths/figure-eight.toml"
-    ))
-    .unwrap();
-    let path = TrajectoryConfig::from_path_toml(&text).unwrap();
     let (rows, m) = run(
-        path,
+        shipped_path("figure-eight"),
         ControllerConfig::default(),
         VesselParams::default(),
         1000.0,

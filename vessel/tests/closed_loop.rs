@@ -327,3 +327,34 @@ fn the_lead_steerage_first_gives_on_the_figure_eight_is_given_back() {
     );
     assert!(lead < 1.5, "the boat kept a lead of {lead:.2} m");
 }
+
+/// With (22) at Table I's 1/27 rad/s, loop 2's nominal force takes the ramp's
+/// acceleration tens of seconds late and the boat falls behind its schedule by most of a
+/// metre (the paper's own x_b inf is 1.06 m). The rate of V_nom from the path (C29) asks
+/// for the ramp's thrust as the ramp asks for it.
+#[test]
+fn the_analytic_nominal_rate_keeps_the_boat_on_the_ramp_s_schedule() {
+    use mnl_tlc::config::NominalVelocityRate;
+    let mut circle = TrajectoryConfig::paper_circle();
+    circle.ramp_duration = vessel::tune::default_start_ramp().unwrap();
+    let errors = |rate| {
+        let controller = ControllerConfig {
+            nominal_velocity_rate: rate,
+            ..Default::default()
+        };
+        let (_, m) = run(circle.clone(), controller, VesselParams::default(), 200.0);
+        m
+    };
+    let paper = errors(NominalVelocityRate::PseudoDifferentiator);
+    let analytic = errors(NominalVelocityRate::Analytic);
+    let peaks = |m: &Metrics| (m.errors.x_b.inf, m.errors.u.inf);
+    println!(
+        "circle from rest, 200 s, x_b inf / u inf: (22) {:?}, analytic {:?}",
+        peaks(&paper),
+        peaks(&analytic)
+    );
+    assert!(paper.errors.x_b.inf > 0.5, "{:?}", paper.errors.x_b);
+    assert!(analytic.errors.x_b.inf < 0.2, "{:?}", analytic.errors.x_b);
+    assert!(analytic.errors.u.inf < 0.2 * paper.errors.u.inf);
+    assert!(analytic.actuators.peak_shaft_speed_rad_s < 16.0);
+}

@@ -62,6 +62,18 @@ pub struct SingleLoop {
     pub feedback: Feedback,
 }
 
+/// Where loop 2's nominal force (23) takes the rate of the velocity command from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum NominalVelocityRate {
+    /// The pseudo-differentiator (22) on V_com, at Table I's loop-2 bandwidths. The paper.
+    #[default]
+    PseudoDifferentiator,
+    /// The rate of (17)'s V_nom worked out from the path's acceleration and r_nom, with
+    /// (22) on loop 1's feedback part alone (docs/controller.md C29; not in the paper).
+    Analytic,
+}
+
 /// How step 2 finds the sway a turn needs (docs/controller.md C16, C23).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -204,6 +216,9 @@ pub struct ControllerConfig {
     /// Type-II kinematics loops (docs/controller.md C21; the paper's future work): loops 1
     /// and 3 add a double integral of their error, a third pole at -w_n. false: (42), (45).
     pub type2_kinematics: bool,
+    /// The velocity command's rate in loop 2's nominal force (docs/controller.md C29).
+    #[serde(default)]
+    pub nominal_velocity_rate: NominalVelocityRate,
     /// Loop 1, translational kinematics P -> V ("guidance outer loop").
     pub guidance_outer: PairLoop,
     /// Loop 2, translational dynamics V -> F ("guidance inner loop").
@@ -231,6 +246,7 @@ impl Default for ControllerConfig {
             feedback_enabled: true,
             gains_use_added_mass: true,
             type2_kinematics: false,
+            nominal_velocity_rate: NominalVelocityRate::PseudoDifferentiator,
             guidance_outer: PairLoop {
                 nominal: PairFilter {
                     zeta: [0.9, 0.9],

@@ -8,7 +8,9 @@ use crate::current_observer::{relative_velocity, relative_velocity_at, CurrentOb
 use crate::lateral_force::{through_water, LateralForceGeneration, NominalHeading};
 use crate::rotational_dynamics::{RotationalDynamics, RotationalDynamicsOutput};
 use crate::rotational_kinematics::{RotationalKinematics, RotationalKinematicsOutput};
-use crate::translational_dynamics::{TranslationalDynamics, TranslationalDynamicsOutput};
+use crate::translational_dynamics::{
+    TranslationalDynamics, TranslationalDynamicsOutput, VelocityCommand,
+};
 use crate::translational_kinematics::{
     LoopOneCommand, TranslationalKinematics, TranslationalKinematicsOutput,
 };
@@ -68,6 +70,25 @@ pub struct MnlTlc {
     wave_filter: WaveFilter,
     previous: ControllerSignals,
     started: bool,
+}
+
+/// Loop 1's input: the path, the nominal heading of (32), and the path's velocity
+/// through the water with its rate, the path's acceleration less the current estimate's
+/// (docs/controller.md C29).
+fn loop_one_command(
+    reference: &Reference,
+    heading: &NominalHeading,
+    current: [f64; 2],
+    current_rate: [f64; 2],
+) -> LoopOneCommand {
+    let (v, a) = (reference.velocity, reference.acceleration);
+    LoopOneCommand {
+        p_com: reference.position,
+        psi_nom: heading.psi_nom,
+        r_nom: heading.r_nom,
+        v_through: [v[0] - current[0], v[1] - current[1]],
+        a_through: [a[0] - current_rate[0], a[1] - current_rate[1]],
+    }
 }
 
 impl MnlTlc {
@@ -185,11 +206,7 @@ impl MnlTlc {
             &through_water(reference, current, self.config.guards.fade_speed),
             previous.loop1.v_nom[0],
         ); // (25)-(32)
-        let command = LoopOneCommand {
-            p_com: reference.position,
-            psi_nom: heading.psi_nom,
-            r_nom: heading.r_nom,
-        };
+        let command = loop_one_command(reference, &heading, current, self.current.rate());
         let p_sen = [measured.x, measured.y];
         let loop1 = self.loop1.update(t, command, p_sen, current, &saturation); // (17), (22), (37), (42)
         let v_error = water[1] - loop1.v_com[1];
@@ -202,9 +219,15 @@ impl MnlTlc {
             &saturation,
         ); // (19)-(20), (44), (45)
         let (v_com, r_com) = (loop1.v_com, loop3.r_com);
-        let loop2 = self
-            .loop2
-            .update(t, &model, v_com, r_com, heading.r_nom, water, &saturation); // (18), (23), (43)
+        let loop2 = self.loop2.update(
+            t,
+            &model,
+            &VelocityCommand::from(&loop1),
+            r_com,
+            heading.r_nom,
+            water,
+            &saturation,
+        ); // (18), (23), (43)
         let loop4 = self.loop4.update(
             t,
             &model,

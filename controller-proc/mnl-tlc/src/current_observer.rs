@@ -36,6 +36,8 @@ pub struct CurrentObserver {
     relative: [f64; 2],
     /// Estimated current, NED, m/s.
     current: [f64; 2],
+    /// Its rate over the last step, NED, m/s^2.
+    rate: [f64; 2],
 }
 
 impl CurrentObserver {
@@ -50,12 +52,19 @@ impl CurrentObserver {
             alpha: 1.0 - (-config.current_estimate.omega * config.step).exp(),
             relative: [0.0, 0.0],
             current: [0.0, 0.0],
+            rate: [0.0, 0.0],
         }
     }
 
     /// The current estimate, NED, m/s: zero when the estimate is switched off.
     pub fn current(&self) -> [f64; 2] {
         self.current
+    }
+
+    /// How fast the estimate moved over the last step, NED, m/s^2 (docs/controller.md
+    /// C29): a hull-model error the estimate takes for a current turns with the boat.
+    pub fn rate(&self) -> [f64; 2] {
+        self.rate
     }
 
     /// Starts from a known current (zero, or kept over an outage): the velocity through
@@ -67,6 +76,7 @@ impl CurrentObserver {
             [0.0, 0.0]
         };
         self.current = current;
+        self.rate = [0.0, 0.0];
         self.relative = relative_velocity(measured, current);
     }
 
@@ -98,7 +108,9 @@ impl CurrentObserver {
             heading.to_ned([measured.u - self.relative[0], measured.v - self.relative[1]]);
         for i in 0..2 {
             self.relative[i] += nu_r_dot[i] * self.step;
-            self.current[i] += self.alpha * (residual[i] - self.current[i]);
+            let change = self.alpha * (residual[i] - self.current[i]);
+            self.current[i] += change;
+            self.rate[i] = change / self.step;
         }
     }
 }

@@ -6,9 +6,10 @@
 use nalgebra::Vector3;
 
 use crate::allocation::Saturation;
-use crate::config::{ControllerConfig, ControllerModel, PairFeedback};
+use crate::config::{ControllerConfig, ControllerModel, NominalVelocityRate, PairFeedback};
 use crate::gains::pi_coefficients;
 use crate::pseudo_differentiator::PseudoDifferentiator;
+use crate::translational_kinematics::TranslationalKinematicsOutput;
 use vessel_model::model;
 
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -39,9 +40,35 @@ pub fn nominal_surge_force(
     rigid - hydro - damping // (23)
 }
 
+/// Loop 1's velocity command, split as (17) + (42) builds it.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct VelocityCommand {
+    /// V_com = V_nom + V_ctrl, m/s.
+    pub v_com: [f64; 2],
+    /// (17) on the path's own velocity, m/s, and its rate worked out from the path's
+    /// acceleration (C29), m/s^2.
+    pub v_path: [f64; 2],
+    pub v_path_rate: [f64; 2],
+}
+
+impl From<&TranslationalKinematicsOutput> for VelocityCommand {
+    fn from(loop1: &TranslationalKinematicsOutput) -> Self {
+        Self {
+            v_com: loop1.v_com,
+            v_path: loop1.v_path,
+            v_path_rate: loop1.v_path_rate,
+        }
+    }
+}
+
 #[derive(Debug, Clone)]
 pub struct TranslationalDynamics {
+    /// (22) on V_com, or with the analytic rate on V_com - V_path alone (C29).
     differentiators: [PseudoDifferentiator; 2],
+    analytic_rate: bool,
+    /// The velocity the last reset started from, until the first step: with the analytic
+    /// rate the filters start from it less that step's V_path (C29).
+    reset_to: Option<[f64; 2]>,
     feedback: PairFeedback,
     feedback_enabled: bool,
     gain_mass: f64,
@@ -55,6 +82,8 @@ impl TranslationalDynamics {
         Self {
             differentiators: [0, 1]
                 .map(|i| PseudoDifferentiator::new(n.zeta[i], n.omega_n[i], config.step)),
+            analytic_rate: config.nominal_velocity_rate == NominalVelocityRate::Analytic,
+            reset_to: None,
             feedback: config.guidance_inner.feedback,
             feedback_enabled: config.feedback_enabled,
             gain_mass: config.surge_gain_mass(),
@@ -67,6 +96,7 @@ impl TranslationalDynamics {
         for (d, v) in self.differentiators.iter_mut().zip(velocity) {
             d.reset(v, 0.0);
         }
+        self.reset_to = Some(velocity);
         self.integral = 0.0;
     }
 
@@ -91,19 +121,14 @@ impl TranslationalDynamics {
         &mut self,
         t: f64,
         model: &ControllerModel,
-        v_com: [f64; 2],
+        command: &VelocityCommand,
         r_com: f64,
         r_nom: f64,
         v_sen: [f64; 2],
         saturation: &Saturation,
     ) -> TranslationalDynamicsOutput {
-        for (d, v) in self.differentiators.iter_mut().zip(v_com) {
-            d.update(v); // (22)
-        }
-        let v_com_rate = [
-            self.differentiators[0].rate(),
-            self.differentiators[1].rate(),
-        ];
+        let v_com = command.v_com;
+        let v_com_rate = self.command_rate(command);
         let nu_com = Vector3::new(v_com[0], v_com[1], r_com);
         let nu_com_rate = Vector3::new(v_com_rate[0], v_com_rate[1], 0.0);
         let force_nom = nominal_surge_force(model, &nu_com, &nu_com_rate);
@@ -128,6 +153,28 @@ impl TranslationalDynamics {
             velocity_error,
         }
     }
+
+    /// d/dt V_com: (22) on V_com (the paper), or V_path's analytic rate plus (22) on
+    /// V_com - V_path, the feedback and loop 1's filter lag (C29). At Table I's 1/27 and
+    /// 1/21 rad/s, (22) on V_com gives the path's acceleration tens of seconds late.
+    fn command_rate(&mut self, command: &VelocityCommand) -> [f64; 2] {
+        // (22) filters V_com less the part whose rate is known: nothing, or V_path.
+        let (offset, base) = if self.analytic_rate {
+            (command.v_path, command.v_path_rate)
+        } else {
+            ([0.0, 0.0], [0.0, 0.0])
+        };
+        let mut rate = base;
+        for (i, d) in self.differentiators.iter_mut().enumerate() {
+            if let Some(v) = self.reset_to {
+                d.reset(v[i] - offset[i], 0.0);
+            }
+            d.update(command.v_com[i] - offset[i]); // (22)
+            rate[i] += d.rate();
+        }
+        self.reset_to = None;
+        rate
+    }
 }
 
 #[cfg(test)]
@@ -142,7 +189,11 @@ mod tests {
         let mut lp = TranslationalDynamics::new(&config);
         lp.reset([0.13, 0.0]);
         let v_sen = [0.13 + surge_error, 0.0];
-        lp.update(0.0, &config.model, [0.13, 0.0], 0.0, 0.0, v_sen, saturation);
+        let command = VelocityCommand {
+            v_com: [0.13, 0.0],
+            ..Default::default()
+        };
+        lp.update(0.0, &config.model, &command, 0.0, 0.0, v_sen, saturation);
         lp.integral()
     }
 
@@ -170,5 +221,36 @@ mod tests {
             "too slow at full shaft: holds"
         );
         assert!(integral_after(0.01, &s) > 0.0, "less thrust can be had");
+    }
+
+    /// With the analytic rate (C29), (22) filters only V_com - V_path: a path that speeds up at
+    /// 0.01 m/s^2 gives that rate from the first step, where (22) on V_com at Table I's
+    /// 1/27 rad/s has not yet given a tenth of it.
+    #[test]
+    fn the_analytic_rate_gives_the_path_s_rate_where_22_lags_it() {
+        let rate_after = |rate, steps: usize| {
+            let c = ControllerConfig {
+                nominal_velocity_rate: rate,
+                ..Default::default()
+            };
+            let mut lp = TranslationalDynamics::new(&c);
+            lp.reset([0.05, 0.0]);
+            let mut out = TranslationalDynamicsOutput::default();
+            for k in 0..steps {
+                let u = 0.05 + 0.01 * k as f64 * c.step;
+                let command = VelocityCommand {
+                    v_com: [u, 0.0],
+                    v_path: [u, 0.0],
+                    v_path_rate: [0.01, 0.0],
+                };
+                let free = Saturation::default();
+                out = lp.update(0.0, &c.model, &command, 0.0, 0.0, [u, 0.0], &free);
+            }
+            out.v_com_rate[0]
+        };
+        let analytic = rate_after(NominalVelocityRate::Analytic, 1000);
+        assert!((analytic - 0.01).abs() < 1e-12, "{analytic}");
+        let paper = rate_after(NominalVelocityRate::PseudoDifferentiator, 100);
+        assert!(paper < 0.001, "{paper}");
     }
 }

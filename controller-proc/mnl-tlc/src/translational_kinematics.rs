@@ -14,6 +14,10 @@ use vessel_model::model::Heading;
 pub struct TranslationalKinematicsOutput {
     /// Nominal body velocity V_nom (17), m/s.
     pub v_nom: [f64; 2],
+    /// (17) on the path's own velocity rather than (22)'s estimate of it, m/s, and its
+    /// rate, m/s^2 (docs/controller.md C29).
+    pub v_path: [f64; 2],
+    pub v_path_rate: [f64; 2],
     /// Feedback velocity V_ctrl (42), m/s.
     pub v_ctrl: [f64; 2],
     /// Velocity command V_com = V_nom + V_ctrl, m/s.
@@ -28,6 +32,10 @@ pub struct LoopOneCommand {
     pub p_com: [f64; 2],
     pub psi_nom: f64,
     pub r_nom: f64,
+    /// The path's velocity less the current estimate, NED, m/s, and its rate, m/s^2:
+    /// the path's acceleration less the estimate's rate (C29).
+    pub v_through: [f64; 2],
+    pub a_through: [f64; 2],
 }
 
 #[derive(Debug, Clone)]
@@ -51,6 +59,19 @@ pub fn body_frame_error(psi_nom: f64, p_sen: [f64; 2], p_com: [f64; 2]) -> [f64;
 /// [`body_frame_error`] with the rotation at psi_nom already known.
 fn body_frame_error_at(nominal: &Heading, p_sen: [f64; 2], p_com: [f64; 2]) -> [f64; 2] {
     nominal.to_body([p_sen[0] - p_com[0], p_sen[1] - p_com[1]])
+}
+
+/// The rate of (17)'s V_nom = R(psi_nom)^T (P_com-dot - V_c): R^T turns `a_through`, the
+/// rate of P_com-dot - V_c, into the nominal body frame, and that frame turns at r_nom,
+/// which adds r_nom [v_nom, -u_nom] (docs/controller.md C29).
+pub fn nominal_velocity_rate(
+    nominal: &Heading,
+    r_nom: f64,
+    v_nom: [f64; 2],
+    a_through: [f64; 2],
+) -> [f64; 2] {
+    let a = nominal.to_body(a_through);
+    [a[0] + r_nom * v_nom[1], a[1] - r_nom * v_nom[0]]
 }
 
 impl TranslationalKinematics {
@@ -126,6 +147,8 @@ impl TranslationalKinematics {
             p_com,
             psi_nom,
             r_nom,
+            v_through,
+            a_through,
         } = command;
         for (d, p) in self.differentiators.iter_mut().zip(p_com) {
             d.update(p); // (22)
@@ -155,9 +178,42 @@ impl TranslationalKinematics {
         }
         TranslationalKinematicsOutput {
             v_nom,
+            v_path: nominal.to_body(v_through),
+            v_path_rate: nominal_velocity_rate(
+                &nominal,
+                r_nom,
+                nominal.to_body(v_through),
+                a_through,
+            ),
             v_ctrl,
             v_com: [v_nom[0] + v_ctrl[0], v_nom[1] + v_ctrl[1]],
             error_body,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// On a steady turn the path's velocity and the nominal frame turn together, so V_nom
+    /// holds still; on a straight line the rate is the path's acceleration in that frame.
+    #[test]
+    fn the_nominal_velocity_rate_is_zero_on_a_steady_turn_and_the_acceleration_on_a_line() {
+        let (speed, r, chi, beta) = (0.13, 0.0118, 0.7, -0.19);
+        let psi_nom = chi - beta;
+        let nominal = Heading::of(psi_nom);
+        let velocity = [speed * chi.cos(), speed * chi.sin()];
+        let v_nom = nominal.to_body(velocity);
+        let centripetal = [-r * velocity[1], r * velocity[0]];
+        let rate = nominal_velocity_rate(&nominal, r, v_nom, centripetal);
+        assert!(rate[0].abs() < 1e-15 && rate[1].abs() < 1e-15, "{rate:?}");
+
+        let along = [0.01 * chi.cos(), 0.01 * chi.sin()];
+        let rate = nominal_velocity_rate(&Heading::of(chi), 0.0, [speed, 0.0], along);
+        assert!(
+            (rate[0] - 0.01).abs() < 1e-15 && rate[1].abs() < 1e-15,
+            "{rate:?}"
+        );
     }
 }

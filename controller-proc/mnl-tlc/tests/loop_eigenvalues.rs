@@ -7,7 +7,7 @@ use mnl_tlc::allocation::Saturation;
 use mnl_tlc::config::ControllerConfig;
 use mnl_tlc::rotational_dynamics::RotationalDynamics;
 use mnl_tlc::rotational_kinematics::RotationalKinematics;
-use mnl_tlc::translational_dynamics::TranslationalDynamics;
+use mnl_tlc::translational_dynamics::{TranslationalDynamics, VelocityCommand};
 use mnl_tlc::translational_kinematics::{LoopOneCommand, TranslationalKinematics};
 use nalgebra::{Complex, DMatrix};
 
@@ -61,6 +61,8 @@ fn loop1_outputs(
         p_com: [0.0, 0.0],
         psi_nom,
         r_nom,
+        v_through: [0.0, 0.0],
+        a_through: [0.0, 0.0],
     };
     (0..steps)
         .map(|_| {
@@ -112,8 +114,16 @@ fn loop2_translational_dynamics_surge() {
         let v_sen = [u_err, v_err];
         let free = Saturation::default();
         let [a, b] = [(); 2].map(|_| {
-            l.update(0.0, &c.model, [0.0, 0.0], 0.0, r_nom, v_sen, &free)
-                .force_ctrl
+            l.update(
+                0.0,
+                &c.model,
+                &VelocityCommand::default(),
+                0.0,
+                r_nom,
+                v_sen,
+                &free,
+            )
+            .force_ctrl
         });
         (a, b)
     };

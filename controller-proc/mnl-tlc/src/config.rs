@@ -69,8 +69,8 @@ pub enum NominalVelocityRate {
     /// The pseudo-differentiator (22) on V_com, at Table I's loop-2 bandwidths. The paper.
     #[default]
     PseudoDifferentiator,
-    /// The rate of (17)'s V_nom worked out from the path's acceleration and r_nom, with
-    /// (22) on loop 1's feedback part alone (docs/controller.md C29; not in the paper).
+    /// (17) on the path's own velocity, its rate worked out from the path's acceleration
+    /// and r_nom, and (22) on V_com less it (docs/controller.md C29; not in the paper).
     Analytic,
 }
 

@@ -92,10 +92,8 @@ impl TranslationalDynamics {
         }
     }
 
+    /// Starts (22) at `velocity` with zero rate, at the next step (C2, C29).
     pub fn reset(&mut self, velocity: [f64; 2]) {
-        for (d, v) in self.differentiators.iter_mut().zip(velocity) {
-            d.reset(v, 0.0);
-        }
         self.reset_to = Some(velocity);
         self.integral = 0.0;
     }

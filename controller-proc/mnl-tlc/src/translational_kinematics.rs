@@ -176,15 +176,11 @@ impl TranslationalKinematics {
                 }
             }
         }
+        let v_path = nominal.to_body(v_through); // (17) on the path's velocity, C29
         TranslationalKinematicsOutput {
             v_nom,
-            v_path: nominal.to_body(v_through),
-            v_path_rate: nominal_velocity_rate(
-                &nominal,
-                r_nom,
-                nominal.to_body(v_through),
-                a_through,
-            ),
+            v_path,
+            v_path_rate: nominal_velocity_rate(&nominal, r_nom, v_path, a_through),
             v_ctrl,
             v_com: [v_nom[0] + v_ctrl[0], v_nom[1] + v_ctrl[1]],
             error_body,

@@ -317,6 +317,18 @@ mod tests {
     }
 
     #[test]
+    fn the_shipped_analytic_rate_overlay_sets_that_option_alone() {
+        let path =
+            Path::new(env!("CARGO_MANIFEST_DIR")).join("../config/controller/analytic-rate.toml");
+        let c = controller_overlay(&std::fs::read_to_string(&path).unwrap(), &path).unwrap();
+        let expected = ControllerConfig {
+            nominal_velocity_rate: mnl_tlc::config::NominalVelocityRate::Analytic,
+            ..ControllerConfig::default()
+        };
+        assert_eq!(c, expected);
+    }
+
+    #[test]
     fn the_default_start_follows_from_the_propeller_and_the_hull() {
         let mission = MissionConfig::builtin_default();
         let ramp = mission.trajectory_config().unwrap().ramp_duration;

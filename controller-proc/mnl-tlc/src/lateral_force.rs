@@ -6,9 +6,7 @@ use crate::config::{ControllerConfig, LateralForce, SwayModel};
 use crate::pseudo_differentiator::FirstOrderLag;
 use crate::Reference;
 use vessel_model::params::ActuatorDynamics;
-use vessel_model::steady_turn::{
-    calm_water, solve_sliding_turn_reusing, PathMotion, SteadyTurn, TurnJacobian,
-};
+use vessel_model::steady_turn::{calm_water, PathMotion, SteadyTurn, TurnSolver};
 use vessel_model::VesselParams;
 
 /// Nominal heading psi_nom and its rate r_nom, with the sideslip that produced them.
@@ -38,8 +36,6 @@ pub struct LateralForceGeneration {
     fade_speed: f64,
     step: f64,
     heading: FirstOrderLag,
-    /// The controller's model as the steady-turn solver takes it (C23).
-    model: VesselParams,
     /// The previous step's steady turn, the solver's start.
     last_turn: Option<SteadyTurn>,
     /// The steady turn's sideslip through a lag: its rate is beta-dot (C23).
@@ -48,8 +44,9 @@ pub struct LateralForceGeneration {
     last_sliding: Option<SteadyTurn>,
     /// Whether `sideslip` follows the steady turns of this stretch.
     sideslip_primed: bool,
-    /// The two solvers' last Jacobians, each kept for its next step's solve.
-    jacobians: [TurnJacobian; 2],
+    /// The steady turn's and the sliding turn's solvers on the controller's model (C23),
+    /// each keeping its last Jacobian for its next step's solve.
+    solvers: [TurnSolver; 2],
     /// Shaft speed (rad/s) and rudder angle (rad) the actuators can reach.
     shaft_limit: f64,
     rudder_limit: f64,
@@ -123,6 +120,14 @@ pub fn required_sway(Y_v: f64, Y_absv_v: f64, lateral_force: f64) -> f64 {
 
 impl LateralForceGeneration {
     pub fn new(config: &ControllerConfig) -> Self {
+        // The controller's model as the steady-turn solver takes it (C23).
+        let model = VesselParams {
+            rigid_body: config.model.rigid_body,
+            damping: config.model.damping,
+            propeller_rudder: config.model.propeller_rudder,
+            shaft: ActuatorDynamics::shaft(),
+            rudder: ActuatorDynamics::rudder(),
+        };
         Self {
             config: config.lateral_force,
             m: config.model.rigid_body.m,
@@ -131,18 +136,11 @@ impl LateralForceGeneration {
             fade_speed: config.guards.fade_speed,
             step: config.step,
             heading: FirstOrderLag::new(config.lateral_force.omega_b, config.step),
-            model: VesselParams {
-                rigid_body: config.model.rigid_body,
-                damping: config.model.damping,
-                propeller_rudder: config.model.propeller_rudder,
-                shaft: ActuatorDynamics::shaft(),
-                rudder: ActuatorDynamics::rudder(),
-            },
             last_turn: None,
             sideslip: FirstOrderLag::new(SIDESLIP_RATE_OMEGA, config.step),
             last_sliding: None,
             sideslip_primed: false,
-            jacobians: Default::default(),
+            solvers: [TurnSolver::new(&model), TurnSolver::new(&model)],
             shaft_limit: config.model.shaft_speed_limit,
             rudder_limit: config.model.rudder_angle_limit,
             handover: 1.0,
@@ -169,9 +167,8 @@ impl LateralForceGeneration {
         }
         // The controller's model is calm water (C18).
         let motion = PathMotion::at_constant_sideslip(speed, speed_rate, course_rate);
-        let (start, jacobian) = (self.last_turn.as_ref(), &mut self.jacobians[0]);
-        let turn =
-            solve_sliding_turn_reusing(&self.model, &motion, &calm_water, start, jacobian).ok();
+        let start = self.last_turn.as_ref();
+        let turn = self.solvers[0].solve(&motion, &calm_water, start).ok();
         self.last_turn = turn.filter(|t| self.within_reach(t));
         let Some(steady) = self.last_turn else {
             self.last_sliding = None;
@@ -206,9 +203,7 @@ impl LateralForceGeneration {
         };
         self.sideslip.update(steady.sideslip);
         let start = self.last_sliding.as_ref().or(Some(steady));
-        let jacobian = &mut self.jacobians[1];
-        let turn =
-            solve_sliding_turn_reusing(&self.model, &motion, &calm_water, start, jacobian).ok();
+        let turn = self.solvers[1].solve(&motion, &calm_water, start).ok();
         // No reach test of its own: the steady turn's decides the fallback to (28). A
         // switch to the steady turn's sway where this turn's rudder passed 30 deg made a
         // limit cycle once a lap in a current (C23).

@@ -107,8 +107,7 @@ pub fn solve_sliding_turn(
     external: &dyn Fn(f64, &Vector3<f64>) -> Vector3<f64>,
     start: Option<&SteadyTurn>,
 ) -> Result<SteadyTurn, ModelError> {
-    let mut jacobian = TurnJacobian::default();
-    solve_sliding_turn_reusing(params, motion, external, start, &mut jacobian)
+    TurnSolver::new(params).solve(motion, external, start)
 }
 
 /// Largest residual of a solved turn, m/s^2 (yaw rad/s^2, halved): the turn's own
@@ -119,82 +118,113 @@ const RESIDUAL_TOLERANCE: f64 = 1e-11;
 /// How much a kept Jacobian must shrink the residual in one step to be kept for the next.
 const KEPT_JACOBIAN_CONTRACTION: f64 = 0.01;
 
-/// The factored Jacobian of the last solve, kept for the next. A controller solving a
-/// turn every step starts a hair from the last answer, where the last Jacobian still
-/// serves: a solve then costs two or three residuals instead of five.
-#[derive(Debug, Clone, Default)]
-pub struct TurnJacobian(Option<nalgebra::LU<f64, nalgebra::U3, nalgebra::U3>>);
+/// [`solve_sliding_turn`] for one model, solved again and again: M^-1 is inverted once,
+/// and the factored Jacobian of the last solve is kept for the next. A controller solving
+/// a turn every step starts a hair from the last answer, where the last Jacobian still
+/// serves: a solve then costs two or three residuals instead of five. The answer is the
+/// same to the solve's tolerance either way.
+#[derive(Debug, Clone)]
+pub struct TurnSolver {
+    params: VesselParams,
+    /// M^-1, or None for a singular M (every solve then fails with that reason).
+    mass_inverse: Option<Matrix3<f64>>,
+    jacobian: Option<nalgebra::LU<f64, nalgebra::U3, nalgebra::U3>>,
+}
 
-/// [`solve_sliding_turn`] starting with the Jacobian `jacobian` holds, and leaving there
-/// the one it ends with. The answer is the same to the solve's tolerance either way.
-pub fn solve_sliding_turn_reusing(
-    params: &VesselParams,
-    motion: &PathMotion,
-    external: &dyn Fn(f64, &Vector3<f64>) -> Vector3<f64>,
-    start: Option<&SteadyTurn>,
-    jacobian: &mut TurnJacobian,
-) -> Result<SteadyTurn, ModelError> {
-    let PathMotion {
-        speed,
-        speed_rate,
-        course_rate,
-        sideslip_rate,
-    } = *motion;
-    let yaw_rate = course_rate - sideslip_rate;
-    let m_inv = model::mass_matrix(&params.rigid_body)
-        .try_inverse()
-        .ok_or_else(|| ModelError::NoSteadyTurn("singular mass matrix".into()))?;
-    let residual = |x: &Vector3<f64>| -> Vector3<f64> {
+impl TurnSolver {
+    pub fn new(params: &VesselParams) -> Self {
+        Self {
+            params: *params,
+            mass_inverse: model::mass_matrix(&params.rigid_body).try_inverse(),
+            jacobian: None,
+        }
+    }
+
+    /// The turn `motion` asks for against `external`, by Newton's method from `start`
+    /// (or from a generic guess).
+    pub fn solve(
+        &mut self,
+        motion: &PathMotion,
+        external: &dyn Fn(f64, &Vector3<f64>) -> Vector3<f64>,
+        start: Option<&SteadyTurn>,
+    ) -> Result<SteadyTurn, ModelError> {
+        let PathMotion {
+            speed,
+            speed_rate,
+            course_rate,
+            sideslip_rate,
+        } = *motion;
+        let yaw_rate = course_rate - sideslip_rate;
+        let m_inv = self
+            .mass_inverse
+            .ok_or_else(|| ModelError::NoSteadyTurn("singular mass matrix".into()))?;
+        let params = &self.params;
+        let residual = |x: &Vector3<f64>| -> Vector3<f64> {
+            let (beta, w, delta) = (x[0], x[1], x[2]);
+            let (sin_b, cos_b) = beta.sin_cos();
+            let nu = Vector3::new(speed * cos_b, speed * sin_b, yaw_rate);
+            let tau =
+                actuator::control_force(&params.propeller_rudder, w, delta) + external(beta, &nu);
+            let (rb, damping) = (&params.rigid_body, &params.damping);
+            let nu_dot = model::body_acceleration_with(&m_inv, rb, damping, &nu, [0.0, 0.0], &tau);
+            // d/dt [U cos beta, U sin beta]; yaw scaled so the three residuals are of like size.
+            Vector3::new(
+                nu_dot[0] - (speed_rate * cos_b - speed * sideslip_rate * sin_b),
+                nu_dot[1] - (speed_rate * sin_b + speed * sideslip_rate * cos_b),
+                nu_dot[2] * 0.5,
+            )
+        };
+        let x = match start {
+            Some(t) => Vector3::new(t.sideslip, t.shaft_speed, t.rudder_angle),
+            None => Vector3::new(-0.1 * yaw_rate.signum(), 6.0, -0.04 * yaw_rate.signum()),
+        };
+        let x = newton(&residual, x, &mut self.jacobian).ok_or_else(|| {
+            ModelError::NoSteadyTurn(format!(
+                "no convergence for U = {speed} m/s, r = {yaw_rate} rad/s"
+            ))
+        })??;
         let (beta, w, delta) = (x[0], x[1], x[2]);
-        let (sin_b, cos_b) = beta.sin_cos();
-        let nu = Vector3::new(speed * cos_b, speed * sin_b, yaw_rate);
-        let tau = actuator::control_force(&params.propeller_rudder, w, delta) + external(beta, &nu);
-        let (rb, damping) = (&params.rigid_body, &params.damping);
-        let nu_dot = model::body_acceleration_with(&m_inv, rb, damping, &nu, [0.0, 0.0], &tau);
-        // d/dt [U cos beta, U sin beta]; yaw scaled so the three residuals are of like size.
-        Vector3::new(
-            nu_dot[0] - (speed_rate * cos_b - speed * sideslip_rate * sin_b),
-            nu_dot[1] - (speed_rate * sin_b + speed * sideslip_rate * cos_b),
-            nu_dot[2] * 0.5,
-        )
-    };
-    let mut x = match start {
-        Some(t) => Vector3::new(t.sideslip, t.shaft_speed, t.rudder_angle),
-        None => Vector3::new(-0.1 * yaw_rate.signum(), 6.0, -0.04 * yaw_rate.signum()),
-    };
-    // Newton's method with the Jacobian kept while it still shrinks the residual a
-    // hundredfold a step (a Jacobian costs three residuals, a step one).
-    let lu = &mut jacobian.0;
+        Ok(SteadyTurn {
+            sideslip: beta,
+            u: speed * beta.cos(),
+            v: speed * beta.sin(),
+            r: yaw_rate,
+            shaft_speed: w,
+            rudder_angle: delta,
+        })
+    }
+}
+
+/// Newton's method on `residual` from `x`, with the Jacobian in `lu` kept while it still
+/// shrinks the residual a hundredfold a step (a Jacobian costs three residuals, a step
+/// one). None when 100 steps do not converge.
+fn newton(
+    residual: &dyn Fn(&Vector3<f64>) -> Vector3<f64>,
+    mut x: Vector3<f64>,
+    lu: &mut Option<nalgebra::LU<f64, nalgebra::U3, nalgebra::U3>>,
+) -> Option<Result<Vector3<f64>, ModelError>> {
     let mut last_norm = f64::INFINITY;
     for _ in 0..100 {
         let f = residual(&x);
         let norm = f.norm();
         if norm < RESIDUAL_TOLERANCE {
-            let (beta, w, delta) = (x[0], x[1], x[2]);
-            return Ok(SteadyTurn {
-                sideslip: beta,
-                u: speed * beta.cos(),
-                v: speed * beta.sin(),
-                r: yaw_rate,
-                shaft_speed: w,
-                rudder_angle: delta,
-            });
+            return Some(Ok(x));
         }
         let kept = lu.is_some() && norm <= KEPT_JACOBIAN_CONTRACTION * last_norm;
         if !kept {
-            *lu = Some(forward_difference_jacobian(&residual, &x, &f).lu());
+            *lu = Some(forward_difference_jacobian(residual, &x, &f).lu());
         }
         last_norm = norm;
         match lu.as_ref().and_then(|lu| lu.solve(&(-f))) {
             Some(step) => x += step,
             // A kept Jacobian gone singular is replaced on the next pass.
             None if kept => *lu = None,
-            None => return Err(ModelError::NoSteadyTurn("singular Jacobian".into())),
+            None => {
+                return Some(Err(ModelError::NoSteadyTurn("singular Jacobian".into())));
+            }
         }
     }
-    Err(ModelError::NoSteadyTurn(format!(
-        "no convergence for U = {speed} m/s, r = {yaw_rate} rad/s"
-    )))
+    None
 }
 
 /// The residual's Jacobian at `x` by forward differences from its value `f` there.

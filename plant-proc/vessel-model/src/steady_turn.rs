@@ -178,11 +178,14 @@ impl TurnSolver {
             Some(t) => Vector3::new(t.sideslip, t.shaft_speed, t.rudder_angle),
             None => Vector3::new(-0.1 * yaw_rate.signum(), 6.0, -0.04 * yaw_rate.signum()),
         };
-        let x = newton(&residual, x, &mut self.jacobian).ok_or_else(|| {
-            ModelError::NoSteadyTurn(format!(
-                "no convergence for U = {speed} m/s, r = {yaw_rate} rad/s"
-            ))
-        })??;
+        let x = newton(&residual, x, &mut self.jacobian).map_err(|why| {
+            ModelError::NoSteadyTurn(match why {
+                NewtonFailure::SingularJacobian => "singular Jacobian".into(),
+                NewtonFailure::NoConvergence => {
+                    format!("no convergence for U = {speed} m/s, r = {yaw_rate} rad/s")
+                }
+            })
+        })?;
         let (beta, w, delta) = (x[0], x[1], x[2]);
         Ok(SteadyTurn {
             sideslip: beta,
@@ -195,20 +198,26 @@ impl TurnSolver {
     }
 }
 
+/// Why Newton's method stopped without an answer.
+enum NewtonFailure {
+    SingularJacobian,
+    NoConvergence,
+}
+
 /// Newton's method on `residual` from `x`, with the Jacobian in `lu` kept while it still
 /// shrinks the residual a hundredfold a step (a Jacobian costs three residuals, a step
-/// one). None when 100 steps do not converge.
+/// one), for at most 100 steps.
 fn newton(
     residual: &dyn Fn(&Vector3<f64>) -> Vector3<f64>,
     mut x: Vector3<f64>,
     lu: &mut Option<nalgebra::LU<f64, nalgebra::U3, nalgebra::U3>>,
-) -> Option<Result<Vector3<f64>, ModelError>> {
+) -> Result<Vector3<f64>, NewtonFailure> {
     let mut last_norm = f64::INFINITY;
     for _ in 0..100 {
         let f = residual(&x);
         let norm = f.norm();
         if norm < RESIDUAL_TOLERANCE {
-            return Some(Ok(x));
+            return Ok(x);
         }
         let kept = lu.is_some() && norm <= KEPT_JACOBIAN_CONTRACTION * last_norm;
         if !kept {
@@ -219,12 +228,10 @@ fn newton(
             Some(step) => x += step,
             // A kept Jacobian gone singular is replaced on the next pass.
             None if kept => *lu = None,
-            None => {
-                return Some(Err(ModelError::NoSteadyTurn("singular Jacobian".into())));
-            }
+            None => return Err(NewtonFailure::SingularJacobian),
         }
     }
-    None
+    Err(NewtonFailure::NoConvergence)
 }
 
 /// The residual's Jacobian at `x` by forward differences from its value `f` there.

@@ -492,3 +492,42 @@ fn a_tightening_turn_follows_the_sliding_turn_and_lags_the_steady_one() {
         "{sliding_error}"
     );
 }
+
+/// A `TurnSolver` kept from one solve to the next (as the controller keeps it, with the
+/// last Jacobian) gives the turn a fresh solve gives, to the solve's tolerance, along a
+/// turn that tightens step by step; and a model with a singular mass matrix is refused
+/// by name rather than solved.
+#[test]
+fn a_kept_turn_solver_agrees_with_fresh_solves_and_refuses_a_singular_model() {
+    use nalgebra::Vector3;
+    use vessel_model::steady_turn::{solve_sliding_turn, PathMotion, TurnSolver};
+    let params = VesselParams::default();
+    let still = |_: f64, _: &Vector3<f64>| Vector3::zeros();
+    let mut kept = TurnSolver::new(&params);
+    let mut last = None;
+    for k in 0..500 {
+        let motion = PathMotion::at_constant_sideslip(0.13, 0.0, 0.004 + 2e-5 * k as f64);
+        let reused = kept.solve(&motion, &still, last.as_ref()).unwrap();
+        let fresh = solve_sliding_turn(&params, &motion, &still, None).unwrap();
+        for (a, b) in [
+            (reused.sideslip, fresh.sideslip),
+            (reused.shaft_speed, fresh.shaft_speed),
+            (reused.rudder_angle, fresh.rudder_angle),
+        ] {
+            assert!(
+                (a - b).abs() < 1e-8,
+                "step {k}: kept {reused:?}, fresh {fresh:?}"
+            );
+        }
+        last = Some(reused);
+    }
+    let mut singular = params;
+    singular.rigid_body.m = 0.0;
+    singular.rigid_body.X_udot = 0.0;
+    let motion = PathMotion::at_constant_sideslip(0.13, 0.0, 0.0118);
+    let refused = TurnSolver::new(&singular).solve(&motion, &still, None);
+    let why = refused
+        .expect_err("a singular mass matrix has no turn")
+        .to_string();
+    assert!(why.contains("singular mass matrix"), "{why}");
+}

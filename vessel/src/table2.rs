@@ -212,9 +212,15 @@ pub fn markdown(table: &Table) -> String {
         }
         out.push('\n');
     }
+    let (ours, paper) = (table.ablation_ratio, table.paper_ablation_ratio);
     out.push_str(&format!(
         "\nLateral-force generation off vs on (circle), y_b: {:.2}x peak, {:.2}x RMS (paper: {:.2}x, {:.2}x).\n",
-        table.ablation_ratio.0, table.ablation_ratio.1, table.paper_ablation_ratio.0, table.paper_ablation_ratio.1
+        ours.0, ours.1, paper.0, paper.1
+    ));
+    // The paper's text states the ablation as a reduction, (off - on) / on: "3.5X", "3.6X".
+    out.push_str(&format!(
+        "In the paper's reduction form, (off - on) / on: {:.2} peak, {:.2} RMS (paper: {:.2}, {:.2}; its text: 3.5X, 3.6X).\n",
+        ours.0 - 1.0, ours.1 - 1.0, paper.0 - 1.0, paper.1 - 1.0
     ));
     out.push_str("\nSteady sideslip (mean over the last lap / period) and actuators:\n\n| case | steady sideslip [deg] | peak rudder [deg] | peak rudder after 100 s [deg] | peak shaft [rad/s] | rudder saturated after 100 s [s] |\n|---|---|---|---|---|---|\n");
     for (case, m) in cases.iter().zip(&table.cases) {
@@ -228,4 +234,47 @@ pub fn markdown(table: &Table) -> String {
         ));
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::metrics::{ActuatorMetrics, ErrorMetrics, Norms};
+
+    fn with_y_b(inf: f64, rms: f64) -> Metrics {
+        Metrics {
+            scenario: "circle".into(),
+            duration_s: 2000.0,
+            errors: ErrorMetrics {
+                y_b: Norms { inf, rms },
+                ..Default::default()
+            },
+            steady_sideslip_deg: 0.0,
+            steady_window_s: 0.0,
+            actuators: ActuatorMetrics::default(),
+            estimation: None,
+        }
+    }
+
+    /// The paper's own figures (0.425 / 0.228 m on, 1.93 / 1.05 m off) give its text's
+    /// "3.5X" and "3.6X" only in the reduction form; both forms are printed.
+    #[test]
+    fn the_ablation_is_printed_as_a_ratio_and_as_the_paper_s_reduction() {
+        let results = [
+            (CASES[0], with_y_b(0.2, 0.05)),
+            (CASES[4], with_y_b(0.6, 0.2)),
+        ];
+        let table = build(2000.0, &results);
+        assert!((table.ablation_ratio.0 - 3.0).abs() < 1e-12);
+        assert!((table.ablation_ratio.1 - 4.0).abs() < 1e-12);
+        let text = markdown(&table);
+        assert!(
+            text.contains("3.00x peak, 4.00x RMS (paper: 4.54x, 4.61x)"),
+            "{text}"
+        );
+        assert!(
+            text.contains("(off - on) / on: 2.00 peak, 3.00 RMS (paper: 3.54, 3.61;"),
+            "{text}"
+        );
+    }
 }

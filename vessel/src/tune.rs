@@ -301,7 +301,7 @@ const RUDDER_SLACK: f64 = 1.2;
 
 /// How much busier `s`'s rudder is after the start than `reference`'s, a rudder below
 /// [`RUDDER_AT_REST_DEG_S`] counting as at rest.
-fn rudder_busier(s: &Score, reference: &Score) -> f64 {
+pub fn rudder_busier(s: &Score, reference: &Score) -> f64 {
     let rest = RUDDER_AT_REST_DEG_S;
     (s.rudder_rate_rms_after_start_deg_s + rest)
         / (reference.rudder_rate_rms_after_start_deg_s + rest)

@@ -21,6 +21,7 @@ const LAG_SCALES: [f64; 5] = [0.5, 0.75, 1.0, 1.5, 2.0];
 /// How many of the grid's best points Nelder-Mead starts from.
 const STARTS: usize = 3;
 
+#[derive(Clone)]
 struct Bound<'a> {
     base: ControllerConfig,
     scenarios: &'a [Scenario],
@@ -100,12 +101,7 @@ fn nelder_mead(bound: &Bound, origin: Vec<f64>, iterations: u64) -> Result<(f64,
         simplex.push(v);
     }
     let solver = NelderMead::new(simplex).with_sd_tolerance(1e-3)?;
-    let problem = Bound {
-        base: bound.base,
-        scenarios: bound.scenarios,
-        reference: bound.reference.clone(),
-    };
-    let result = Executor::new(problem, solver)
+    let result = Executor::new(bound.clone(), solver)
         .configure(|state| state.max_iters(iterations))
         .run()?;
     let state = result.state();

@@ -9,7 +9,6 @@
 //! or 3 for the three together) runs one of the four searches.
 
 use argmin::core::{CostFunction, Error, Executor, State};
-use argmin::solver::neldermead::NelderMead;
 use mnl_tlc::ControllerConfig;
 use rayon::prelude::*;
 use vessel::tune::{self, Scenario, Score, KNOBS};
@@ -94,13 +93,7 @@ fn search(bound: &Bound, iterations: u64) -> Result<Vec<f64>, Error> {
 
 /// Nelder-Mead from `origin`, its simplex that point and each knob 1.5x, as `vessel tune`.
 fn nelder_mead(bound: &Bound, origin: Vec<f64>, iterations: u64) -> Result<(f64, Vec<f64>), Error> {
-    let mut simplex = vec![origin.clone()];
-    for i in 0..KNOBS.len() {
-        let mut v = origin.clone();
-        v[i] += 1.5f64.ln();
-        simplex.push(v);
-    }
-    let solver = NelderMead::new(simplex).with_sd_tolerance(1e-3)?;
+    let solver = tune::nelder_mead_from(&origin)?;
     let result = Executor::new(bound.clone(), solver)
         .configure(|state| state.max_iters(iterations))
         .run()?;

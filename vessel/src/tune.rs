@@ -445,6 +445,18 @@ fn scan(problem: &Problem) -> Result<Vec<(f64, f64, f64)>, Error> {
     Ok(grid)
 }
 
+/// The search's Nelder-Mead from `origin` (natural logs of the factors): its simplex that
+/// point and each knob 1.5x.
+pub fn nelder_mead_from(origin: &[f64]) -> Result<NelderMead<Vec<f64>, f64>, Error> {
+    let mut simplex = vec![origin.to_vec()];
+    for i in 0..origin.len() {
+        let mut v = origin.to_vec();
+        v[i] += 1.5f64.ln();
+        simplex.push(v);
+    }
+    NelderMead::new(simplex).with_sd_tolerance(1e-3)
+}
+
 /// Searches in two stages: the grid of [`LOOP_SCALES`] x [`LAG_SCALES`], then at most
 /// `iterations` Nelder-Mead steps from its best point (the simplex that point and each
 /// knob 1.5x).
@@ -470,13 +482,7 @@ pub fn tune(
         .min_by(|a, b| a.2.total_cmp(&b.2))
         .unwrap_or((1.0, 1.0, initial_cost));
     let origin = ln_all(&grid_factors(start.0, start.1));
-    let mut simplex = vec![origin.clone()];
-    for i in 0..KNOBS.len() {
-        let mut v = origin.clone();
-        v[i] += 1.5f64.ln();
-        simplex.push(v);
-    }
-    let solver = NelderMead::new(simplex).with_sd_tolerance(1e-3)?;
+    let solver = nelder_mead_from(&origin)?;
     let result = Executor::new(problem, solver)
         .configure(|state| state.max_iters(iterations))
         .run()?;

@@ -38,11 +38,10 @@ impl Bound<'_> {
             + 20.0 * s.rudder_saturated_after_start_s / duration
     }
 
-    fn scores(&self, factors: &[f64]) -> Vec<Score> {
-        let controller = tune::apply(&self.base, factors);
+    fn scores(&self, controller: &ControllerConfig) -> Vec<Score> {
         self.scenarios
             .par_iter()
-            .map(|s| tune::score(&controller, s))
+            .map(|s| tune::score(controller, s))
             .collect()
     }
 }
@@ -52,14 +51,10 @@ impl CostFunction for Bound<'_> {
     type Output = f64;
 
     fn cost(&self, p: &Vec<f64>) -> Result<f64, Error> {
-        if p.iter().any(|x| x.abs() > tune::MAX_FACTOR.ln()) {
+        let Some(controller) = tune::controller_at(&self.base, p) else {
             return Ok(1e6);
-        }
-        let factors: Vec<f64> = p.iter().map(|x| x.exp()).collect();
-        if tune::apply(&self.base, &factors).validate().is_err() {
-            return Ok(1e6);
-        }
-        let scores = self.scores(&factors);
+        };
+        let scores = self.scores(&controller);
         let total: f64 = scores
             .iter()
             .zip(&self.reference)
@@ -105,7 +100,7 @@ fn nelder_mead(bound: &Bound, origin: Vec<f64>, iterations: u64) -> Result<(f64,
 fn report(label: &str, bound: &Bound, factors: &[f64]) {
     println!("\n{label}: factors {factors:.2?} on {KNOBS:?}");
     for ((s, r), sc) in bound
-        .scores(factors)
+        .scores(&tune::apply(&bound.base, factors))
         .iter()
         .zip(&bound.reference)
         .zip(bound.scenarios)

@@ -376,20 +376,26 @@ struct Problem<'a> {
     progress: &'a (dyn Fn(usize) + Sync),
 }
 
+/// The controller at search point `p` (natural logs of the factors on `base`), or None
+/// where a factor is beyond [`MAX_FACTOR`] or the controller does not validate.
+pub fn controller_at(base: &ControllerConfig, p: &[f64]) -> Option<ControllerConfig> {
+    if p.iter().any(|x| x.abs() > MAX_FACTOR.ln()) {
+        return None;
+    }
+    let factors: Vec<f64> = p.iter().map(|x| x.exp()).collect();
+    let controller = apply(base, &factors);
+    controller.validate().is_ok().then_some(controller)
+}
+
 impl CostFunction for Problem<'_> {
     type Param = Vec<f64>;
     type Output = f64;
 
     /// Parameters are natural logs of the factors, so the simplex moves in ratios.
     fn cost(&self, p: &Vec<f64>) -> Result<f64, Error> {
-        if p.iter().any(|x| x.abs() > MAX_FACTOR.ln()) {
+        let Some(controller) = controller_at(&self.base, p) else {
             return Ok(1e6);
-        }
-        let factors: Vec<f64> = p.iter().map(|x| x.exp()).collect();
-        let controller = apply(&self.base, &factors);
-        if controller.validate().is_err() {
-            return Ok(1e6);
-        }
+        };
         let total: f64 = self
             .scenarios
             .par_iter()

@@ -67,7 +67,7 @@ pub struct Setup {
 /// at start, a signal before the first checkpoint); one with checkpoints stays.
 impl Drop for Setup {
     fn drop(&mut self) {
-        let _ = std::fs::remove_dir(&self.state_dir);
+        remove_empty_dir(&self.state_dir);
     }
 }
 
@@ -206,11 +206,30 @@ fn room_in_shared_memory() -> Result<(), SetupError> {
         .map_err(|e| SetupError(e.to_string()))
 }
 
+/// The folder under the system's temporary folder that holds every namespace's default
+/// state folder and the launchers' lock files; removed when the last of them goes.
+pub fn shared_temp_dir() -> PathBuf {
+    std::env::temp_dir().join("vessel-tlc")
+}
+
 /// Where a namespace's processes keep their checkpoints unless told otherwise.
 pub fn default_state_dir(names: &ServiceNames) -> PathBuf {
-    std::env::temp_dir()
-        .join("vessel-tlc")
-        .join(names.namespace())
+    shared_temp_dir().join(names.namespace())
+}
+
+/// Removes `dir` if it is empty, and then the shared temporary folder if `dir` sat in
+/// it and nothing else does: a process set leaves no empty folders behind. One being
+/// created in either meanwhile sees it vanish (NotFound) and makes it again
+/// ([`create_private_dir`], the launcher's lock).
+pub fn remove_empty_dir(dir: &std::path::Path) {
+    remove_empty_dir_within(dir, &shared_temp_dir());
+}
+
+fn remove_empty_dir_within(dir: &std::path::Path, shared: &std::path::Path) {
+    let _ = std::fs::remove_dir(dir);
+    if dir.parent() == Some(shared) {
+        let _ = std::fs::remove_dir(shared);
+    }
 }
 
 /// Removes the checkpoints of a namespace's mission once it has ended: a checkpoint left
@@ -224,7 +243,7 @@ pub fn remove_checkpoints(state_dir: &std::path::Path) {
 /// Removes one process's checkpoint, and the folder once nothing else is in it.
 pub fn remove_checkpoint_of(state_dir: &std::path::Path, process: ProcessId) {
     crate::checkpoint::CheckpointFile::new(state_dir, process.name(), 0).remove();
-    let _ = std::fs::remove_dir(state_dir);
+    remove_empty_dir(state_dir);
 }
 
 fn epoch_from_file(path: &std::path::Path) -> Result<u64, String> {
@@ -252,14 +271,25 @@ fn epoch_from_file(path: &std::path::Path) -> Result<u64, String> {
     }
 }
 
-/// Creates `dir` (and parents) readable by this user only.
+/// Creates `dir` (and parents) readable by this user only. A parent that another
+/// process removes while empty ([`remove_empty_dir`]) between making it and making `dir`
+/// in it is made again.
 pub fn create_private_dir(dir: &std::path::Path) -> Result<(), String> {
     use std::os::unix::fs::DirBuilderExt;
-    std::fs::DirBuilder::new()
-        .recursive(true)
-        .mode(0o700)
-        .create(dir)
-        .map_err(|e| format!("cannot create {}: {e}", dir.display()))
+    let create = || {
+        std::fs::DirBuilder::new()
+            .recursive(true)
+            .mode(0o700)
+            .create(dir)
+    };
+    let mut result = create();
+    for _ in 0..100 {
+        if !matches!(&result, Err(e) if e.kind() == std::io::ErrorKind::NotFound) {
+            break;
+        }
+        result = create();
+    }
+    result.map_err(|e| format!("cannot create {}: {e}", dir.display()))
 }
 
 /// Logs through `tracing` to stderr, level from `RUST_LOG` (default info); colour only
@@ -297,3 +327,51 @@ pub fn run_process<E: std::fmt::Display>(
 
 /// The namespace this process joined, for the clean-up at its exit.
 static NAMESPACE: std::sync::OnceLock<ServiceNames> = std::sync::OnceLock::new();
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn scratch(name: &str) -> PathBuf {
+        let dir = std::env::temp_dir().join(format!("{name}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        dir
+    }
+
+    #[test]
+    fn an_empty_state_folder_takes_the_empty_shared_folder_with_it() {
+        let shared = scratch("shared-folder-test");
+        let (mine, theirs) = (shared.join("mine"), shared.join("theirs"));
+        create_private_dir(&mine).unwrap();
+        create_private_dir(&theirs).unwrap();
+        remove_empty_dir_within(&mine, &shared);
+        assert!(!mine.exists());
+        assert!(
+            shared.exists(),
+            "removed while another namespace's folder was in it"
+        );
+        std::fs::write(theirs.join("plant.json"), "{}").unwrap();
+        remove_empty_dir_within(&theirs, &shared);
+        assert!(
+            theirs.exists(),
+            "a folder with a checkpoint in it was removed"
+        );
+        std::fs::remove_file(theirs.join("plant.json")).unwrap();
+        remove_empty_dir_within(&theirs, &shared);
+        assert!(!shared.exists(), "the empty shared folder is left behind");
+    }
+
+    #[test]
+    fn a_folder_of_its_own_keeps_its_parent() {
+        let parent = scratch("own-state-dir-test");
+        let dir = parent.join("state");
+        create_private_dir(&dir).unwrap();
+        remove_empty_dir_within(&dir, &shared_temp_dir());
+        assert!(!dir.exists());
+        assert!(
+            parent.exists(),
+            "a --state-dir's parent is the user's, not ours"
+        );
+        std::fs::remove_dir(&parent).unwrap();
+    }
+}

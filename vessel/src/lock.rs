@@ -16,19 +16,22 @@ pub struct NamespaceLock {
 }
 
 fn lock_dir() -> PathBuf {
-    std::env::temp_dir().join("vessel-tlc")
+    runtime::process::shared_temp_dir()
 }
 
 impl NamespaceLock {
     pub fn acquire(namespace: &str) -> Result<Self> {
         let dir = lock_dir();
-        std::fs::create_dir_all(&dir)
-            .with_context(|| format!("cannot create {}", dir.display()))?;
         let path = dir.join(format!("{namespace}.lock"));
         // The holder removes the file when it lets go: one that opened it just before
-        // holds a lock on a file no longer there, so it checks and tries again.
+        // holds a lock on a file no longer there, so it checks and tries again. The
+        // folder goes too once empty, so it is made again on every try.
         for _ in 0..100 {
-            let file = open_and_lock(&path, namespace)?;
+            std::fs::create_dir_all(&dir)
+                .with_context(|| format!("cannot create {}", dir.display()))?;
+            let Some(file) = open_and_lock(&path, namespace)? else {
+                continue;
+            };
             if same_file(&file, &path) {
                 return Self::claim(file, path);
             }
@@ -48,16 +51,20 @@ impl NamespaceLock {
     }
 }
 
-/// Opens the lock file and takes its exclusive lock, or says who holds it.
-fn open_and_lock(path: &std::path::Path, namespace: &str) -> Result<File> {
-    let mut file = OpenOptions::new()
+/// Opens the lock file and takes its exclusive lock, or says who holds it; None when
+/// its folder was removed meanwhile.
+fn open_and_lock(path: &std::path::Path, namespace: &str) -> Result<Option<File>> {
+    let opened = OpenOptions::new()
         .read(true)
         .write(true)
         .create(true)
         .truncate(false)
         .mode(0o600)
-        .open(path)
-        .with_context(|| format!("cannot open lock file {}", path.display()))?;
+        .open(path);
+    let mut file = match opened {
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
+        other => other.with_context(|| format!("cannot open lock file {}", path.display()))?,
+    };
     // SAFETY: flock on a descriptor we own.
     let rc = unsafe { libc::flock(file.as_raw_fd(), libc::LOCK_EX | libc::LOCK_NB) };
     if rc != 0 {
@@ -68,7 +75,7 @@ fn open_and_lock(path: &std::path::Path, namespace: &str) -> Result<File> {
             holder.trim()
         );
     }
-    Ok(file)
+    Ok(Some(file))
 }
 
 /// The locked descriptor is still the file at `path` (it was not removed meanwhile).
@@ -82,11 +89,12 @@ fn same_file(file: &File, path: &std::path::Path) -> bool {
 
 impl Drop for NamespaceLock {
     /// Leaves no file behind: removed while still locked, so a launcher waiting on it
-    /// sees it gone and makes its own.
+    /// sees it gone and makes its own; then the folder, if that was the last thing in it.
     fn drop(&mut self) {
         if same_file(&self._file, &self.path) {
             let _ = std::fs::remove_file(&self.path);
         }
+        let _ = std::fs::remove_dir(lock_dir());
     }
 }
 

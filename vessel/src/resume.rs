@@ -99,6 +99,6 @@ mod tests {
         assert_eq!(file.unfinished(&faster, at(50.0)), None);
         file.remove();
         assert_eq!(file.unfinished(&mission, at(50.0)), None);
-        let _ = std::fs::remove_dir(&file.dir);
+        runtime::process::remove_empty_dir(&file.dir);
     }
 }

@@ -12,6 +12,7 @@
 //! | allocation | [`allocation`] | (49)-(53) |
 //! | gains | [`gains`] | (47)-(48) |
 //! | pseudo-differentiator | [`pseudo_differentiator`] | (22) |
+//! | stability margins of a kinematics loop | [`margins`] | (42), (45) linearised |
 //! | current estimate (not in the paper) | [`current_observer`] | (2) on nu_r |
 //!
 //! The vessel-model terms the inversions need (F_H, F_D, N_H, N_D, thrust, lift, drag)
@@ -24,6 +25,7 @@ pub mod controller;
 pub mod current_observer;
 pub mod gains;
 pub mod lateral_force;
+pub mod margins;
 pub mod pseudo_differentiator;
 pub mod rotational_dynamics;
 pub mod rotational_kinematics;

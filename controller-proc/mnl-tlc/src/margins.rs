@@ -152,23 +152,20 @@ pub fn margins(loop_gain: &dyn Fn(f64) -> Complex<f64>, w_lo: f64, w_hi: f64) ->
     let grid: Vec<f64> = (0..=N)
         .map(|i| w_lo * (w_hi / w_lo).powf(i as f64 / N as f64))
         .collect();
-    let phases = unwrapped_phases(loop_gain, &grid);
+    let values: Vec<Complex<f64>> = grid.iter().map(|&w| loop_gain(w)).collect();
+    let phases = unwrapped(&values);
     let magnitude = |w: f64| loop_gain(w).norm();
-    let i = (0..N).find(|&i| magnitude(grid[i]) >= 1.0 && magnitude(grid[i + 1]) < 1.0)?;
+    let i = (0..N).find(|&i| values[i].norm() >= 1.0 && values[i + 1].norm() < 1.0)?;
     let crossover = bisect(|w| magnitude(w) - 1.0, grid[i], grid[i + 1]);
-    let phase_at = |w: f64| phases[i] + wrapped_difference(loop_gain(w).arg(), phases[i]);
-    // The unwrapped phase starts wherever arg L(j w_lo) falls: what counts is its
-    // distance above -180 deg, mod 360.
-    let phase_margin = wrapped_difference(phase_at(crossover), -std::f64::consts::PI);
+    // Its distance above -180 deg, mod 360.
+    let phase_margin = wrapped_difference(loop_gain(crossover).arg(), -std::f64::consts::PI);
     let (mut up, mut down) = (None::<f64>, None::<f64>);
     for k in 0..N {
-        let (p0, p1) = (phases[k], phases[k + 1]);
-        let Some(target) = odd_multiple_of_pi_between(p0, p1) else {
+        let Some(target) = odd_multiple_of_pi_between(phases[k], phases[k + 1]) else {
             continue;
         };
-        let local = |w: f64| phases[k] + wrapped_difference(loop_gain(w).arg(), phases[k]);
-        let w = bisect(|w| local(w) - target, grid[k], grid[k + 1]);
-        let factor = 1.0 / magnitude(w);
+        let phase = |w: f64| phases[k] + wrapped_difference(loop_gain(w).arg(), phases[k]);
+        let factor = 1.0 / magnitude(bisect(|w| phase(w) - target, grid[k], grid[k + 1]));
         if factor > 1.0 {
             up = Some(up.map_or(factor, |u| u.min(factor)));
         } else {
@@ -184,14 +181,16 @@ pub fn margins(loop_gain: &dyn Fn(f64) -> Complex<f64>, w_lo: f64, w_hi: f64) ->
     })
 }
 
-fn unwrapped_phases(loop_gain: &dyn Fn(f64) -> Complex<f64>, grid: &[f64]) -> Vec<f64> {
-    let mut phases = Vec::with_capacity(grid.len());
-    let mut last = loop_gain(grid[0]).arg();
-    for &w in grid {
-        last += wrapped_difference(loop_gain(w).arg(), last);
-        phases.push(last);
-    }
-    phases
+/// The phases of `values`, taken along them without jumps of 2 pi.
+fn unwrapped(values: &[Complex<f64>]) -> Vec<f64> {
+    let mut last = values[0].arg();
+    values
+        .iter()
+        .map(|v| {
+            last += wrapped_difference(v.arg(), last);
+            last
+        })
+        .collect()
 }
 
 /// `angle` - `reference` brought into (-pi, pi].

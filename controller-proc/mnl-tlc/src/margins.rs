@@ -16,6 +16,7 @@ use nalgebra::Complex;
 
 use crate::config::ControllerConfig;
 use crate::gains::{pi_coefficients, type2_coefficients};
+use vessel_model::model::wrap_angle;
 
 /// Margins of a loop gain L(jw).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -158,13 +159,13 @@ pub fn margins(loop_gain: &dyn Fn(f64) -> Complex<f64>, w_lo: f64, w_hi: f64) ->
     let i = (0..N).find(|&i| values[i].norm() >= 1.0 && values[i + 1].norm() < 1.0)?;
     let crossover = bisect(|w| magnitude(w) - 1.0, grid[i], grid[i + 1]);
     // Its distance above -180 deg, mod 360.
-    let phase_margin = wrapped_difference(loop_gain(crossover).arg(), -std::f64::consts::PI);
+    let phase_margin = wrap_angle(loop_gain(crossover).arg() + std::f64::consts::PI);
     let (mut up, mut down) = (None::<f64>, None::<f64>);
     for k in 0..N {
         let Some(target) = odd_multiple_of_pi_between(phases[k], phases[k + 1]) else {
             continue;
         };
-        let phase = |w: f64| phases[k] + wrapped_difference(loop_gain(w).arg(), phases[k]);
+        let phase = |w: f64| phases[k] + wrap_angle(loop_gain(w).arg() - phases[k]);
         let factor = 1.0 / magnitude(bisect(|w| phase(w) - target, grid[k], grid[k + 1]));
         if factor > 1.0 {
             up = Some(up.map_or(factor, |u| u.min(factor)));
@@ -187,15 +188,10 @@ fn unwrapped(values: &[Complex<f64>]) -> Vec<f64> {
     values
         .iter()
         .map(|v| {
-            last += wrapped_difference(v.arg(), last);
+            last += wrap_angle(v.arg() - last);
             last
         })
         .collect()
-}
-
-/// `angle` - `reference` brought into (-pi, pi].
-fn wrapped_difference(angle: f64, reference: f64) -> f64 {
-    (angle - reference).sin().atan2((angle - reference).cos())
 }
 
 /// The odd multiple of pi (a phase of -180 deg, mod 360) between two phases, if any.

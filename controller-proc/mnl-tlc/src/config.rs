@@ -396,6 +396,12 @@ impl ControllerConfig {
         positive("model.rudder_angle_limit", m.rudder_angle_limit)?;
         positive("model.rigid_body.m", m.rigid_body.m)?;
         positive("model.rigid_body.I_z", m.rigid_body.I_z)?;
+        if !m.rigid_body.has_positive_definite_mass_matrix() {
+            return Err(invalid(
+                "model.rigid_body.x_g",
+                vessel_model::params::NOT_POSITIVE_DEFINITE,
+            ));
+        }
         positive("model.propeller_rudder.k_Tp", pr.k_Tp)?;
         positive("model.propeller_rudder.k_Tn", pr.k_Tn)?;
         positive("model.propeller_rudder.k_Ldelta1", pr.k_Ldelta1)?;
@@ -521,6 +527,10 @@ mod tests {
         let bad = SHIPPED.replace("model_turn_handover = 30.0", "model_turn_handover = -5.0");
         let e = ControllerConfig::from_toml(&bad).unwrap_err().to_string();
         assert!(e.contains("lateral_force.model_turn_handover"), "{e}");
+
+        let bad = SHIPPED.replace("x_g = 0.0", "x_g = 0.5");
+        let e = ControllerConfig::from_toml(&bad).unwrap_err().to_string();
+        assert!(e.contains("model.rigid_body.x_g"), "{e}");
 
         let e = ControllerConfig::from_toml("step = [")
             .unwrap_err()

@@ -8,6 +8,12 @@
 
 use serde::{Deserialize, Serialize};
 
+/// Why a rigid body whose mass matrix is not positive definite is refused.
+pub const NOT_POSITIVE_DEFINITE: &str =
+    "with m, I_z and the added masses gives a mass matrix that is not positive \
+     definite: I_z about the body origin must include m x_g^2, so a CG moved this far needs a \
+     larger I_z (docs/model.md M7)";
+
 /// Which published set of damping derivatives to use.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 pub enum DampingSet {
@@ -42,6 +48,20 @@ pub struct RigidBody {
     pub N_vdot: f64,
     /// Added inertia in yaw N_rdot, kg m^2.
     pub N_rdot: f64,
+}
+
+impl RigidBody {
+    /// Whether the mass matrix M of docs/model.md M4 (rigid body and added mass) is
+    /// positive definite, as the kinetic energy of any motion must be. A CG moved far
+    /// from the body origin without a larger I_z is not a body that exists: about the
+    /// origin, I_z includes m x_g^2 (parallel axes), and the sway-yaw block's
+    /// determinant (m - Y_vdot)(I_z - N_rdot) - (m x_g - Y_rdot)^2 turns negative.
+    pub fn has_positive_definite_mass_matrix(&self) -> bool {
+        let m = crate::model::mass_matrix(self);
+        // Y_rdot and N_vdot may differ: the energy sees M's symmetric part.
+        let coupling = 0.5 * (m[(1, 2)] + m[(2, 1)]);
+        m[(0, 0)] > 0.0 && m[(1, 1)] > 0.0 && m[(1, 1)] * m[(2, 2)] - coupling * coupling > 0.0
+    }
 }
 
 impl Default for RigidBody {
@@ -308,6 +328,9 @@ impl VesselParams {
                 "inertia plus added inertia must be positive",
             ));
         }
+        if !rb.has_positive_definite_mass_matrix() {
+            return Err(BadParameter("rigid_body.x_g", NOT_POSITIVE_DEFINITE));
+        }
         for (name, a) in [("shaft", &self.shaft), ("rudder", &self.rudder)] {
             if a.omega_n <= 0.0 || a.zeta <= 0.0 || a.limit <= 0.0 || !a.zeta.is_finite() {
                 return Err(BadParameter(
@@ -320,5 +343,38 @@ impl VesselParams {
             }
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The measured CG (0.046 m) is a real body; one moved 0.5 m forward on the same
+    /// I_z is not (m x_g^2 = 5.95 kg m^2 against I_z = 1.76), and the plant refuses it
+    /// by name. The bound sits where the sway-yaw determinant crosses zero.
+    #[test]
+    fn a_cg_too_far_for_the_yaw_inertia_is_refused() {
+        let mut params = VesselParams::default();
+        params.rigid_body.x_g = 0.046;
+        assert!(params.validate().is_ok());
+        let rb = params.rigid_body;
+        let bound = ((rb.m - rb.Y_vdot) * (rb.I_z - rb.N_rdot)).sqrt() / rb.m;
+        params.rigid_body.x_g = 0.999 * bound;
+        assert!(params.validate().is_ok(), "x_g {} m", 0.999 * bound);
+        for x_g in [1.001 * bound, 0.5, -0.5] {
+            params.rigid_body.x_g = x_g;
+            let e = params.validate().unwrap_err().to_string();
+            assert!(
+                e.contains("rigid_body.x_g") && e.contains("positive"),
+                "{e}"
+            );
+        }
+        params.rigid_body.x_g = 0.5;
+        params.rigid_body.I_z = 6.0;
+        assert!(
+            params.validate().is_ok(),
+            "a larger I_z makes it a body again"
+        );
     }
 }

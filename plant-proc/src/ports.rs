@@ -26,9 +26,17 @@ pub enum PlantError {
     #[error(transparent)]
     Ipc(#[from] IpcError),
     #[error("vessel: {0}")]
-    Model(#[from] ModelError),
+    Model(ModelError),
     #[error("hardware in the loop: {0}")]
     Hil(String),
+}
+
+// By hand, not `#[from]`: the message already holds the cause, and as a source it would
+// be printed twice in an error chain.
+impl From<ModelError> for PlantError {
+    fn from(e: ModelError) -> Self {
+        Self::Model(e)
+    }
 }
 
 /// With simulated sensors: the boat itself and what its sensors reported, for the

@@ -12,9 +12,17 @@ use vessel_model::sensors::{GnssFix, HeadingReading, Readings, SensorProfile};
 #[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
 pub enum SampleRefused {
     #[error("invalid sample: {0}")]
-    Invalid(#[from] ValidationError),
+    Invalid(ValidationError),
     #[error("a fix without a position solution (quality {0})")]
     NoPosition(u32),
+}
+
+// By hand, not `#[from]`: the message already holds the cause, and as a source it would
+// be printed twice in an error chain.
+impl From<ValidationError> for SampleRefused {
+    fn from(e: ValidationError) -> Self {
+        Self::Invalid(e)
+    }
 }
 
 /// Counts of what the stage was offered.

@@ -25,11 +25,25 @@ pub enum ConfigError {
     #[error(transparent)]
     Trajectory(#[from] trajectory::ReferenceError),
     #[error("controller: {0}")]
-    Controller(#[from] mnl_tlc::ConfigError),
+    Controller(mnl_tlc::ConfigError),
     #[error("vessel: {0}")]
-    Vessel(#[from] vessel_model::ModelError),
+    Vessel(vessel_model::ModelError),
     #[error("reference speed {speed} m/s is beyond the {limit} m/s the contract accepts")]
     SpeedBeyondContract { speed: f64, limit: f64 },
+}
+
+// By hand, not `#[from]` (these two): the message already holds the cause, and as a
+// source it would be printed twice in an error chain.
+impl From<vessel_model::ModelError> for ConfigError {
+    fn from(e: vessel_model::ModelError) -> Self {
+        Self::Vessel(e)
+    }
+}
+
+impl From<mnl_tlc::ConfigError> for ConfigError {
+    fn from(e: mnl_tlc::ConfigError) -> Self {
+        Self::Controller(e)
+    }
 }
 
 fn read(what: &'static str, path: &Path) -> Result<String, ConfigError> {

@@ -59,13 +59,21 @@ pub enum SimError {
     #[error(transparent)]
     Controller(#[from] mnl_tlc::ConfigError),
     #[error("vessel: {0}")]
-    Model(#[from] vessel_model::ModelError),
+    Model(vessel_model::ModelError),
     #[error("duration must be a positive number of seconds, got {0}")]
     BadDuration(f64),
     #[error("{steps} controller steps is more than the {MAX_STEPS} one run keeps")]
     TooLong { steps: f64 },
     #[error("at t = {t:.2} s the controller went to degraded mode: {why}")]
     Degraded { t: f64, why: String },
+}
+
+// By hand, not `#[from]`: the message already holds the cause, and as a source it would
+// be printed twice in an error chain.
+impl From<vessel_model::ModelError> for SimError {
+    fn from(e: vessel_model::ModelError) -> Self {
+        Self::Model(e)
+    }
 }
 
 /// One run keeps a trace row per step in memory: 1e8 rows (about 28 h at 1 kHz, 11 d at

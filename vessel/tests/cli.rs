@@ -44,10 +44,13 @@ fn values_that_cannot_run_get_one_error_line() {
             "the limit is 1000000000 s",
         ),
         (&["sim", "--iz-scale", "0"][..], "`plant.iz_scale`"),
+        (&["sim", "--x-g", "0.5"][..], "`rigid_body.x_g`"),
     ] {
         let (ok, _, stderr) = vessel(args);
         assert!(!ok, "{args:?} ran");
         assert!(stderr.contains(needle), "{args:?}: {stderr}");
+        // Said once: a cause is not repeated by the error chain.
+        assert_eq!(stderr.matches(needle).count(), 1, "{args:?}: {stderr}");
         let errors = stderr.lines().filter(|l| l.starts_with("error")).count();
         assert_eq!(errors, 1, "{args:?}: {stderr}");
     }

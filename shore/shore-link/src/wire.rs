@@ -45,7 +45,15 @@ pub enum WireError {
         found: usize,
     },
     #[error("invalid sample: {0}")]
-    Invalid(#[from] ValidationError),
+    Invalid(ValidationError),
+}
+
+// By hand, not `#[from]`: the message already holds the cause, and as a source it would
+// be printed twice in an error chain.
+impl From<ValidationError> for WireError {
+    fn from(e: ValidationError) -> Self {
+        Self::Invalid(e)
+    }
 }
 
 /// A sample that crosses the link. Implemented only for the set's samples: `#[repr(C)]`,

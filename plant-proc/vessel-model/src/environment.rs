@@ -107,6 +107,15 @@ pub struct EnvironmentConfig {
     pub hull: HullExposure,
 }
 
+/// Steepness at which a wave breaks, H / lambda (Stokes' limit, about 1/7).
+pub const BREAKING_STEEPNESS: f64 = 1.0 / 7.0;
+
+/// A sea's significant steepness, H_s over the deep-water length of its peak period,
+/// 2 pi H_s / (g T_p^2). Froude scaling keeps it: the same sea at model scale.
+pub fn steepness(waves: &WaveConfig) -> f64 {
+    std::f64::consts::TAU * waves.significant_height / (GRAVITY * waves.peak_period.powi(2))
+}
+
 /// The environment at one instant, as the plant uses it.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct EnvironmentSample {
@@ -166,6 +175,13 @@ impl EnvironmentConfig {
             return Err(ModelError::BadParameter(
                 "waves",
                 "peak_period must be > 0 s and gamma >= 1 when there are waves",
+            ));
+        }
+        if w.significant_height > 0.0 && steepness(w) > BREAKING_STEEPNESS {
+            return Err(ModelError::BadParameter(
+                "waves",
+                "is a sea steeper than water waves can be: 2 pi H_s / (g T_p^2) must stay below \
+                 1/7, where they break (docs/model.md M11)",
             ));
         }
         let angles = [c.direction, self.wind.from, w.from];
@@ -765,6 +781,15 @@ mod tests {
         c.waves.significant_height = 0.02;
         let e = Environment::new(c).unwrap_err().to_string();
         assert!(e.contains("waves"), "{e}");
+        // A sea as steep as it can stand is accepted; past the breaking limit it is refused.
+        let mut c = SeaState::Rough.environment(0);
+        c.waves.peak_period = (std::f64::consts::TAU * c.waves.significant_height
+            / (GRAVITY * 0.99 * BREAKING_STEEPNESS))
+            .sqrt();
+        assert!(Environment::new(c).is_ok());
+        c.waves.peak_period *= 0.99;
+        let e = Environment::new(c).unwrap_err().to_string();
+        assert!(e.contains("waves") && e.contains("break"), "{e}");
         let mut c = EnvironmentConfig::default();
         c.current.speed = f64::NAN;
         let e = Environment::new(c).unwrap_err().to_string();

@@ -424,7 +424,8 @@ pub fn histograms(
     {
         let [plain, marked] = bin_counts(&group.values, width);
         let total = |i: usize| plain[i] + marked[i];
-        let top = (0..BINS).map(total).max().unwrap_or(1) as f64 * 1.15 + 1.0;
+        // Counts: a whole number of draws at the top, and whole-number ticks.
+        let top = ((0..BINS).map(total).max().unwrap_or(1) as f64 * 1.15 + 1.0).ceil();
         let mut chart = ChartBuilder::on(area)
             .margin(8)
             .caption(&group.label, ("sans-serif", 16))
@@ -435,6 +436,8 @@ pub fn histograms(
             .configure_mesh()
             .x_desc(x_label)
             .y_desc("draws")
+            .y_labels((top as usize + 1).min(11))
+            .y_label_formatter(&|v| format!("{v:.0}"))
             .label_style(("sans-serif", 13))
             .draw()?;
         let bar = |i: usize, from: usize, to: usize, colour: RGBColor| {

@@ -239,13 +239,15 @@ fn report_worst(args: &SweepArgs, plan: &SweepPlan, outcomes: &[Outcome]) -> Res
     let mission_file = args.out.join("worst-mission.toml");
     std::fs::write(&mission_file, toml::to_string_pretty(&mission)?)?;
     println!(
-        "worst draw: #{} ({:?}, {:?}), y_b rms {:.3} m, peak {:.3} m{}; rerun it alone: vessel sim {}",
+        "worst draw: #{} ({}), y_b rms {:.3} m, peak {:.3} m{}; rerun it alone: vessel sim {}",
         d.index,
-        d.scenario,
-        d.sea_state,
+        format!("{:?}, {:?}", d.scenario, d.sea_state).to_lowercase(),
         worst.y_b_rms,
         worst.y_b_inf,
-        worst.error.as_ref().map_or(String::new(), |e| format!(" ({e})")),
+        worst
+            .error
+            .as_ref()
+            .map_or(String::new(), |e| format!(" ({e})")),
         mission_file.display()
     );
     Ok(())

@@ -82,7 +82,7 @@ pub struct Metrics {
     pub scenario: String,
     pub duration_s: f64,
     pub errors: ErrorMetrics,
-    /// Mean sideslip atan2(v, u) over the last lap or period, deg.
+    /// Mean sideslip atan2(v, u) through the water over the last lap or period, deg.
     pub steady_sideslip_deg: f64,
     /// The window the steady sideslip is averaged over, s.
     pub steady_window_s: f64,

@@ -236,6 +236,51 @@ pub fn position_errors(
     )
 }
 
+/// Surge or sway against its command. The commands are through the water (C18 of
+/// docs/controller.md); in a current the velocity through the water is drawn beside
+/// the one over the ground, so that the command is compared with its like.
+fn velocity_panel(rows: &[TraceRow], sway: bool) -> Panel {
+    let i = usize::from(sway);
+    let [name, ground, water, command] = if sway {
+        [
+            "v",
+            "v over the ground",
+            "v through the water",
+            "v_com (through the water)",
+        ]
+    } else {
+        [
+            "u",
+            "u over the ground",
+            "u through the water",
+            "u_com (through the water)",
+        ]
+    };
+    let in_current = rows.iter().any(|r| r.through_water() != [r.u, r.v]);
+    let over_ground = move |r: &TraceRow| [r.u, r.v][i];
+    let mut lines = vec![series(
+        rows,
+        if in_current { ground } else { name },
+        VESSEL,
+        over_ground,
+    )];
+    if in_current {
+        lines.push(series(rows, water, THIRD, move |r| r.through_water()[i]));
+    }
+    lines.push(series(rows, command, COMMAND, move |r| {
+        [r.u_com, r.v_com][i]
+    }));
+    Panel {
+        y_label: if sway {
+            "sway v [m/s]"
+        } else {
+            "surge u [m/s]"
+        },
+        series: lines,
+        limits: vec![],
+    }
+}
+
 pub fn velocities(
     path: &Path,
     title: &str,
@@ -245,22 +290,8 @@ pub fn velocities(
         path,
         title,
         &[
-            Panel {
-                y_label: "surge u [m/s]",
-                series: vec![
-                    series(rows, "u", VESSEL, |r| r.u),
-                    series(rows, "u_com", COMMAND, |r| r.u_com),
-                ],
-                limits: vec![],
-            },
-            Panel {
-                y_label: "sway v [m/s]",
-                series: vec![
-                    series(rows, "v", VESSEL, |r| r.v),
-                    series(rows, "v_com", COMMAND, |r| r.v_com),
-                ],
-                limits: vec![],
-            },
+            velocity_panel(rows, false),
+            velocity_panel(rows, true),
             Panel {
                 y_label: "yaw rate r [deg/s]",
                 series: vec![
@@ -284,7 +315,10 @@ pub fn actuators(
     // +-180 deg and would set the panel's range.
     let moving: Vec<TraceRow> = rows
         .iter()
-        .filter(|r| r.u.hypot(r.v) >= MIN_SIDESLIP_SPEED)
+        .filter(|r| {
+            let [u, v] = r.through_water();
+            u.hypot(v) >= MIN_SIDESLIP_SPEED
+        })
         .copied()
         .collect();
     stacked(
@@ -312,9 +346,12 @@ pub fn actuators(
             Panel {
                 y_label: "sideslip [deg]",
                 series: vec![
-                    series(&moving, "beta = atan2(v, u), moving", VESSEL, |r| {
-                        r.sideslip().to_degrees()
-                    }),
+                    series(
+                        &moving,
+                        "beta = atan2(v, u) through the water, moving",
+                        VESSEL,
+                        |r| r.sideslip().to_degrees(),
+                    ),
                     series(rows, "beta_nom", COMMAND, |r| r.beta_nom.to_degrees()),
                     series(rows, "beta_ctrl", THIRD, |r| r.beta_ctrl.to_degrees()),
                 ],

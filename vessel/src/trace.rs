@@ -106,8 +106,50 @@ impl From<&ControllerTelemetry> for TraceRow {
 }
 
 impl TraceRow {
-    /// Sideslip of the vessel, atan2(v, u), rad.
+    /// Surge and sway through the water, m/s: u and v less the true current seen in the
+    /// body frame (docs/model.md M8). u_com and v_com are through the water too, and in
+    /// calm water (or on a recorded run, whose rows hold no true current) these are u, v.
+    pub fn through_water(&self) -> [f64; 2] {
+        let current = [self.true_current_north, self.true_current_east];
+        if current == [0.0, 0.0] {
+            return [self.u, self.v];
+        }
+        let c = vessel_model::model::ned_to_body(self.psi, current);
+        [self.u - c[0], self.v - c[1]]
+    }
+
+    /// Sideslip of the hull, the angle it meets the water at: atan2(v, u) through the
+    /// water, rad. Over the ground it would swing with a current's direction.
     pub fn sideslip(&self) -> f64 {
-        self.v.atan2(self.u)
+        let [u, v] = self.through_water();
+        v.atan2(u)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::TraceRow;
+
+    /// A hull heading east at 0.13 m/s through a current flowing north at 0.05 m/s moves
+    /// over the ground with 0.05 m/s to port: its sideslip through the water is zero,
+    /// where atan2 over the ground would say -21 deg.
+    #[test]
+    fn the_sideslip_is_the_angle_the_hull_meets_the_water_at() {
+        let row = TraceRow {
+            psi: std::f64::consts::FRAC_PI_2,
+            u: 0.13,
+            v: -0.05,
+            true_current_north: 0.05,
+            ..Default::default()
+        };
+        let [u, v] = row.through_water();
+        assert!((u - 0.13).abs() < 1e-12 && v.abs() < 1e-12, "{u} {v}");
+        assert!(row.sideslip().abs() < 1e-10);
+        let calm = TraceRow {
+            true_current_north: 0.0,
+            ..row
+        };
+        assert_eq!(calm.through_water(), [0.13, -0.05]);
+        assert!((calm.sideslip().to_degrees() + 21.04).abs() < 0.01);
     }
 }

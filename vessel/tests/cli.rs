@@ -29,6 +29,17 @@ fn logs_are_plain_when_stderr_is_not_a_terminal() {
     assert!(ok, "{stderr}");
     assert!(!stderr.contains('\u{1b}'), "ANSI codes in {stderr:?}");
     assert!(stdout.contains("psi_nom [rad] "), "{stdout}");
+    assert!(!stderr.contains("lost the path"), "{stderr}");
+}
+
+/// A run that loses the boat says so, not only in the table's numbers: a yaw inertia a
+/// hundred times the hull's cannot follow the circle's turn.
+#[test]
+fn a_run_that_loses_the_boat_says_so() {
+    let args = ["sim", "--duration", "300", "--iz-scale", "100"];
+    let (ok, _, stderr) = vessel(&args);
+    assert!(ok, "{stderr}");
+    assert!(stderr.contains("the boat lost the path"), "{stderr}");
 }
 
 #[test]

@@ -51,6 +51,15 @@ pub fn print_metrics(m: &Metrics) {
         a.rudder_saturated_after_transient_s,
         a.transient_s
     );
+    // NaN as well: a run that lost the state entirely.
+    if e.y_b.inf.is_nan() || e.y_b.inf > vessel::sweep::DIVERGED_M {
+        tracing::warn!(
+            "the boat lost the path: |y_b| reached {:.1} m (a sweep counts a draw past {} m \
+             as diverged)",
+            e.y_b.inf,
+            vessel::sweep::DIVERGED_M
+        );
+    }
     if let Some(e) = &m.estimation {
         println!(
             "  estimate error rms: x {:.4} m, y {:.4} m, psi {:.5} rad, u {:.5} m/s, v {:.5} m/s, r {:.5} rad/s; dead reckoning {:.1} s",

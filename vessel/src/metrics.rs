@@ -62,6 +62,37 @@ pub struct ErrorMetrics {
     pub r: Norms,
 }
 
+impl ErrorMetrics {
+    /// Table II's six errors, labelled with their units, in the table's order.
+    pub fn table_ii(&self) -> [(&'static str, Norms); 6] {
+        [
+            ("x_b [m]", self.x_b),
+            ("y_b [m]", self.y_b),
+            ("psi [rad]", self.psi),
+            ("u [m/s]", self.u),
+            ("v [m/s]", self.v),
+            ("r [rad/s]", self.r),
+        ]
+    }
+
+    /// Every error NaN: a run that stopped before it had any.
+    pub fn none() -> Self {
+        let nan = Norms {
+            inf: f64::NAN,
+            rms: f64::NAN,
+        };
+        Self {
+            x_b: nan,
+            y_b: nan,
+            psi: nan,
+            psi_nom: nan,
+            u: nan,
+            v: nan,
+            r: nan,
+        }
+    }
+}
+
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
 pub struct ActuatorMetrics {
     pub peak_rudder_deg: f64,

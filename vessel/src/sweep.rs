@@ -13,6 +13,7 @@ use serde::Serialize;
 use vessel_model::environment::SeaState;
 use vessel_model::DampingSet;
 
+use crate::metrics::{ErrorMetrics, Norms};
 use crate::sim::{simulate_summary, SimConfig, SimError};
 
 /// One draw: what differs from the controller's own model, and the weather.
@@ -40,9 +41,8 @@ pub struct Draw {
 #[derive(Debug, Clone, Serialize)]
 pub struct Outcome {
     pub draw: Draw,
-    pub y_b_rms: f64,
-    pub y_b_inf: f64,
-    pub psi_rms: f64,
+    /// Every error of Table II, peak and RMS; NaN where the simulation stopped.
+    pub errors: ErrorMetrics,
     pub rudder_saturated_after_start_s: f64,
     /// Lost the path (|y_b| beyond [`DIVERGED_M`]) or the simulation stopped.
     pub diverged: bool,
@@ -50,6 +50,18 @@ pub struct Outcome {
     /// (docs/controller.md C20); 0: the path is feasible.
     pub infeasible_stretches: usize,
     pub error: Option<String>,
+}
+
+impl Outcome {
+    /// Cross-track error RMS, m: the campaign's first figure.
+    pub fn y_b_rms(&self) -> f64 {
+        self.errors.y_b.rms
+    }
+
+    /// Cross-track error peak, m.
+    pub fn y_b_inf(&self) -> f64 {
+        self.errors.y_b.inf
+    }
 }
 
 /// Cross-track error beyond which a draw counts as divergent, m (the circle's radius).
@@ -150,9 +162,7 @@ impl Draw {
                 let m = summary.metrics;
                 Outcome {
                     draw: *self,
-                    y_b_rms: m.errors.y_b.rms,
-                    y_b_inf: m.errors.y_b.inf,
-                    psi_rms: m.errors.psi.rms,
+                    errors: m.errors,
                     rudder_saturated_after_start_s: m.actuators.rudder_saturated_after_transient_s,
                     diverged: m.errors.y_b.inf.is_nan() || m.errors.y_b.inf > DIVERGED_M,
                     infeasible_stretches,
@@ -161,9 +171,7 @@ impl Draw {
             }
             Err(e) => Outcome {
                 draw: *self,
-                y_b_rms: f64::NAN,
-                y_b_inf: f64::NAN,
-                psi_rms: f64::NAN,
+                errors: ErrorMetrics::none(),
                 rudder_saturated_after_start_s: f64::NAN,
                 diverged: true,
                 infeasible_stretches,
@@ -234,6 +242,34 @@ pub struct Group {
     pub y_b_rms: Option<Spread>,
     pub y_b_inf: Option<Spread>,
     pub rudder_saturated_after_start_s: Option<Spread>,
+    /// Each of Table II's errors over the group's draws.
+    pub errors: Vec<ErrorSpread>,
+}
+
+/// One of Table II's errors over a group's draws: its RMS and its peak.
+#[derive(Debug, Clone, Serialize)]
+pub struct ErrorSpread {
+    /// As Table II labels it, with its unit.
+    pub error: &'static str,
+    pub rms: Option<Spread>,
+    pub inf: Option<Spread>,
+}
+
+fn error_spreads(mine: &[&Outcome]) -> Vec<ErrorSpread> {
+    let rows: Vec<_> = mine.iter().map(|o| o.errors.table_ii()).collect();
+    let column = |i: usize, norm: fn(&Norms) -> f64| {
+        Spread::of(rows.iter().map(|row| norm(&row[i].1)).collect())
+    };
+    ErrorMetrics::none()
+        .table_ii()
+        .iter()
+        .enumerate()
+        .map(|(i, &(error, _))| ErrorSpread {
+            error,
+            rms: column(i, |n| n.rms),
+            inf: column(i, |n| n.inf),
+        })
+        .collect()
 }
 
 pub fn group(outcomes: &[Outcome]) -> Vec<Group> {
@@ -263,12 +299,13 @@ pub fn group(outcomes: &[Outcome]) -> Vec<Group> {
                 y_b_rms_feasible: Spread::of(
                     mine.iter()
                         .filter(|o| o.infeasible_stretches == 0)
-                        .map(|o| o.y_b_rms)
+                        .map(|o| o.y_b_rms())
                         .collect(),
                 ),
-                y_b_rms: spread(|o| o.y_b_rms),
-                y_b_inf: spread(|o| o.y_b_inf),
+                y_b_rms: spread(Outcome::y_b_rms),
+                y_b_inf: spread(Outcome::y_b_inf),
                 rudder_saturated_after_start_s: spread(|o| o.rudder_saturated_after_start_s),
+                errors: error_spreads(&mine),
             }
         })
         .collect()
@@ -278,8 +315,8 @@ pub fn group(outcomes: &[Outcome]) -> Vec<Group> {
 pub fn worst(outcomes: &[Outcome]) -> Option<&Outcome> {
     outcomes.iter().max_by(|a, b| {
         let key = |o: &Outcome| {
-            if o.y_b_rms.is_finite() {
-                o.y_b_rms
+            if o.y_b_rms().is_finite() {
+                o.y_b_rms()
             } else {
                 f64::INFINITY
             }

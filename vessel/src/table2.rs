@@ -120,15 +120,7 @@ pub struct Table {
 pub fn build(duration: f64, results: &[(Case, Metrics)]) -> Table {
     let mut rows = Vec::new();
     for (case, m) in results {
-        let e = &m.errors;
-        let ours = [
-            ("x_b [m]", e.x_b),
-            ("y_b [m]", e.y_b),
-            ("psi [rad]", e.psi),
-            ("u [m/s]", e.u),
-            ("v [m/s]", e.v),
-            ("r [rad/s]", e.r),
-        ];
+        let ours = m.errors.table_ii();
         let paper: Option<[(f64, f64); 6]> =
             case.paper.map(|p| [p.x_b, p.y_b, p.psi, p.u, p.v, p.r]);
         for (i, (name, norms)) in ours.iter().enumerate() {

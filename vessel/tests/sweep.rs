@@ -28,8 +28,8 @@ fn a_short_sweep_is_deterministic_and_calm_draws_hold_the_path() {
     for (a, b) in one.iter().zip(&two) {
         assert_eq!(a.draw, b.draw);
         assert_eq!(
-            a.y_b_rms.to_bits(),
-            b.y_b_rms.to_bits(),
+            a.y_b_rms().to_bits(),
+            b.y_b_rms().to_bits(),
             "draw {}",
             a.draw.index
         );
@@ -40,10 +40,30 @@ fn a_short_sweep_is_deterministic_and_calm_draws_hold_the_path() {
     let groups = sweep::group(&one);
     assert_eq!(groups.len(), 4);
     assert_eq!(groups.iter().map(|g| g.draws).sum::<usize>(), 6);
+    for g in &groups {
+        // Every error of Table II, in its order; y_b's is the table's own column.
+        let names: Vec<_> = g.errors.iter().map(|e| e.error).collect();
+        assert_eq!(
+            names,
+            [
+                "x_b [m]",
+                "y_b [m]",
+                "psi [rad]",
+                "u [m/s]",
+                "v [m/s]",
+                "r [rad/s]"
+            ]
+        );
+        assert_eq!((g.errors[1].rms, g.errors[1].inf), (g.y_b_rms, g.y_b_inf));
+        assert!(
+            g.errors.iter().all(|e| e.rms.is_some() && e.inf.is_some()),
+            "{g:?}"
+        );
+    }
     let worst = sweep::worst(&one).unwrap();
     assert!(one
         .iter()
-        .all(|o| o.y_b_rms <= worst.y_b_rms || !o.y_b_rms.is_finite()));
+        .all(|o| o.y_b_rms() <= worst.y_b_rms() || !o.y_b_rms().is_finite()));
 }
 
 /// `--config`: every draw flies the overlay's controller, the same draws otherwise.
@@ -71,8 +91,8 @@ fn a_controller_overlay_reaches_every_draw() {
         assert_eq!(a.draw, b.draw);
         assert!(a.error.is_none() && b.error.is_none(), "{a:?} {b:?}");
         assert_ne!(
-            a.y_b_rms.to_bits(),
-            b.y_b_rms.to_bits(),
+            a.y_b_rms().to_bits(),
+            b.y_b_rms().to_bits(),
             "draw {}",
             a.draw.index
         );

@@ -84,7 +84,13 @@ pub fn run(args: SweepArgs) -> Result<()> {
     let groups = sweep::group(&outcomes);
     let table = table(&groups);
     println!("{table}");
-    write_outputs(&args.out, &outcomes, &groups, &table)?;
+    let every_error = every_error_table(&groups);
+    write_outputs(
+        &args.out,
+        &outcomes,
+        &groups,
+        &(table + "\n" + &every_error),
+    )?;
     report_worst(&args, &plan, &outcomes)?;
     info!(
         "{} draws of {:.0} s on {jobs} threads in {wall:.1} s wall ({:.0} simulated s per wall s); results in {}",
@@ -96,16 +102,28 @@ pub fn run(args: SweepArgs) -> Result<()> {
     Ok(())
 }
 
+/// p50 / p95 / worst, or a dash where no draw gave a figure.
+fn three(x: Option<sweep::Spread>) -> String {
+    x.map_or("-".into(), |x| {
+        format!("{:.3} / {:.3} / {:.3}", x.p50, x.p95, x.worst)
+    })
+}
+
+/// A figure to three significant digits: the errors span five decades (r rms 0.0002
+/// rad/s, x_b peak 9 m), and a fixed number of decimals would print the small ones as 0.
+fn significant(x: f64) -> String {
+    if x == 0.0 || !x.is_finite() {
+        return format!("{x}");
+    }
+    let decimals = (2 - x.abs().log10().floor() as i32).max(0) as usize;
+    format!("{x:.decimals$}")
+}
+
 /// The campaign's table, markdown.
 pub fn table(groups: &[Group]) -> String {
     let mut s = String::from(
         "| path | sea state | draws | diverged | infeasible (C20; of them diverged) | y_b rms p50 / p95 / worst [m] | same, feasible draws [m] | y_b peak p50 / p95 / worst [m] | rudder saturated after 100 s, p95 / worst [s] |\n|---|---|---|---|---|---|---|---|---|\n",
     );
-    let three = |x: Option<sweep::Spread>| {
-        x.map_or("-".into(), |x| {
-            format!("{:.3} / {:.3} / {:.3}", x.p50, x.p95, x.worst)
-        })
-    };
     for g in groups {
         let sat = g
             .rudder_saturated_after_start_s
@@ -124,6 +142,40 @@ pub fn table(groups: &[Group]) -> String {
             sat
         )
         .to_lowercase();
+    }
+    s
+}
+
+/// Each of Table II's errors per path and sea state, RMS and peak: p50 / p95 / worst.
+pub fn every_error_table(groups: &[Group]) -> String {
+    let Some(first) = groups.first() else {
+        return String::new();
+    };
+    let names: Vec<&str> = first.errors.iter().map(|e| e.error).collect();
+    let mut s = format!(
+        "Every error of Table II over the draws, p50 / p95 / worst (rms, then peak):\n\n| path | sea state | norm | {} |\n|---|---|---|{}\n",
+        names.join(" | "),
+        "---|".repeat(names.len())
+    );
+    for g in groups {
+        for (norm, peak) in [("rms", false), ("peak", true)] {
+            let cells: Vec<String> = g
+                .errors
+                .iter()
+                .map(|e| {
+                    (if peak { e.inf } else { e.rms }).map_or("-".into(), |x| {
+                        let [a, b, c] = [x.p50, x.p95, x.worst].map(significant);
+                        format!("{a} / {b} / {c}")
+                    })
+                })
+                .collect();
+            s += &format!(
+                "| {} | {} | {norm} | {} |\n",
+                format!("{:?}", g.scenario).to_lowercase(),
+                format!("{:?}", g.sea_state).to_lowercase(),
+                cells.join(" | ")
+            );
+        }
     }
     s
 }
@@ -155,9 +207,18 @@ fn write_draws(path: &Path, outcomes: &[Outcome]) -> Result<()> {
         "wind_from_deg",
         "waves_from_deg",
         "current_towards_deg",
+        "x_b_rms",
+        "x_b_inf",
         "y_b_rms",
         "y_b_inf",
         "psi_rms",
+        "psi_inf",
+        "u_rms",
+        "u_inf",
+        "v_rms",
+        "v_inf",
+        "r_rms",
+        "r_inf",
         "rudder_saturated_after_start_s",
         "diverged",
         "infeasible_stretches",
@@ -165,7 +226,12 @@ fn write_draws(path: &Path, outcomes: &[Outcome]) -> Result<()> {
     ])?;
     for o in outcomes {
         let d = &o.draw;
-        csv.write_record([
+        let errors = o
+            .errors
+            .table_ii()
+            .into_iter()
+            .flat_map(|(_, n)| [n.rms.to_string(), n.inf.to_string()]);
+        let drawn = [
             d.index.to_string(),
             format!("{:?}", d.scenario).to_lowercase(),
             format!("{:?}", d.sea_state).to_lowercase(),
@@ -178,14 +244,14 @@ fn write_draws(path: &Path, outcomes: &[Outcome]) -> Result<()> {
             d.wind_from_deg.to_string(),
             d.waves_from_deg.to_string(),
             d.current_towards_deg.to_string(),
-            o.y_b_rms.to_string(),
-            o.y_b_inf.to_string(),
-            o.psi_rms.to_string(),
+        ];
+        let outcome = [
             o.rudder_saturated_after_start_s.to_string(),
             o.diverged.to_string(),
             o.infeasible_stretches.to_string(),
             o.error.clone().unwrap_or_default(),
-        ])?;
+        ];
+        csv.write_record(drawn.into_iter().chain(errors).chain(outcome))?;
     }
     csv.flush()?;
     Ok(())
@@ -201,7 +267,7 @@ fn draw_histograms(dir: &Path, outcomes: &[Outcome], groups: &[Group]) {
             values: outcomes
                 .iter()
                 .filter(|o| o.draw.scenario == g.scenario && o.draw.sea_state == g.sea_state)
-                .map(|o| (o.y_b_rms, o.infeasible_stretches > 0))
+                .map(|o| (o.y_b_rms(), o.infeasible_stretches > 0))
                 .collect(),
         })
         .collect();
@@ -242,8 +308,8 @@ fn report_worst(args: &SweepArgs, plan: &SweepPlan, outcomes: &[Outcome]) -> Res
         "worst draw: #{} ({}), y_b rms {:.3} m, peak {:.3} m{}; rerun it alone: vessel sim {}",
         d.index,
         format!("{:?}, {:?}", d.scenario, d.sea_state).to_lowercase(),
-        worst.y_b_rms,
-        worst.y_b_inf,
+        worst.y_b_rms(),
+        worst.y_b_inf(),
         worst
             .error
             .as_ref()
@@ -251,4 +317,15 @@ fn report_worst(args: &SweepArgs, plan: &SweepPlan, outcomes: &[Outcome]) -> Res
         mission_file.display()
     );
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::significant;
+
+    #[test]
+    fn figures_keep_three_significant_digits_across_decades() {
+        let printed = [0.000207, 0.0535, 1.873, 9.208, 123.4, 0.0].map(significant);
+        assert_eq!(printed, ["0.000207", "0.0535", "1.87", "9.21", "123", "0"]);
+    }
 }

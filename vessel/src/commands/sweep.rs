@@ -6,6 +6,7 @@ use anyhow::{bail, Context, Result};
 use clap::Args;
 use runtime::mission::{parse_enum, Scenario};
 use tracing::{info, warn};
+use vessel::metrics::ErrorMetrics;
 use vessel::sweep::{self, Group, Outcome, SweepPlan};
 use vessel::{output, plots};
 use vessel_model::environment::SeaState;
@@ -194,7 +195,7 @@ fn write_outputs(dir: &Path, outcomes: &[Outcome], groups: &[Group], table: &str
 /// One row per draw: what was drawn and what it did.
 fn write_draws(path: &Path, outcomes: &[Outcome]) -> Result<()> {
     let mut csv = csv::Writer::from_path(path)?;
-    csv.write_record([
+    let drawn = [
         "index",
         "scenario",
         "sea_state",
@@ -207,23 +208,24 @@ fn write_draws(path: &Path, outcomes: &[Outcome]) -> Result<()> {
         "wind_from_deg",
         "waves_from_deg",
         "current_towards_deg",
-        "x_b_rms",
-        "x_b_inf",
-        "y_b_rms",
-        "y_b_inf",
-        "psi_rms",
-        "psi_inf",
-        "u_rms",
-        "u_inf",
-        "v_rms",
-        "v_inf",
-        "r_rms",
-        "r_inf",
+    ]
+    .map(String::from);
+    // The errors' columns in the rows' order, named from Table II's labels: x_b_rms, x_b_inf, ...
+    let errors = ErrorMetrics::none()
+        .table_ii()
+        .into_iter()
+        .flat_map(|(label, _)| {
+            let name = label.split(' ').next().unwrap_or(label);
+            [format!("{name}_rms"), format!("{name}_inf")]
+        });
+    let outcome = [
         "rudder_saturated_after_start_s",
         "diverged",
         "infeasible_stretches",
         "error",
-    ])?;
+    ]
+    .map(String::from);
+    csv.write_record(drawn.into_iter().chain(errors).chain(outcome))?;
     for o in outcomes {
         let d = &o.draw;
         let errors = o

@@ -38,6 +38,10 @@ struct Panel {
     series: Vec<Series>,
     /// Horizontal lines (limits), drawn dashed in red.
     limits: Vec<f64>,
+    /// Whether the vertical range is that of the bulk of the samples (all but the
+    /// [`OUTLIER_SHARE`] at either end) rather than of every one, where the rest would
+    /// squeeze the bulk into less than 1 / [`BULK_SQUEEZE`] of the panel.
+    bulk_range: bool,
 }
 
 const REFERENCE: RGBColor = RGBColor(40, 40, 40);
@@ -85,6 +89,58 @@ fn range(values: impl Iterator<Item = f64>) -> (f64, f64) {
     (lo - pad, hi + pad)
 }
 
+/// Share of the samples at either end left out of a [`Panel::bulk_range`] panel's range.
+const OUTLIER_SHARE: f64 = 0.005;
+
+/// How many times wider than the bulk all the samples must spread before a
+/// [`Panel::bulk_range`] panel cuts its range to the bulk.
+const BULK_SQUEEZE: f64 = 2.0;
+
+/// The vertical range of a panel, and the span of the samples left outside it (only for
+/// a bulk-range panel that left some out).
+fn panel_y_range(panel: &Panel) -> ((f64, f64), Option<(f64, f64)>) {
+    let values = || {
+        panel
+            .series
+            .iter()
+            .flat_map(|s| s.points.iter().map(|p| p.1))
+            .filter(|v| v.is_finite())
+    };
+    let all = range(values().chain(panel.limits.iter().copied()));
+    if !panel.bulk_range {
+        return (all, None);
+    }
+    let mut sorted: Vec<f64> = values().collect();
+    sorted.sort_by(f64::total_cmp);
+    let Some(last) = sorted.len().checked_sub(1) else {
+        return (all, None);
+    };
+    let cut = (OUTLIER_SHARE * sorted.len() as f64) as usize;
+    let (lo, hi) = (sorted[cut], sorted[last - cut]);
+    // Only outliers that would squeeze the rest into a fraction of the panel are cut.
+    if sorted[last] - sorted[0] <= BULK_SQUEEZE * (hi - lo) {
+        return (all, None);
+    }
+    let bulk = range([lo, hi].into_iter().chain(panel.limits.iter().copied()));
+    (bulk, Some((sorted[0], sorted[last])))
+}
+
+/// A tick's label as plotters prints an f64 axis, but with a tick that is zero up to the
+/// rounding of the tick arithmetic printed "0.0", not "-0.0".
+fn tick_label(value: f64, span: f64) -> String {
+    let value = if value.abs() <= 1e-6 * span {
+        0.0
+    } else {
+        value
+    };
+    plotters::data::float::FloatPrettyPrinter {
+        allow_scientific: false,
+        min_decimal: 1,
+        max_decimal: 5,
+    }
+    .print(value)
+}
+
 fn stacked(path: &Path, title: &str, panels: &[Panel]) -> Result<(), Box<dyn std::error::Error>> {
     let height = 260 * panels.len() as u32 + 40;
     font();
@@ -99,13 +155,14 @@ fn stacked(path: &Path, title: &str, panels: &[Panel]) -> Result<(), Box<dyn std
                 .iter()
                 .flat_map(|s| s.points.iter().map(|p| p.0)),
         );
-        let (y0, y1) = range(
-            panel
-                .series
-                .iter()
-                .flat_map(|s| s.points.iter().map(|p| p.1))
-                .chain(panel.limits.iter().copied()),
-        );
+        let ((y0, y1), outside) = panel_y_range(panel);
+        let x_desc = match outside {
+            None => "mission time [s]".to_string(),
+            Some((lo, hi)) => format!(
+                "mission time [s]     (the range holds {:.0} % of the samples; all lie in {lo:.1} .. {hi:.1})",
+                100.0 * (1.0 - 2.0 * OUTLIER_SHARE)
+            ),
+        };
         let mut chart = ChartBuilder::on(area)
             .margin(8)
             .x_label_area_size(36)
@@ -113,8 +170,9 @@ fn stacked(path: &Path, title: &str, panels: &[Panel]) -> Result<(), Box<dyn std
             .build_cartesian_2d(t0..t1, y0..y1)?;
         chart
             .configure_mesh()
-            .x_desc("mission time [s]")
+            .x_desc(x_desc)
             .y_desc(panel.y_label)
+            .y_label_formatter(&|v| tick_label(*v, y1 - y0))
             .label_style(("sans-serif", 14))
             .draw()?;
         for s in &panel.series {
@@ -218,11 +276,13 @@ pub fn position_errors(
                 y_label: "along-track x_b [m]",
                 series: vec![series(rows, "x_b error", VESSEL, |r| r.e_xb)],
                 limits: vec![],
+                bulk_range: false,
             },
             Panel {
                 y_label: "cross-track y_b [m]",
                 series: vec![series(rows, "y_b error", VESSEL, |r| r.e_yb)],
                 limits: vec![],
+                bulk_range: false,
             },
             Panel {
                 y_label: "heading error [deg]",
@@ -231,6 +291,7 @@ pub fn position_errors(
                     series(rows, "psi - psi_nom", COMMAND, |r| r.e_psi_nom.to_degrees()),
                 ],
                 limits: vec![],
+                bulk_range: false,
             },
         ],
     )
@@ -278,6 +339,7 @@ fn velocity_panel(rows: &[TraceRow], sway: bool) -> Panel {
         },
         series: lines,
         limits: vec![],
+        bulk_range: false,
     }
 }
 
@@ -299,6 +361,7 @@ pub fn velocities(
                     series(rows, "r_com", COMMAND, |r| r.r_com.to_degrees()),
                 ],
                 limits: vec![],
+                bulk_range: false,
             },
         ],
     )
@@ -332,6 +395,7 @@ pub fn actuators(
                     series(rows, "actual", VESSEL, |r| r.shaft_speed),
                 ],
                 limits: vec![shaft_limit, -shaft_limit],
+                bulk_range: false,
             },
             Panel {
                 y_label: "rudder angle [deg]",
@@ -342,6 +406,7 @@ pub fn actuators(
                     series(rows, "actual", VESSEL, |r| r.rudder_angle.to_degrees()),
                 ],
                 limits: vec![rudder_limit.to_degrees(), -rudder_limit.to_degrees()],
+                bulk_range: false,
             },
             Panel {
                 y_label: "sideslip [deg]",
@@ -356,6 +421,10 @@ pub fn actuators(
                     series(rows, "beta_ctrl", THIRD, |r| r.beta_ctrl.to_degrees()),
                 ],
                 limits: vec![],
+                // At rest in a current the hull meets the water broadside or astern
+                // for a few seconds: a real sideslip of up to 180 deg that would flatten
+                // the rest of the run.
+                bulk_range: true,
             },
         ],
     )
@@ -390,11 +459,13 @@ pub fn environment(
                     series(rows, "sway Y", COMMAND, |r| r.env_y),
                 ],
                 limits: vec![],
+                bulk_range: false,
             },
             Panel {
                 y_label: "yaw moment N [N m]",
                 series: vec![series(rows, "wind", VESSEL, |r| r.env_n)],
                 limits: vec![],
+                bulk_range: false,
             },
             Panel {
                 y_label: "rudder angle [deg]",
@@ -402,6 +473,7 @@ pub fn environment(
                     r.rudder_angle.to_degrees()
                 })],
                 limits: vec![rudder_limit.to_degrees(), -rudder_limit.to_degrees()],
+                bulk_range: false,
             },
             Panel {
                 y_label: "current [m/s]",
@@ -412,6 +484,7 @@ pub fn environment(
                     series(rows, "east, estimated", REFERENCE, |r| r.current_east),
                 ],
                 limits: vec![],
+                bulk_range: false,
             },
         ],
     )
@@ -528,6 +601,51 @@ mod tests {
             plain.iter().sum::<usize>() + flagged.iter().sum::<usize>(),
             4
         );
+    }
+
+    fn panel(values: Vec<f64>, bulk_range: bool) -> super::Panel {
+        let points = values.into_iter().enumerate();
+        super::Panel {
+            y_label: "sideslip [deg]",
+            series: vec![super::Series {
+                label: "beta",
+                color: super::VESSEL,
+                points: points.map(|(i, v)| (i as f64, v)).collect(),
+            }],
+            limits: vec![],
+            bulk_range,
+        }
+    }
+
+    #[test]
+    fn a_bulk_range_panel_leaves_a_start_up_spike_outside_and_says_how_far_it_went() {
+        // 1000 samples within +-10, five of them at the start far beyond.
+        let mut values: Vec<f64> = (0..1000).map(|i| 10.0 * (i as f64 * 0.01).sin()).collect();
+        values[..3].copy_from_slice(&[170.0, -175.0, 120.0]);
+        values[3..5].copy_from_slice(&[90.0, -60.0]);
+        let ((lo, hi), outside) = super::panel_y_range(&panel(values.clone(), true));
+        assert!(
+            lo > -12.0 && lo < -10.0 && hi > 10.0 && hi < 12.0,
+            "{lo}..{hi}"
+        );
+        assert_eq!(outside, Some((-175.0, 170.0)));
+        // The same samples in an ordinary panel: every one is inside.
+        let ((lo, hi), outside) = super::panel_y_range(&panel(values, false));
+        assert!(lo < -175.0 && hi > 170.0 && outside.is_none(), "{lo}..{hi}");
+        // A bulk-range panel with nothing far out is an ordinary one.
+        let calm: Vec<f64> = (0..1000).map(|i| (i as f64 * 0.01).sin()).collect();
+        let (bulk, outside) = super::panel_y_range(&panel(calm.clone(), true));
+        assert_eq!(
+            (bulk, outside),
+            (super::panel_y_range(&panel(calm, false)).0, None)
+        );
+    }
+
+    #[test]
+    fn a_zero_tick_is_printed_without_a_sign() {
+        assert_eq!(super::tick_label(-2.7e-17, 0.2), "0.0");
+        assert_eq!(super::tick_label(-0.05, 0.2), "-0.05");
+        assert_eq!(super::tick_label(25.0, 50.0), "25.0");
     }
 
     #[test]

@@ -7,7 +7,8 @@ use runtime::driver::{Node, Tick};
 use runtime::estimation::{gnss_sample, heading_sample, Estimation};
 use serde::{Deserialize, Serialize};
 use services::{
-    state_flags, ActuatorCommand, GnssSample, Header, HeadingSample, PlantStatus, VesselState,
+    state_flags, ActuatorCommand, EnvironmentTruth, GnssSample, Header, HeadingSample, PlantStatus,
+    VesselState,
 };
 use vessel_model::environment::{
     with_wave_motion, Environment, EnvironmentConfig, EnvironmentSample,
@@ -60,6 +61,8 @@ pub struct PlantOutput {
     /// What the sensors reported during the step.
     pub gnss: Vec<GnssSample>,
     pub heading: Vec<HeadingSample>,
+    /// The water and air the boat is in, unless the mission is calm water.
+    pub environment: Option<EnvironmentTruth>,
 }
 
 #[derive(Debug, Clone)]
@@ -143,6 +146,21 @@ impl PlantNode {
 
     pub fn vessel(&self) -> &Vessel {
         &self.vessel
+    }
+
+    /// The current at the newest tick and the force the wind and waves put on the hull
+    /// there, as the recording's sample.
+    fn environment_truth(&self, header: Header) -> EnvironmentTruth {
+        let [force_x, force_y, moment_n] = self.vessel.environment_force();
+        let [current_north, current_east] = self.surroundings.current_ned;
+        EnvironmentTruth {
+            header,
+            current_north,
+            current_east,
+            force_x,
+            force_y,
+            moment_n,
+        }
     }
 
     /// The environment at the newest tick: what the boat is in, for plots and tests.
@@ -253,13 +271,17 @@ impl Node for PlantNode {
         let header = Header::new(tick.sequence, tick.t);
         let sensed = self.sense(tick.t);
         let truth = state_sample(&sensed, header, self.flags(tick.t));
-        Ok(match &mut self.instruments {
+        let mut out = match &mut self.instruments {
             None => PlantOutput {
                 state: truth,
                 ..Default::default()
             },
             Some(instruments) => instruments.read(&sensed, truth),
-        })
+        };
+        if !self.environment.config().is_calm() {
+            out.environment = Some(self.environment_truth(header));
+        }
+        Ok(out)
     }
 }
 

@@ -12,8 +12,8 @@ use runtime::process::Setup;
 use runtime::schedule::{AdaptiveLead, TimeTriggered, WaitHooks};
 use runtime::Mode;
 use services::{
-    ActuatorCommand, GnssSample, Header, HeadingSample, PlantStatus, ProcessId, ShoreCommand,
-    VesselState,
+    ActuatorCommand, EnvironmentTruth, GnssSample, Header, HeadingSample, PlantStatus, ProcessId,
+    ShoreCommand, VesselState,
 };
 use tracing::warn;
 use vessel_model::ModelError;
@@ -65,6 +65,8 @@ impl SensorOutlets {
 pub struct PlantPorts {
     states: Outlet<VesselState>,
     sensors: Option<SensorOutlets>,
+    /// Off the sensor-to-actuator path, for the recording; none in calm water.
+    environment: Option<Outlet<EnvironmentTruth>>,
     status: Outlet<PlantStatus>,
     commands: Inlet<ActuatorCommand>,
     shore: Inlet<ShoreCommand>,
@@ -112,9 +114,16 @@ impl PlantPorts {
             }),
             None => None,
         };
+        // A mission whose environment does not resolve never gets here (main refuses it).
+        let calm = mission.environment_config().is_ok_and(|c| c.is_calm());
+        let environment = match calm {
+            true => None,
+            false => Some(Outlet::new(&node, &names.environment_truth())?),
+        };
         Ok(Self {
             states: Outlet::new(&node, &names.vessel_state())?,
             sensors,
+            environment,
             status: Outlet::new(&node, &names.plant_status())?,
             commands: Inlet::new(&node, &names.actuator_command())?,
             shore: Inlet::new(&node, &names.shore_command())?,
@@ -346,6 +355,16 @@ impl Ports<PlantNode> for PlantPorts {
     ) -> Result<(), PlantError> {
         if let (Some(sensors), Ok(out)) = (&self.sensors, out) {
             sensors.publish(out)?;
+        }
+        if let (
+            Some(outlet),
+            Ok(PlantOutput {
+                environment: Some(e),
+                ..
+            }),
+        ) = (&self.environment, out)
+        {
+            outlet.publish(*e)?;
         }
         if self.lockstep {
             return Ok(self.housekeeping(node, tick)?);

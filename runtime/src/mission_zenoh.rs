@@ -18,7 +18,7 @@ pub const DEFAULT_FORWARDED: [(&str, f64); 6] = [
 ];
 
 /// Services the link can forward (the leaf of the service name).
-pub const FORWARDABLE: [&str; 9] = [
+pub const FORWARDABLE: [&str; 10] = [
     "vessel_state",
     "reference",
     "actuator_command",
@@ -26,6 +26,7 @@ pub const FORWARDABLE: [&str; 9] = [
     "controller_status",
     "plant_status",
     "plant_truth",
+    "environment_truth",
     "sensors/gnss",
     "sensors/heading",
 ];

@@ -30,6 +30,10 @@ pub const MAX_YAW_RATE_RAD_S: f64 = 10.0;
 pub const MAX_HEADING_RAD: f64 = 1.0e4;
 /// Largest acceleration accepted in a reference, m/s^2.
 pub const MAX_ACCELERATION_M_S2: f64 = 100.0;
+/// Largest force or moment an [`EnvironmentTruth`] may carry, N or N m: far beyond any
+/// force on a boat this controller steers, a bound that catches garbage, not physics.
+pub const MAX_ENVIRONMENT_FORCE_N: f64 = 1.0e6;
+
 /// Largest mission time accepted, s (about 31 years).
 pub const MAX_MISSION_TIME_S: f64 = 1.0e9;
 
@@ -356,6 +360,37 @@ impl PlantStatus {
     }
 }
 
+/// The water and air the simulated plant's boat is in, for the recording: the true
+/// current and the wind and wave-drift force on the hull (docs/model.md M9-M12).
+/// Published by a simulated plant only, in a mission that is not calm water; no process
+/// of the set reads it, and a bridge to a real boat has none to give.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, Deserialize)]
+#[type_name("vessel.EnvironmentTruth.v6")]
+pub struct EnvironmentTruth {
+    pub header: Header,
+    /// Water velocity over the ground, north and east, m/s.
+    pub current_north: f64,
+    pub current_east: f64,
+    /// Wind and wave drift on the hull, body frame: surge and sway force, N; yaw
+    /// moment, N m.
+    pub force_x: f64,
+    pub force_y: f64,
+    pub moment_n: f64,
+}
+
+impl EnvironmentTruth {
+    pub fn validate(&self) -> Result<(), ValidationError> {
+        self.header.validate()?;
+        let (v, f) = (MAX_SPEED_M_S, MAX_ENVIRONMENT_FORCE_N);
+        check("current_north", self.current_north, -v, v)?;
+        check("current_east", self.current_east, -v, v)?;
+        check("force_x", self.force_x, -f, f)?;
+        check("force_y", self.force_y, -f, f)?;
+        check("moment_n", self.moment_n, -f, f)
+    }
+}
+
 /// Flags of a [`ControllerTelemetry`].
 pub mod telemetry_flags {
     /// The allocation asked for more rudder than the limit.
@@ -533,6 +568,7 @@ mod tests {
             type_name::<ControllerStatus>(),
             type_name::<ControllerTelemetry>(),
             type_name::<PlantStatus>(),
+            type_name::<EnvironmentTruth>(),
             type_name::<crate::GnssSample>(),
             type_name::<crate::HeadingSample>(),
             type_name::<crate::SpeedLogSample>(),
@@ -601,6 +637,16 @@ mod tests {
 
         assert_eq!(
             (
+                size_of::<EnvironmentTruth>(),
+                align_of::<EnvironmentTruth>()
+            ),
+            (56, 8)
+        );
+        assert_eq!(offset_of!(EnvironmentTruth, current_north), 16);
+        assert_eq!(offset_of!(EnvironmentTruth, moment_n), 48);
+
+        assert_eq!(
+            (
                 size_of::<ControllerTelemetry>(),
                 align_of::<ControllerTelemetry>()
             ),
@@ -650,6 +696,38 @@ mod tests {
         };
         assert_eq!(command.validate(), Ok(()));
         assert_eq!(ControllerStatus::default().validate(), Ok(()));
+    }
+
+    #[test]
+    fn an_environment_truth_names_a_bad_field() {
+        let good = EnvironmentTruth {
+            current_north: 0.05,
+            force_y: -0.3,
+            ..Default::default()
+        };
+        assert_eq!(good.validate(), Ok(()));
+        let bad = EnvironmentTruth {
+            moment_n: f64::NAN,
+            ..good
+        };
+        assert!(matches!(
+            bad.validate(),
+            Err(ValidationError::NonFinite {
+                field: "moment_n",
+                ..
+            })
+        ));
+        let fast = EnvironmentTruth {
+            current_east: 1.5 * MAX_SPEED_M_S,
+            ..good
+        };
+        assert!(matches!(
+            fast.validate(),
+            Err(ValidationError::OutOfRange {
+                field: "current_east",
+                ..
+            })
+        ));
     }
 
     #[test]

@@ -74,6 +74,12 @@ impl ServiceNames {
         self.name("plant_truth")
     }
 
+    /// The true current and the wind and wave force on the hull, published by the
+    /// simulated plant in a mission that is not calm water, for the recording.
+    pub fn environment_truth(&self) -> String {
+        self.name("environment_truth")
+    }
+
     /// GNSS fixes, published by the plant (simulated) or the bridge.
     pub fn gnss(&self) -> String {
         self.name("sensors/gnss")

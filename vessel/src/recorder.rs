@@ -22,8 +22,8 @@ use iceoryx2::prelude::ZeroCopySend;
 use runtime::ipc::{create_node, Inlet};
 use serde::Serialize;
 use services::{
-    ActuatorCommand, ControllerStatus, ControllerTelemetry, GnssSample, Header, HeadingSample,
-    PlantStatus, ReferenceSample, ServiceNames, VesselState,
+    ActuatorCommand, ControllerStatus, ControllerTelemetry, EnvironmentTruth, GnssSample, Header,
+    HeadingSample, PlantStatus, ReferenceSample, ServiceNames, VesselState,
 };
 
 /// A chunk closes at this size (uncompressed) or at the next flush.
@@ -49,6 +49,10 @@ pub struct MissionInfo {
     /// recording then holds the sensor samples and, when simulated, the truth.
     #[serde(default)]
     pub estimated: bool,
+    /// The mission is not calm water and its plant is simulated: the recording then
+    /// holds the true current and the wind and wave force on the hull.
+    #[serde(default)]
+    pub environment: bool,
 }
 
 impl MissionInfo {
@@ -61,6 +65,7 @@ impl MissionInfo {
             duration_s: mission.duration,
             steady_window_s: crate::scenario::steady_window(&sim.trajectory, mission.duration),
             estimated: mission.sensor_profile().is_some() || mission.bridge.is_some(),
+            environment: mission.bridge.is_none() && !mission.environment_config()?.is_calm(),
         })
     }
 }
@@ -173,6 +178,7 @@ macro_rules! recorded {
     })*};
 }
 recorded!(
+    EnvironmentTruth,
     GnssSample,
     HeadingSample,
     ActuatorCommand,
@@ -733,6 +739,13 @@ fn open_channels(
             Channel::<GnssSample>::open_plain(node, sink, names.gnss())?,
             Channel::<HeadingSample>::open_plain(node, sink, names.heading())?,
         ]);
+    }
+    if mission.environment {
+        channels.push(Channel::<EnvironmentTruth>::open_plain(
+            node,
+            sink,
+            names.environment_truth(),
+        )?);
     }
     sink.flush()?;
     Ok(channels)

@@ -4,7 +4,7 @@
 use std::path::Path;
 
 use anyhow::{bail, Context, Result};
-use services::{ControllerStatus, ControllerTelemetry};
+use services::{ControllerStatus, ControllerTelemetry, EnvironmentTruth};
 
 use crate::recorder::{MissionInfo, MISSION_TOPIC};
 use crate::trace::TraceRow;
@@ -60,6 +60,60 @@ fn decode_sample<T: serde::de::DeserializeOwned>(message: &mcap::Message) -> Res
     }
 }
 
+/// The streams of a recording as they are read, before the rows are judged.
+#[derive(Default)]
+struct Streams {
+    rows: Vec<TraceRow>,
+    states: Vec<(f64, u64, u32)>,
+    commands: Vec<(f64, u64, u32, u64)>,
+    references: Vec<(f64, u64)>,
+    last_status: Option<ControllerStatus>,
+    last_plant_status: Option<services::PlantStatus>,
+    mission: Option<MissionInfo>,
+    truth: Vec<services::VesselState>,
+    environment: Vec<EnvironmentTruth>,
+}
+
+impl Streams {
+    /// Files one message under its stream. Only bad telemetry is an error: the rows are
+    /// what the run is judged by.
+    fn take(&mut self, message: &mcap::Message, path: &Path) -> Result<()> {
+        let topic = &message.channel.topic;
+        if topic.ends_with("/controller_telemetry") {
+            let telemetry: ControllerTelemetry = decode_sample(message)
+                .with_context(|| format!("bad telemetry message in {}", path.display()))?;
+            self.rows.push(TraceRow::from(&telemetry));
+        } else if topic.ends_with("/plant_truth") {
+            self.truth
+                .extend(decode_sample::<services::VesselState>(message).ok());
+        } else if topic.ends_with("/environment_truth") {
+            self.environment
+                .extend(decode_sample::<EnvironmentTruth>(message).ok());
+        } else if topic.ends_with("/vessel_state") {
+            if let Ok(s) = decode_sample::<services::VesselState>(message) {
+                self.states
+                    .push((s.header.mission_time_s, s.header.sequence, s.flags));
+            }
+        } else if topic.ends_with("/actuator_command") {
+            if let Ok(c) = decode_sample::<services::ActuatorCommand>(message) {
+                self.commands.push(command_row(&c));
+            }
+        } else if topic.ends_with("/reference") && !topic.contains("/foxglove/") {
+            if let Ok(r) = decode_sample::<services::ReferenceSample>(message) {
+                self.references
+                    .push((r.header.mission_time_s, r.header.sequence));
+            }
+        } else if topic == MISSION_TOPIC {
+            self.mission = serde_json::from_slice(&message.data).ok();
+        } else if topic.ends_with("/controller_status") {
+            self.last_status = decode_sample(message).ok();
+        } else if topic.ends_with("/plant_status") {
+            self.last_plant_status = decode_sample(message).ok();
+        }
+        Ok(())
+    }
+}
+
 pub fn read(path: &Path) -> Result<Recording> {
     let data =
         std::fs::read(path).with_context(|| format!("cannot read recording {}", path.display()))?;
@@ -72,73 +126,55 @@ pub fn read(path: &Path) -> Result<Recording> {
     let options = enumset::EnumSet::only(mcap::read::Options::IgnoreEndMagic);
     let stream = mcap::MessageStream::new_with_options(&data, options)
         .with_context(|| format!("{} is not an MCAP file", path.display()))?;
-    let mut rows = Vec::new();
-    let mut states = Vec::new();
-    let mut commands = Vec::new();
-    let mut references = Vec::new();
-    let mut last_status = None;
-    let mut last_plant_status = None;
-    let mut truncated = false;
-    let mut messages = 0;
-    let mut mission = None;
-    let mut truth = Vec::new();
+    let mut streams = Streams::default();
+    let (mut truncated, mut messages) = (false, 0);
     for message in stream {
-        let message = match message {
-            Ok(m) => m,
-            Err(_) => {
-                truncated = true;
-                break;
-            }
+        let Ok(message) = message else {
+            truncated = true;
+            break;
         };
         messages += 1;
-        let topic = &message.channel.topic;
-        if topic.ends_with("/controller_telemetry") {
-            let telemetry: ControllerTelemetry = decode_sample(&message)
-                .with_context(|| format!("bad telemetry message in {}", path.display()))?;
-            rows.push(TraceRow::from(&telemetry));
-        } else if topic.ends_with("/plant_truth") {
-            if let Ok(s) = decode_sample::<services::VesselState>(&message) {
-                truth.push(s);
-            }
-        } else if topic.ends_with("/vessel_state") {
-            if let Ok(s) = decode_sample::<services::VesselState>(&message) {
-                states.push((s.header.mission_time_s, s.header.sequence, s.flags));
-            }
-        } else if topic.ends_with("/actuator_command") {
-            if let Ok(c) = decode_sample::<services::ActuatorCommand>(&message) {
-                commands.push(command_row(&c));
-            }
-        } else if topic.ends_with("/reference") && !topic.contains("/foxglove/") {
-            if let Ok(r) = decode_sample::<services::ReferenceSample>(&message) {
-                references.push((r.header.mission_time_s, r.header.sequence));
-            }
-        } else if topic == MISSION_TOPIC {
-            mission = serde_json::from_slice(&message.data).ok();
-        } else if topic.ends_with("/controller_status") {
-            last_status = decode_sample(&message).ok();
-        } else if topic.ends_with("/plant_status") {
-            last_plant_status = decode_sample(&message).ok();
-        }
+        streams.take(&message, path)?;
     }
-    if rows.is_empty() {
+    let mut s = streams;
+    if s.rows.is_empty() {
         bail!("{} holds no controller telemetry", path.display());
     }
-    let with_truth = !truth.is_empty();
+    let with_truth = !s.truth.is_empty();
     if with_truth {
-        rows = judged_on_truth(rows, truth, &states);
+        s.rows = judged_on_truth(s.rows, s.truth, &s.states);
+    }
+    if !s.environment.is_empty() {
+        s.rows = with_environment(s.rows, s.environment);
     }
     Ok(Recording {
         with_truth,
-        rows,
-        states,
-        commands,
-        references,
-        last_status,
-        last_plant_status,
+        rows: s.rows,
+        states: s.states,
+        commands: s.commands,
+        references: s.references,
+        last_status: s.last_status,
+        last_plant_status: s.last_plant_status,
         truncated,
         messages,
-        mission,
+        mission: s.mission,
     })
+}
+
+/// Rows with the water and air the boat was in nearest in mission time, as `vessel sim`
+/// gives them: the plots then draw the velocity through the water and the disturbances.
+fn with_environment(rows: Vec<TraceRow>, mut environment: Vec<EnvironmentTruth>) -> Vec<TraceRow> {
+    environment.sort_by(|a, b| a.header.mission_time_s.total_cmp(&b.header.mission_time_s));
+    let times: Vec<f64> = environment
+        .iter()
+        .map(|e| e.header.mission_time_s)
+        .collect();
+    rows.into_iter()
+        .map(|row| {
+            let e = nearest(&times, row.t).map(|i| environment[i]);
+            crate::sim::with_environment(row, e)
+        })
+        .collect()
 }
 
 /// Rows of what the controller saw, re-judged on the true boat nearest in mission time,

@@ -10,8 +10,8 @@ use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result};
 use services::{
-    ActuatorCommand, ControllerStatus, ControllerTelemetry, GnssSample, HeadingSample, PlantStatus,
-    ReferenceSample, ServiceNames, VesselState,
+    ActuatorCommand, ControllerStatus, ControllerTelemetry, EnvironmentTruth, GnssSample,
+    HeadingSample, PlantStatus, ReferenceSample, ServiceNames, VesselState,
 };
 use shore_link::wire::{self, WireError, WireSample};
 use tracing::{info, warn};
@@ -97,6 +97,9 @@ fn open_leaf(
     Ok(Some(match leaf {
         "vessel_state" => channel::<VesselState>(sink, &names.vessel_state(), true)?,
         "plant_truth" => channel::<VesselState>(sink, &names.plant_truth(), false)?,
+        "environment_truth" => {
+            channel::<EnvironmentTruth>(sink, &names.environment_truth(), false)?
+        }
         "reference" => channel::<ReferenceSample>(sink, &names.reference(), true)?,
         "actuator_command" => channel::<ActuatorCommand>(sink, &names.actuator_command(), true)?,
         "controller_status" => channel::<ControllerStatus>(sink, &names.controller_status(), true)?,

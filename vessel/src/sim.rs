@@ -13,7 +13,7 @@ use reference_proc::ReferenceNode;
 use runtime::driver::{Node, Tick};
 use runtime::estimation::Estimation;
 use runtime::MissionConfig;
-use services::{state_flags, VesselState};
+use services::{state_flags, EnvironmentTruth, VesselState};
 use trajectory::{Trajectory, TrajectoryConfig};
 use vessel_model::environment::EnvironmentConfig;
 use vessel_model::model::ned_to_body;
@@ -149,6 +149,19 @@ fn instruments(config: &SimConfig, profile: &SensorProfile, start: &PlantState) 
     )
 }
 
+/// A row with the water and air the boat was in (calm water: none).
+pub fn with_environment(row: TraceRow, environment: Option<EnvironmentTruth>) -> TraceRow {
+    let e = environment.unwrap_or_default();
+    TraceRow {
+        env_x: e.force_x,
+        env_y: e.force_y,
+        env_n: e.moment_n,
+        true_current_north: e.current_north,
+        true_current_east: e.current_east,
+        ..row
+    }
+}
+
 /// A row of the run with sensors: the true boat's pose, velocities and errors, and the
 /// estimate's own error.
 pub fn with_truth(row: TraceRow, truth: &VesselState, seen: &VesselState) -> TraceRow {
@@ -214,16 +227,7 @@ impl InProcess {
             Guarded::Tracking(out) => {
                 // Every command answers the state just published: never refused.
                 let _ = self.plant.offer_command(&out.command);
-                let [env_x, env_y, env_n] = self.plant.vessel().environment_force();
-                let current = self.plant.surroundings().current_ned;
-                let row = TraceRow {
-                    env_x,
-                    env_y,
-                    env_n,
-                    true_current_north: current[0],
-                    true_current_east: current[1],
-                    ..TraceRow::from(&out.telemetry)
-                };
+                let row = with_environment(TraceRow::from(&out.telemetry), plant.environment);
                 Ok(match plant.truth {
                     Some(truth) => with_truth(row, &truth, &state),
                     None => row,

@@ -150,6 +150,36 @@ fn lockstep_with_sensors_reproduces_vessel_sim_bit_for_bit() {
     );
 }
 
+/// In a sea state the simulated plant publishes the water and air it simulates, and the
+/// recording's rows carry them as `vessel sim`'s do: the same bits, the true current and
+/// the wind and wave force included, so the report's velocity through the water and
+/// sideslip are `vessel sim`'s.
+#[test]
+fn lockstep_in_a_sea_state_records_the_environment_vessel_sim_sees() {
+    let _turn = serial();
+    let (_dir, mission_path, record) = write_mission(
+        "lockstep-sea",
+        "mode = \"lockstep\"\nduration = 20.0\n[reference]\nscenario = \"sine\"\n[controller]\n[plant]\n[environment]\nsea_state = \"moderate\"\n",
+    );
+    let outcome = run(&mission_path);
+    assert!(outcome.success, "{}", outcome.reason);
+    let recorded = vessel::report::read(&record).unwrap();
+    let mission = runtime::MissionConfig::load(&mission_path).unwrap();
+    let simulated = simulate(&SimConfig::from_mission(&mission).unwrap(), |_| {}).unwrap();
+    assert_eq!(recorded.rows.len(), simulated.len());
+    for (i, (a, b)) in recorded.rows.iter().zip(&simulated).enumerate() {
+        assert_eq!(a, b, "row {i} differs");
+    }
+    let last = simulated.last().unwrap();
+    assert!(
+        last.true_current_east != 0.0 && last.env_y != 0.0,
+        "{last:?}"
+    );
+    if let Some(report) = common::check_recording(&record, &mission.namespace, true) {
+        assert!(report.contains("environment_truth"), "{report}");
+    }
+}
+
 #[test]
 fn realtime_at_high_time_scale_tracks_the_circle() {
     let _turn = serial();

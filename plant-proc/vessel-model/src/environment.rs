@@ -138,6 +138,16 @@ impl EnvironmentSample {
 }
 
 impl EnvironmentConfig {
+    /// No current, no wind and no waves: the paper's calm water, whatever the seed and
+    /// the hull's exposure.
+    pub fn is_calm(&self) -> bool {
+        let c = &self.current;
+        c.speed == 0.0
+            && c.speed_sigma == 0.0
+            && self.wind.speed == 0.0
+            && self.waves.significant_height == 0.0
+    }
+
     pub fn validate(&self) -> Result<(), ModelError> {
         let c = &self.current;
         let w = &self.waves;

@@ -9,8 +9,9 @@ use iceoryx2::prelude::Node;
 use runtime::ipc::{Inlet, IpcError, Outlet, RECORDER_BUFFER};
 use runtime::MissionClock;
 use services::{
-    ActuatorCommand, ControllerStatus, ControllerTelemetry, GnssSample, Header, HeadingSample,
-    PlantStatus, ReferenceSample, ServiceNames, ShoreCommand, ShoreOrder, VesselState,
+    ActuatorCommand, ControllerStatus, ControllerTelemetry, EnvironmentTruth, GnssSample, Header,
+    HeadingSample, PlantStatus, ReferenceSample, ServiceNames, ShoreCommand, ShoreOrder,
+    VesselState,
 };
 use tracing::{info, warn};
 use zenoh::handlers::FifoChannelHandler;
@@ -120,6 +121,9 @@ fn forward_leaf(
     match leaf {
         "vessel_state" => forwarder::<VesselState>(n, s, names.vessel_state(), key, rate_hz),
         "plant_truth" => forwarder::<VesselState>(n, s, names.plant_truth(), key, rate_hz),
+        "environment_truth" => {
+            forwarder::<EnvironmentTruth>(n, s, names.environment_truth(), key, rate_hz)
+        }
         "reference" => forwarder::<ReferenceSample>(n, s, names.reference(), key, rate_hz),
         "actuator_command" => {
             forwarder::<ActuatorCommand>(n, s, names.actuator_command(), key, rate_hz)

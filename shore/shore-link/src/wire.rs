@@ -7,8 +7,8 @@
 
 use iceoryx2::prelude::ZeroCopySend;
 use services::{
-    ActuatorCommand, ControllerStatus, ControllerTelemetry, GnssSample, Header, HeadingSample,
-    PlantStatus, ReferenceSample, ValidationError, VesselState,
+    ActuatorCommand, ControllerStatus, ControllerTelemetry, EnvironmentTruth, GnssSample, Header,
+    HeadingSample, PlantStatus, ReferenceSample, ValidationError, VesselState,
 };
 
 /// Every key of the link starts with this.
@@ -79,6 +79,7 @@ wire_sample!(
     ControllerStatus,
     ControllerTelemetry,
     PlantStatus,
+    EnvironmentTruth,
     GnssSample,
     HeadingSample
 );

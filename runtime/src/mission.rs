@@ -237,6 +237,31 @@ impl SchedulingSection {
     }
 }
 
+/// A section as an empty table gives it: every field at its serde default, so that
+/// an absent section and an empty one are the same mission.
+fn empty_section<T: serde::de::DeserializeOwned>() -> T {
+    // Fails only if a field of the section lost its default, which the tests would show.
+    toml::from_str("").expect("every field of a mission section has a default")
+}
+
+impl Default for ReferenceSection {
+    fn default() -> Self {
+        empty_section()
+    }
+}
+
+impl Default for ControllerSection {
+    fn default() -> Self {
+        empty_section()
+    }
+}
+
+impl Default for PlantSection {
+    fn default() -> Self {
+        empty_section()
+    }
+}
+
 /// A whole mission.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -254,8 +279,12 @@ pub struct MissionConfig {
     pub time_scale: f64,
     /// MCAP recording, relative to the working directory; none: out/<name>/run.mcap.
     pub record: Option<PathBuf>,
+    /// Every field of these three has a default: an absent section is an empty one.
+    #[serde(default)]
     pub reference: ReferenceSection,
+    #[serde(default)]
     pub controller: ControllerSection,
+    #[serde(default)]
     pub plant: PlantSection,
     /// Current, wind and waves on the simulated vessel; calm water when absent.
     #[serde(default)]
@@ -787,6 +816,20 @@ mod tests {
         assert_eq!(m.mode, Mode::Lockstep);
         assert_eq!(m.steps(), 30_000);
         assert_eq!(m.namespace, "vessel");
+    }
+
+    #[test]
+    fn an_absent_section_is_an_empty_one() {
+        let path = Path::new("short.toml");
+        let short = MissionConfig::parse("name = \"short\"\nduration = 10.0\n", path).unwrap();
+        let full = MissionConfig::parse(
+            "name = \"short\"\nduration = 10.0\n[reference]\n[controller]\n[plant]\n",
+            path,
+        )
+        .unwrap();
+        assert_eq!(short, full);
+        assert_eq!(short.plant.rate_hz, 100.0);
+        assert!(short.controller.lateral_force);
     }
 
     #[test]

@@ -448,46 +448,53 @@ pub fn environment(
     rows: &[TraceRow],
     rudder_limit: f64,
 ) -> Result<(), Box<dyn std::error::Error>> {
-    stacked(
-        path,
-        title,
-        &[
-            Panel {
-                y_label: "wind + wave drift [N]",
-                series: vec![
-                    series(rows, "surge X", VESSEL, |r| r.env_x),
-                    series(rows, "sway Y", COMMAND, |r| r.env_y),
-                ],
-                limits: vec![],
-                bulk_range: false,
-            },
-            Panel {
-                y_label: "yaw moment N [N m]",
-                series: vec![series(rows, "wind", VESSEL, |r| r.env_n)],
-                limits: vec![],
-                bulk_range: false,
-            },
-            Panel {
-                y_label: "rudder angle [deg]",
-                series: vec![series(rows, "actual", VESSEL, |r| {
-                    r.rudder_angle.to_degrees()
-                })],
-                limits: vec![rudder_limit.to_degrees(), -rudder_limit.to_degrees()],
-                bulk_range: false,
-            },
-            Panel {
-                y_label: "current [m/s]",
-                series: vec![
-                    series(rows, "north, true", VESSEL, |r| r.true_current_north),
-                    series(rows, "north, estimated", COMMAND, |r| r.current_north),
-                    series(rows, "east, true", THIRD, |r| r.true_current_east),
-                    series(rows, "east, estimated", REFERENCE, |r| r.current_east),
-                ],
-                limits: vec![],
-                bulk_range: false,
-            },
-        ],
-    )
+    let forces = vec![
+        Panel {
+            y_label: "wind + wave drift [N]",
+            series: vec![
+                series(rows, "surge X", VESSEL, |r| r.env_x),
+                series(rows, "sway Y", COMMAND, |r| r.env_y),
+            ],
+            limits: vec![],
+            bulk_range: false,
+        },
+        Panel {
+            y_label: "yaw moment N [N m]",
+            series: vec![series(rows, "wind", VESSEL, |r| r.env_n)],
+            limits: vec![],
+            bulk_range: false,
+        },
+    ];
+    let answers = [
+        Panel {
+            y_label: "rudder angle [deg]",
+            series: vec![series(rows, "actual", VESSEL, |r| {
+                r.rudder_angle.to_degrees()
+            })],
+            limits: vec![rudder_limit.to_degrees(), -rudder_limit.to_degrees()],
+            bulk_range: false,
+        },
+        Panel {
+            y_label: "current [m/s]",
+            series: vec![
+                series(rows, "north, true", VESSEL, |r| r.true_current_north),
+                series(rows, "north, estimated", COMMAND, |r| r.current_north),
+                series(rows, "east, true", THIRD, |r| r.true_current_east),
+                series(rows, "east, estimated", REFERENCE, |r| r.current_east),
+            ],
+            limits: vec![],
+            bulk_range: false,
+        },
+    ];
+    // A current alone puts no force on the hull: two flat panels would say nothing.
+    let pushed = rows
+        .iter()
+        .any(|r| r.env_x != 0.0 || r.env_y != 0.0 || r.env_n != 0.0);
+    let panels: Vec<Panel> = match pushed {
+        true => forces.into_iter().chain(answers).collect(),
+        false => answers.into_iter().collect(),
+    };
+    stacked(path, title, &panels)
 }
 
 /// Bins of [`histograms`] per panel.

@@ -67,6 +67,30 @@ fn run(mission: &std::path::Path) -> LaunchOutcome {
     launch(&options, &Shutdown::never()).unwrap()
 }
 
+/// Launches the mission of `body` in lockstep and checks the recording's rows against
+/// `vessel sim` on the same mission, bit for bit; returns the recording and the mission.
+fn recorded_as_simulated(
+    tag: &str,
+    body: &str,
+) -> (
+    vessel::report::Recording,
+    runtime::MissionConfig,
+    common::TestDir,
+    PathBuf,
+) {
+    let (dir, mission_path, record) = write_mission(tag, body);
+    let outcome = run(&mission_path);
+    assert!(outcome.success, "{}", outcome.reason);
+    let recorded = vessel::report::read(&record).unwrap();
+    let mission = runtime::MissionConfig::load(&mission_path).unwrap();
+    let simulated = simulate(&SimConfig::from_mission(&mission).unwrap(), |_| {}).unwrap();
+    assert_eq!(recorded.rows.len(), simulated.len());
+    for (i, (a, b)) in recorded.rows.iter().zip(&simulated).enumerate() {
+        assert_eq!(a, b, "row {i} differs");
+    }
+    (recorded, mission, dir, record)
+}
+
 /// The MCAP authors' own Python reader and `jsonschema` read the recording, and the
 /// shipped layout's plot paths resolve in it.
 fn independent_reader_accepts(record: &std::path::Path, namespace: &str) {
@@ -130,22 +154,13 @@ fn lockstep_reproduces_vessel_sim_bit_for_bit() {
 #[test]
 fn lockstep_with_sensors_reproduces_vessel_sim_bit_for_bit() {
     let _turn = serial();
-    let (_dir, mission_path, record) = write_mission(
+    let (recorded, ..) = recorded_as_simulated(
         "lockstep-rtk",
         "mode = \"lockstep\"\nduration = 20.0\n[reference]\nscenario = \"sine\"\n[controller]\n[plant]\nsensors = \"rtk\"\nsensor_seed = 4\n",
     );
-    let outcome = run(&mission_path);
-    assert!(outcome.success, "{}", outcome.reason);
-    let recorded = vessel::report::read(&record).unwrap();
     assert!(recorded.with_truth);
-    let mission = runtime::MissionConfig::load(&mission_path).unwrap();
-    let simulated = simulate(&SimConfig::from_mission(&mission).unwrap(), |_| {}).unwrap();
-    assert_eq!(recorded.rows.len(), simulated.len());
-    for (i, (a, b)) in recorded.rows.iter().zip(&simulated).enumerate() {
-        assert_eq!(a, b, "row {i} differs");
-    }
     assert!(
-        simulated.iter().any(|r| r.est_err_x != 0.0),
+        recorded.rows.iter().any(|r| r.est_err_x != 0.0),
         "an estimate, not the truth"
     );
 }
@@ -157,20 +172,11 @@ fn lockstep_with_sensors_reproduces_vessel_sim_bit_for_bit() {
 #[test]
 fn lockstep_in_a_sea_state_records_the_environment_vessel_sim_sees() {
     let _turn = serial();
-    let (_dir, mission_path, record) = write_mission(
+    let (recorded, mission, _dir, record) = recorded_as_simulated(
         "lockstep-sea",
-        "mode = \"lockstep\"\nduration = 20.0\n[reference]\nscenario = \"sine\"\n[controller]\n[plant]\n[environment]\nsea_state = \"moderate\"\n",
+        "mode = \"lockstep\"\nduration = 20.0\n[reference]\nscenario = \"sine\"\n[environment]\nsea_state = \"moderate\"\n",
     );
-    let outcome = run(&mission_path);
-    assert!(outcome.success, "{}", outcome.reason);
-    let recorded = vessel::report::read(&record).unwrap();
-    let mission = runtime::MissionConfig::load(&mission_path).unwrap();
-    let simulated = simulate(&SimConfig::from_mission(&mission).unwrap(), |_| {}).unwrap();
-    assert_eq!(recorded.rows.len(), simulated.len());
-    for (i, (a, b)) in recorded.rows.iter().zip(&simulated).enumerate() {
-        assert_eq!(a, b, "row {i} differs");
-    }
-    let last = simulated.last().unwrap();
+    let last = recorded.rows.last().unwrap();
     assert!(
         last.true_current_east != 0.0 && last.env_y != 0.0,
         "{last:?}"

@@ -18,11 +18,11 @@ import time
 
 import zenoh
 
-# VesselState, layout v6: Header (sequence u64, mission_time_s f64), then x, y, psi, u,
+# VesselState, layout v7: Header (sequence u64, mission_time_s f64), then x, y, psi, u,
 # v, r, shaft_speed, rudder_angle, position_sigma, heading_sigma, speed_sigma (f64),
 # flags u32, _reserved u32; little-endian, 112 bytes.
 STATE = struct.Struct("<Qd11dII")
-STATE_ENCODING = "application/x-vessel-sample;vessel.VesselState.v6"
+STATE_ENCODING = "application/x-vessel-sample;vessel.VesselState.v7"
 
 
 def config(endpoint, credentials):

@@ -331,6 +331,9 @@ impl ControllerNode {
         if signals.allocation.shaft_saturated {
             flags |= telemetry_flags::SHAFT_SATURATED;
         }
+        if signals.allocation.surge_floored {
+            flags |= telemetry_flags::STEERAGE_FIRST;
+        }
         let telemetry = ControllerTelemetry {
             header: telemetry_header,
             state_sequence: state.header.sequence,

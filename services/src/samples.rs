@@ -16,7 +16,7 @@ use serde::{Deserialize, Serialize};
 use crate::error::ValidationError;
 
 /// Version of every layout in this file. Part of each iceoryx2 type name.
-pub const SAMPLE_LAYOUT_VERSION: u32 = 6;
+pub const SAMPLE_LAYOUT_VERSION: u32 = 7;
 
 /// Largest position magnitude accepted in any sample, m. A vessel mission that leaves a
 /// 1000 km box around its origin is a corrupted sample, not a mission.
@@ -45,7 +45,7 @@ pub const RUDDER_ANGLE_LIMIT_RAD: f64 = 30.0 * std::f64::consts::PI / 180.0;
 /// Sequence number and time stamp carried by every sample.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, Deserialize)]
-#[type_name("vessel.Header.v6")]
+#[type_name("vessel.Header.v7")]
 pub struct Header {
     /// Increases by one per sample of a publisher; restarts at 0 when it restarts.
     pub sequence: u64,
@@ -83,7 +83,7 @@ pub mod reference_flags {
 /// The nominal trajectory at one instant: P_nom(t) and its analytic time derivatives.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, Deserialize)]
-#[type_name("vessel.ReferenceSample.v6")]
+#[type_name("vessel.ReferenceSample.v7")]
 pub struct ReferenceSample {
     pub header: Header,
     /// Nominal north position x_nom, m.
@@ -141,7 +141,7 @@ pub mod state_flags {
 /// The measured vessel state: pose eta = (x, y, psi) in NED and body velocities nu = (u, v, r).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, Deserialize)]
-#[type_name("vessel.VesselState.v6")]
+#[type_name("vessel.VesselState.v7")]
 pub struct VesselState {
     pub header: Header,
     /// North position, m.
@@ -220,7 +220,7 @@ impl ControllerMode {
 /// The controller's answer to one state: commanded shaft speed and rudder angle.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, Deserialize)]
-#[type_name("vessel.ActuatorCommand.v6")]
+#[type_name("vessel.ActuatorCommand.v7")]
 pub struct ActuatorCommand {
     pub header: Header,
     /// Sequence number of the [`VesselState`] this command answers.
@@ -257,7 +257,7 @@ impl ActuatorCommand {
 /// Percentiles of one loop-timing figure, ns.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ZeroCopySend, Serialize, Deserialize)]
-#[type_name("vessel.TimingFigures.v6")]
+#[type_name("vessel.TimingFigures.v7")]
 pub struct TimingFigures {
     pub p50_ns: u64,
     pub p99_ns: u64,
@@ -268,7 +268,7 @@ pub struct TimingFigures {
 /// What the controller reports about itself: mode, counters and loop timing.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, Deserialize)]
-#[type_name("vessel.ControllerStatus.v6")]
+#[type_name("vessel.ControllerStatus.v7")]
 pub struct ControllerStatus {
     pub header: Header,
     /// [`ControllerMode`] as u32.
@@ -325,7 +325,7 @@ impl ControllerStatus {
 /// What the plant reports about itself: the watchdog's view of the command stream.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, Deserialize)]
-#[type_name("vessel.PlantStatus.v6")]
+#[type_name("vessel.PlantStatus.v7")]
 pub struct PlantStatus {
     pub header: Header,
     /// Commands applied to the actuators.
@@ -366,7 +366,7 @@ impl PlantStatus {
 /// of the set reads it, and a bridge to a real boat has none to give.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, Deserialize)]
-#[type_name("vessel.EnvironmentTruth.v6")]
+#[type_name("vessel.EnvironmentTruth.v7")]
 pub struct EnvironmentTruth {
     pub header: Header,
     /// Water velocity over the ground, north and east, m/s.
@@ -397,7 +397,10 @@ pub mod telemetry_flags {
     pub const RUDDER_SATURATED: u32 = 1 << 0;
     /// The allocation asked for more shaft speed than the limit.
     pub const SHAFT_SATURATED: u32 = 1 << 1;
-    pub const ALL: u32 = RUDDER_SATURATED | SHAFT_SATURATED;
+    /// Steerage first (docs/controller.md C27): the rudder is held at its share of its
+    /// travel and the shaft turns faster than the surge force asks, for the moment.
+    pub const STEERAGE_FIRST: u32 = 1 << 2;
+    pub const ALL: u32 = RUDDER_SATURATED | SHAFT_SATURATED | STEERAGE_FIRST;
 }
 
 /// One controller cycle in full: the inputs it used, the commands it gave, and the
@@ -405,7 +408,7 @@ pub mod telemetry_flags {
 /// run by, exactly as `vessel sim` judges its own.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, Deserialize)]
-#[type_name("vessel.ControllerTelemetry.v6")]
+#[type_name("vessel.ControllerTelemetry.v7")]
 pub struct ControllerTelemetry {
     pub header: Header,
     pub state_sequence: u64,

@@ -33,7 +33,7 @@ pub const MAX_FIX_QUALITY: u32 = 8;
 /// A position fix of a GNSS receiver.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, Deserialize)]
-#[type_name("vessel.GnssSample.v6")]
+#[type_name("vessel.GnssSample.v7")]
 pub struct GnssSample {
     /// Sequence and the mission time the fix arrived.
     pub header: Header,
@@ -101,7 +101,7 @@ pub mod heading_flags {
 /// Heading and yaw rate of a compass, gyro compass or IMU.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, Deserialize)]
-#[type_name("vessel.HeadingSample.v6")]
+#[type_name("vessel.HeadingSample.v7")]
 pub struct HeadingSample {
     pub header: Header,
     /// Mission time of the measurement, s.
@@ -135,7 +135,7 @@ impl HeadingSample {
 /// Speed through the water of a log (paddle wheel, Doppler), m/s, along the bow.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, Deserialize)]
-#[type_name("vessel.SpeedLogSample.v6")]
+#[type_name("vessel.SpeedLogSample.v7")]
 pub struct SpeedLogSample {
     pub header: Header,
     pub measured_at_s: f64,

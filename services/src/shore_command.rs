@@ -49,7 +49,7 @@ impl ShoreOrder {
 /// An order from the shore, stamped with the mission time the link received it.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, Deserialize)]
-#[type_name("vessel.ShoreCommand.v6")]
+#[type_name("vessel.ShoreCommand.v7")]
 pub struct ShoreCommand {
     pub header: Header,
     /// [`ShoreOrder`] as u32.

@@ -104,6 +104,11 @@ pub struct ActuatorMetrics {
     /// The same, after the start-up transient, s.
     pub rudder_saturated_after_transient_s: f64,
     pub shaft_saturated_s: f64,
+    /// Time after the start-up transient that steerage first held the rudder at its
+    /// share of its travel, the shaft turned up for the moment (docs/controller.md C27):
+    /// the rudder alone had no more to give there, s.
+    #[serde(default)]
+    pub steerage_first_after_transient_s: f64,
     /// Length of the start-up transient excluded above, s.
     pub transient_s: f64,
 }
@@ -177,6 +182,7 @@ pub struct MetricsSoFar {
     rudder_saturated: usize,
     rudder_saturated_after: usize,
     shaft_saturated: usize,
+    steerage_first_after: usize,
     estimation: [NormsSoFar; 6],
     dead_reckoning: usize,
 }
@@ -197,6 +203,7 @@ impl MetricsSoFar {
             rudder_saturated: 0,
             rudder_saturated_after: 0,
             shaft_saturated: 0,
+            steerage_first_after: 0,
             estimation: Default::default(),
             dead_reckoning: 0,
         }
@@ -221,6 +228,7 @@ impl MetricsSoFar {
         self.rudder_saturated += usize::from(r.rudder_saturated);
         self.rudder_saturated_after += usize::from(r.rudder_saturated && after);
         self.shaft_saturated += usize::from(r.shaft_saturated);
+        self.steerage_first_after += usize::from(r.steerage_first && after);
         let estimation = [
             r.est_err_x,
             r.est_err_y,
@@ -268,6 +276,7 @@ impl MetricsSoFar {
                 rudder_saturated_s: self.rudder_saturated as f64 * dt,
                 rudder_saturated_after_transient_s: self.rudder_saturated_after as f64 * dt,
                 shaft_saturated_s: self.shaft_saturated as f64 * dt,
+                steerage_first_after_transient_s: self.steerage_first_after as f64 * dt,
                 transient_s: TRANSIENT_S,
             },
             estimation: None,
@@ -298,5 +307,23 @@ mod tests {
         let n = Norms::of([3.0, -4.0, 0.0, 0.0].into_iter());
         assert_eq!(n.inf, 4.0);
         assert!((n.rms - (25.0f64 / 4.0).sqrt()).abs() < 1e-15);
+    }
+
+    #[test]
+    fn steerage_first_is_timed_after_the_transient_only() {
+        // 300 s in rows of 1 s: steerage first from 50 to 149 s, and from 250 s on.
+        let mut so_far = MetricsSoFar::new(0.0, 299.0, 10.0);
+        for k in 0..300 {
+            let t = k as f64;
+            so_far.push(&TraceRow {
+                t,
+                steerage_first: (50.0..150.0).contains(&t) || t >= 250.0,
+                ..Default::default()
+            });
+        }
+        let a = so_far.metrics("test").actuators;
+        // 100..149 and 250..299: 50 rows each, of 1 s.
+        assert_eq!(a.steerage_first_after_transient_s, 100.0);
+        assert_eq!(a.rudder_saturated_after_transient_s, 0.0);
     }
 }

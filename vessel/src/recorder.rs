@@ -295,7 +295,7 @@ impl Outputs {
     fn add_sample_channel<T: Recorded>(&mut self, topic: &str) -> Result<u16> {
         // SAFETY: type_name only returns the literal of the derive.
         let type_name = unsafe { <T as ZeroCopySend>::type_name() };
-        // `vessel.VesselState.v6` is `vessel_tlc/msg/VesselState` to ROS 2 readers (a
+        // `vessel.VesselState.v7` is `vessel_tlc/msg/VesselState` to ROS 2 readers (a
         // message name is one capitalised word); the layout version stays in the JSON
         // Schema's title, and the ros2msg text itself describes every byte.
         let short = type_name

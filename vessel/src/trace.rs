@@ -45,8 +45,9 @@ pub struct TraceRow {
     pub current_east: f64,
     pub rudder_saturated: bool,
     pub shaft_saturated: bool,
-    /// `vessel sim` only (the plant's truth; zero from a recording): wind and wave drift
-    /// force and moment on the hull, body frame, N and N m, and the true current, NED, m/s.
+    /// The simulated plant's truth (`vessel sim`, or a recording of a mission that is not
+    /// calm water; zero otherwise): wind and wave drift force and moment on the hull,
+    /// body frame, N and N m, and the true current, NED, m/s.
     pub env_x: f64,
     pub env_y: f64,
     pub env_n: f64,
@@ -63,6 +64,9 @@ pub struct TraceRow {
     pub est_err_v: f64,
     pub est_err_r: f64,
     pub dead_reckoning: bool,
+    /// Steerage first held the rudder at its share of its travel and turned the shaft up
+    /// for the moment (docs/controller.md C27).
+    pub steerage_first: bool,
 }
 
 impl From<&ControllerTelemetry> for TraceRow {
@@ -100,6 +104,7 @@ impl From<&ControllerTelemetry> for TraceRow {
             current_east: c.current_east,
             rudder_saturated: c.flags & telemetry_flags::RUDDER_SATURATED != 0,
             shaft_saturated: c.flags & telemetry_flags::SHAFT_SATURATED != 0,
+            steerage_first: c.flags & telemetry_flags::STEERAGE_FIRST != 0,
             ..Default::default()
         }
     }

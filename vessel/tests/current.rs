@@ -46,10 +46,20 @@ fn a_current_from_eight_directions_leaves_the_boat_on_track_and_is_estimated() {
             let truth = [speed * towards.cos(), speed * towards.sin()];
             let miss = (last.current_north - truth[0]).hypot(last.current_east - truth[1]);
             let saturated = m.actuators.rudder_saturated_after_transient_s;
+            let steerage = m.actuators.steerage_first_after_transient_s;
             println!(
-                "{name} {direction:>5} deg: y_b {:.3} m peak, {:.3} m rms; estimate off by {miss:.5} m/s; rudder saturated after the start {saturated} s",
+                "{name} {direction:>5} deg: y_b {:.3} m peak, {:.3} m rms; estimate off by {miss:.5} m/s; rudder saturated after the start {saturated} s, held at steerage first's share {steerage:.1} s",
                 m.errors.y_b.inf, m.errors.y_b.rms
             );
+            // The flag the telemetry carries is steerage first's: the rudder at its share
+            // of its travel (C27) or beyond, never short of it.
+            let share = 0.8 * vessel_model::RUDDER_ANGLE_LIMIT_RAD;
+            for r in rows.iter().filter(|r| r.steerage_first) {
+                assert!(
+                    r.rudder_angle_cmd.abs() >= share - 1e-9,
+                    "{name} {direction}: {r:?}"
+                );
+            }
             assert!(
                 m.errors.y_b.rms <= 0.5,
                 "{name} {direction}: {:?}",

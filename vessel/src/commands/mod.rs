@@ -51,6 +51,12 @@ pub fn print_metrics(m: &Metrics) {
         a.rudder_saturated_after_transient_s,
         a.transient_s
     );
+    if a.steerage_first_after_transient_s > 0.0 {
+        println!(
+            "  rudder held at steerage first's share of its travel, the shaft turned up for the moment: {:.1} s after {:.0} s",
+            a.steerage_first_after_transient_s, a.transient_s
+        );
+    }
     // NaN as well: a run that lost the state entirely.
     if e.y_b.inf.is_nan() || e.y_b.inf > vessel::sweep::DIVERGED_M {
         tracing::warn!(

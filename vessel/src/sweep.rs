@@ -44,6 +44,9 @@ pub struct Outcome {
     /// Every error of Table II, peak and RMS; NaN where the simulation stopped.
     pub errors: ErrorMetrics,
     pub rudder_saturated_after_start_s: f64,
+    /// Time after the start that steerage first held the rudder at its share of its
+    /// travel (docs/controller.md C27), s.
+    pub steerage_first_after_start_s: f64,
     /// Lost the path (|y_b| beyond [`DIVERGED_M`]) or the simulation stopped.
     pub diverged: bool,
     /// Stretches of the path the vessel cannot turn in the draw's mean current
@@ -164,6 +167,7 @@ impl Draw {
                     draw: *self,
                     errors: m.errors,
                     rudder_saturated_after_start_s: m.actuators.rudder_saturated_after_transient_s,
+                    steerage_first_after_start_s: m.actuators.steerage_first_after_transient_s,
                     diverged: m.errors.y_b.inf.is_nan() || m.errors.y_b.inf > DIVERGED_M,
                     infeasible_stretches,
                     error: None,
@@ -173,6 +177,7 @@ impl Draw {
                 draw: *self,
                 errors: ErrorMetrics::none(),
                 rudder_saturated_after_start_s: f64::NAN,
+                steerage_first_after_start_s: f64::NAN,
                 diverged: true,
                 infeasible_stretches,
                 error: Some(e.to_string()),
@@ -242,6 +247,7 @@ pub struct Group {
     pub y_b_rms: Option<Spread>,
     pub y_b_inf: Option<Spread>,
     pub rudder_saturated_after_start_s: Option<Spread>,
+    pub steerage_first_after_start_s: Option<Spread>,
     /// Each of Table II's errors over the group's draws.
     pub errors: Vec<ErrorSpread>,
 }
@@ -305,6 +311,7 @@ pub fn group(outcomes: &[Outcome]) -> Vec<Group> {
                 y_b_rms: spread(Outcome::y_b_rms),
                 y_b_inf: spread(Outcome::y_b_inf),
                 rudder_saturated_after_start_s: spread(|o| o.rudder_saturated_after_start_s),
+                steerage_first_after_start_s: spread(|o| o.steerage_first_after_start_s),
                 errors: error_spreads(&mine),
             }
         })

@@ -123,14 +123,14 @@ fn significant(x: f64) -> String {
 /// The campaign's table, markdown.
 pub fn table(groups: &[Group]) -> String {
     let mut s = String::from(
-        "| path | sea state | draws | diverged | infeasible (C20; of them diverged) | y_b rms p50 / p95 / worst [m] | same, feasible draws [m] | y_b peak p50 / p95 / worst [m] | rudder saturated after 100 s, p95 / worst [s] |\n|---|---|---|---|---|---|---|---|---|\n",
+        "| path | sea state | draws | diverged | infeasible (C20; of them diverged) | y_b rms p50 / p95 / worst [m] | same, feasible draws [m] | y_b peak p50 / p95 / worst [m] | rudder saturated after 100 s, p95 / worst [s] | rudder at steerage first's share after 100 s, p95 / worst [s] |\n|---|---|---|---|---|---|---|---|---|---|\n",
     );
     for g in groups {
-        let sat = g
-            .rudder_saturated_after_start_s
-            .map_or("-".into(), |x| format!("{:.1} / {:.1}", x.p95, x.worst));
+        let seconds = |x: Option<sweep::Spread>| {
+            x.map_or("-".into(), |x| format!("{:.1} / {:.1}", x.p95, x.worst))
+        };
         s += &format!(
-            "| {:?} | {:?} | {} | {} | {} ({}) | {} | {} | {} | {} |\n",
+            "| {:?} | {:?} | {} | {} | {} ({}) | {} | {} | {} | {} | {} |\n",
             g.scenario,
             g.sea_state,
             g.draws,
@@ -140,7 +140,8 @@ pub fn table(groups: &[Group]) -> String {
             three(g.y_b_rms),
             three(g.y_b_rms_feasible),
             three(g.y_b_inf),
-            sat
+            seconds(g.rudder_saturated_after_start_s),
+            seconds(g.steerage_first_after_start_s),
         )
         .to_lowercase();
     }
@@ -220,6 +221,7 @@ fn write_draws(path: &Path, outcomes: &[Outcome]) -> Result<()> {
         });
     let outcome = [
         "rudder_saturated_after_start_s",
+        "steerage_first_after_start_s",
         "diverged",
         "infeasible_stretches",
         "error",
@@ -249,6 +251,7 @@ fn write_draws(path: &Path, outcomes: &[Outcome]) -> Result<()> {
         ];
         let outcome = [
             o.rudder_saturated_after_start_s.to_string(),
+            o.steerage_first_after_start_s.to_string(),
             o.diverged.to_string(),
             o.infeasible_stretches.to_string(),
             o.error.clone().unwrap_or_default(),

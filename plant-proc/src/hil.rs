@@ -15,7 +15,10 @@ use runtime::ipc::{create_node, Outlet};
 use runtime::mission_bridge::{BridgeSection, Endpoint, ServoMap};
 use runtime::process::Setup;
 use services::sensor_samples::heading_flags;
-use services::{ActuatorCommand, ControllerMode, GnssSample, Header, HeadingSample, VesselState};
+use services::{
+    ActuatorCommand, ControllerMode, EnvironmentTruth, GnssSample, Header, HeadingSample,
+    VesselState,
+};
 use tracing::info;
 use vessel_model::ModelError;
 
@@ -30,6 +33,7 @@ const BOARD_REPORT_PERIOD_S: f64 = 0.1;
 
 pub struct HilPorts {
     truth: Outlet<VesselState>,
+    environment: Option<Outlet<EnvironmentTruth>>,
     nmea: ByteLink,
     board_link: ByteLink,
     board: BoardSide,
@@ -91,6 +95,7 @@ impl HilPorts {
         info!("hardware in the loop: NMEA to {nmea_peer}, the board's side of {mavlink}");
         Ok(Self {
             truth: Outlet::new(&node, &names.plant_truth())?,
+            environment: crate::ports::environment_outlet(&node, setup)?,
             nmea,
             board_link: board_link(mavlink).map_err(io)?,
             board: BoardSide::new(frame, Framer::Datagrams),
@@ -250,6 +255,9 @@ impl Ports<PlantNode> for HilPorts {
     ) -> Result<(), PlantError> {
         if let Ok(out) = out {
             self.truth.publish(out.truth.unwrap_or(out.state))?;
+            if let (Some(outlet), Some(e)) = (&self.environment, out.environment) {
+                outlet.publish(e)?;
+            }
         }
         self.send_board(tick.t)
     }

@@ -6,7 +6,7 @@ use std::time::Duration;
 use runtime::checkpoint::{CheckpointFile, CheckpointWriter};
 use runtime::clock::{monotonic_ns, sleep_until_ns};
 use runtime::driver::{Ports, Release, StepTimes, Tick};
-use runtime::ipc::{create_node, Inbox, Inlet, IpcError, Outlet, Wakeup};
+use runtime::ipc::{create_node, Inbox, Inlet, IpcError, IpcNode, Outlet, Wakeup};
 use runtime::plant_timing::{PlantTiming, TickTimes};
 use runtime::process::Setup;
 use runtime::schedule::{AdaptiveLead, TimeTriggered, WaitHooks};
@@ -92,6 +92,22 @@ pub struct PlantPorts {
     reports: u64,
 }
 
+/// The outlet of the simulated water and air, for the recording: none in calm water.
+pub(crate) fn environment_outlet(
+    node: &IpcNode,
+    setup: &Setup,
+) -> Result<Option<Outlet<EnvironmentTruth>>, IpcError> {
+    // A mission whose environment does not resolve never gets here (main refuses it).
+    let calm = setup
+        .mission
+        .environment_config()
+        .is_ok_and(|c| c.is_calm());
+    match calm {
+        true => Ok(None),
+        false => Ok(Some(Outlet::new(node, &setup.names.environment_truth())?)),
+    }
+}
+
 /// Status every this many states.
 const STATUS_EVERY: u64 = 10;
 
@@ -114,12 +130,7 @@ impl PlantPorts {
             }),
             None => None,
         };
-        // A mission whose environment does not resolve never gets here (main refuses it).
-        let calm = mission.environment_config().is_ok_and(|c| c.is_calm());
-        let environment = match calm {
-            true => None,
-            false => Some(Outlet::new(&node, &names.environment_truth())?),
-        };
+        let environment = environment_outlet(&node, setup)?;
         Ok(Self {
             states: Outlet::new(&node, &names.vessel_state())?,
             sensors,

@@ -49,7 +49,8 @@ pub struct MissionInfo {
     /// recording then holds the sensor samples and, when simulated, the truth.
     #[serde(default)]
     pub estimated: bool,
-    /// The mission is not calm water and its plant is simulated: the recording then
+    /// The mission is not calm water and its plant is simulated (alone, or behind a
+    /// bridge in hardware in the loop): the recording then
     /// holds the true current and the wind and wave force on the hull.
     #[serde(default)]
     pub environment: bool,
@@ -65,7 +66,10 @@ impl MissionInfo {
             duration_s: mission.duration,
             steady_window_s: crate::scenario::steady_window(&sim.trajectory, mission.duration),
             estimated: mission.sensor_profile().is_some() || mission.bridge.is_some(),
-            environment: mission.bridge.is_none() && !mission.environment_config()?.is_calm(),
+            // The plant is simulated unless a bridge stands in for it (hardware in the
+            // loop keeps the simulated plant behind the bridge).
+            environment: (mission.bridge.is_none() || mission.plant.hil)
+                && !mission.environment_config()?.is_calm(),
         })
     }
 }

@@ -141,6 +141,49 @@ fn tick_label(value: f64, span: f64) -> String {
     .print(value)
 }
 
+/// The plotting area of a [`stacked`] panel, px (its 1100 x 260 less the label areas and
+/// margins), and a legend's make-up at 14 px type: a row per series, about 7 px a
+/// character and 40 px of swatch and padding.
+const PLOT_PX: (f64, f64) = (1014.0, 208.0);
+const LEGEND_ROW_PX: f64 = 18.0;
+const LEGEND_CHAR_PX: f64 = 7.0;
+
+/// The corner of the panel (or the middle of a side) where the legend hides the fewest
+/// points: upper right when they tie, then the other corners.
+fn legend_corner(panel: &Panel, (t0, t1): (f64, f64), (y0, y1): (f64, f64)) -> SeriesLabelPosition {
+    let longest = panel
+        .series
+        .iter()
+        .map(|s| s.label.len())
+        .max()
+        .unwrap_or(0);
+    let width = ((longest as f64 * LEGEND_CHAR_PX + 40.0) / PLOT_PX.0).min(1.0);
+    let height = ((panel.series.len() as f64 * LEGEND_ROW_PX + 12.0) / PLOT_PX.1).min(1.0);
+    // Where along an axis, as a share of it: 0 the low end, 0.5 the middle, 1 the high.
+    let inside = |f: f64, share: f64, at: f64| (f - at).abs() <= share * (0.5 + (at - 0.5).abs());
+    let corners = [
+        (SeriesLabelPosition::UpperRight, 1.0, 1.0),
+        (SeriesLabelPosition::UpperLeft, 0.0, 1.0),
+        (SeriesLabelPosition::LowerRight, 1.0, 0.0),
+        (SeriesLabelPosition::LowerLeft, 0.0, 0.0),
+        (SeriesLabelPosition::MiddleRight, 1.0, 0.5),
+        (SeriesLabelPosition::MiddleLeft, 0.0, 0.5),
+    ];
+    let hidden = |across: f64, up: f64| {
+        let points = panel.series.iter().flat_map(|s| s.points.iter());
+        points
+            .filter(|p| {
+                inside((p.0 - t0) / (t1 - t0), width, across)
+                    && inside((p.1 - y0) / (y1 - y0), height, up)
+            })
+            .count()
+    };
+    corners
+        .into_iter()
+        .min_by_key(|&(_, across, up)| hidden(across, up))
+        .map_or(SeriesLabelPosition::UpperRight, |c| c.0)
+}
+
 fn stacked(path: &Path, title: &str, panels: &[Panel]) -> Result<(), Box<dyn std::error::Error>> {
     let height = 260 * panels.len() as u32 + 40;
     font();
@@ -200,7 +243,7 @@ fn stacked(path: &Path, title: &str, panels: &[Panel]) -> Result<(), Box<dyn std
             .background_style(WHITE.mix(0.85))
             .border_style(BLACK)
             .label_font(("sans-serif", 14))
-            .position(SeriesLabelPosition::UpperRight)
+            .position(legend_corner(panel, (t0, t1), (y0, y1)))
             .draw()?;
     }
     root.present()?;
@@ -646,6 +689,22 @@ mod tests {
             (bulk, outside),
             (super::panel_y_range(&panel(calm, false)).0, None)
         );
+    }
+
+    #[test]
+    fn the_legend_goes_where_it_hides_the_fewest_points() {
+        use plotters::prelude::SeriesLabelPosition as At;
+        let corner = |values: Vec<f64>| {
+            let p = panel(values, false);
+            format!("{:?}", super::legend_corner(&p, (0.0, 999.0), (0.0, 1.0)))
+        };
+        // A line along the top: the legend goes below it, on the right first.
+        assert_eq!(corner(vec![0.95; 1000]), format!("{:?}", At::LowerRight));
+        // A line along the bottom: upper right, the default.
+        assert_eq!(corner(vec![0.05; 1000]), format!("{:?}", At::UpperRight));
+        // A line that rises from the bottom left to the top right: the upper left.
+        let rising: Vec<f64> = (0..1000).map(|i| i as f64 / 999.0).collect();
+        assert_eq!(corner(rising), format!("{:?}", At::UpperLeft));
     }
 
     #[test]

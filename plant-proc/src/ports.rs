@@ -364,18 +364,13 @@ impl Ports<PlantNode> for PlantPorts {
         times: &StepTimes,
         out: &Result<PlantOutput, ModelError>,
     ) -> Result<(), PlantError> {
-        if let (Some(sensors), Ok(out)) = (&self.sensors, out) {
-            sensors.publish(out)?;
-        }
-        if let (
-            Some(outlet),
-            Ok(PlantOutput {
-                environment: Some(e),
-                ..
-            }),
-        ) = (&self.environment, out)
-        {
-            outlet.publish(*e)?;
+        if let Ok(out) = out {
+            if let Some(sensors) = &self.sensors {
+                sensors.publish(out)?;
+            }
+            if let (Some(outlet), Some(e)) = (&self.environment, out.environment) {
+                outlet.publish(e)?;
+            }
         }
         if self.lockstep {
             return Ok(self.housekeeping(node, tick)?);

@@ -181,12 +181,12 @@ pub fn remove_dead_nodes(names: &ServiceNames) -> usize {
     removed
 }
 
-/// A node of the set. Signal handling stays with the process (see [`crate::shutdown`]),
-/// so iceoryx2 installs no handlers of its own. Creating the node also removes the
-/// resources of dead nodes of this namespace (iceoryx2's default, kept on purpose).
 /// A process's iceoryx2 node, as [`create_node`] makes it.
 pub type IpcNode = Node<ipc::Service>;
 
+/// A node of the set. Signal handling stays with the process (see [`crate::shutdown`]),
+/// so iceoryx2 installs no handlers of its own. Creating the node also removes the
+/// resources of dead nodes of this namespace (iceoryx2's default, kept on purpose).
 pub fn create_node(names: &ServiceNames, node_name: &str) -> Result<IpcNode, IpcError> {
     set_log_level_from_env_or(LogLevel::Warn);
     let fail = |reason: String| IpcError::Node {

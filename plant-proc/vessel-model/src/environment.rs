@@ -107,6 +107,30 @@ pub struct EnvironmentConfig {
     pub hull: HullExposure,
 }
 
+/// The strongest current, wind and sea the plant takes, at full scale. They are bounds of
+/// nature, not of the controller: a typo (1000 m/s of wind) gets a clear error before it
+/// blows the hull's velocity past what a sample may carry.
+pub const FULL_SCALE_LIMITS: [(&str, f64, &str, &str); 3] = [
+    (
+        "current.speed",
+        10.0,
+        "m/s",
+        "the fastest tidal races run at about 20 kn",
+    ),
+    (
+        "wind.speed",
+        100.0,
+        "m/s",
+        "no sustained wind on record is stronger",
+    ),
+    (
+        "waves.significant_height",
+        20.0,
+        "m",
+        "the highest significant wave height measured is 19 m",
+    ),
+];
+
 /// Steepness at which a wave breaks, H / lambda (Stokes' limit, about 1/7).
 pub const BREAKING_STEEPNESS: f64 = 1.0 / 7.0;
 
@@ -194,9 +218,37 @@ impl EnvironmentConfig {
                  1/7, where they break (docs/model.md M11)",
             ));
         }
+        self.check_full_scale_limits()?;
         let angles = [c.direction, self.wind.from, w.from];
         if angles.iter().any(|a| !a.is_finite()) {
             return Err(ModelError::BadParameter("direction", "must be finite"));
+        }
+        Ok(())
+    }
+}
+
+impl EnvironmentConfig {
+    /// The mean current, the mean wind and H_s against
+    /// [`FULL_SCALE_LIMITS`], scaled up by Froude's law (M12).
+    fn check_full_scale_limits(&self) -> Result<(), ModelError> {
+        let velocity = MODEL_SCALE.sqrt();
+        let values = [
+            (self.current.speed, velocity),
+            (self.wind.speed, velocity),
+            (self.waves.significant_height, MODEL_SCALE),
+        ];
+        for ((name, limit, unit, why), (value, scale)) in FULL_SCALE_LIMITS.into_iter().zip(values)
+        {
+            if value * scale > limit {
+                return Err(ModelError::BeyondNature {
+                    name,
+                    value,
+                    full_scale: value * scale,
+                    limit,
+                    unit,
+                    why,
+                });
+            }
         }
         Ok(())
     }
@@ -804,5 +856,42 @@ mod tests {
         c.current.speed = f64::NAN;
         let e = Environment::new(c).unwrap_err().to_string();
         assert!(e.contains("current.speed"), "{e}");
+    }
+
+    #[test]
+    fn a_current_wind_or_sea_beyond_nature_is_refused_at_its_full_scale() {
+        // Each at its full-scale limit is taken; a tenth above it is refused, naming the
+        // field and the full-scale figure.
+        let at = |limit: f64, scale: f64| limit / scale * (1.0 - 1e-12);
+        let (v, l) = (MODEL_SCALE.sqrt(), MODEL_SCALE);
+        let mut c = EnvironmentConfig::default();
+        c.current.speed = at(10.0, v);
+        c.wind.speed = at(100.0, v);
+        c.waves = WaveConfig {
+            significant_height: at(20.0, l),
+            peak_period: 20.0 / v,
+            from: 0.0,
+            gamma: 1.0,
+        };
+        assert!(Environment::new(c).is_ok());
+        let over = |mut c: EnvironmentConfig, set: fn(&mut EnvironmentConfig)| {
+            set(&mut c);
+            Environment::new(c).unwrap_err().to_string()
+        };
+        let e = over(c, |c| c.current.speed *= 1.1);
+        assert!(
+            e.contains("current.speed") && e.contains("11 m/s at full scale"),
+            "{e}"
+        );
+        let e = over(c, |c| c.wind.speed = 1000.0);
+        assert!(
+            e.contains("wind.speed") && e.contains("8367 m/s at full scale"),
+            "{e}"
+        );
+        let e = over(c, |c| c.waves.significant_height *= 1.1);
+        assert!(
+            e.contains("waves.significant_height") && e.contains("22 m at"),
+            "{e}"
+        );
     }
 }

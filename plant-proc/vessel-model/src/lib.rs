@@ -33,6 +33,18 @@ pub enum ModelError {
     NonFiniteState,
     #[error("vessel parameter `{0}` {1}")]
     BadParameter(&'static str, &'static str),
+    #[error(
+        "has `{name}` = {value} {unit} at model scale, which is {full_scale:.0} {unit} at full \
+         scale (Froude's law, docs/model.md M12), beyond {limit} {unit}: {why}"
+    )]
+    BeyondNature {
+        name: &'static str,
+        value: f64,
+        full_scale: f64,
+        limit: f64,
+        unit: &'static str,
+        why: &'static str,
+    },
     #[error("steady-turn solve did not converge: {0}")]
     NoSteadyTurn(String),
 }

@@ -165,3 +165,28 @@ mod plot_file_tests {
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }
+
+/// `value` to `decimals` places, without the minus of a negative number that rounds to
+/// zero: a sine's mean sideslip of -0.001 deg reads 0.00, not -0.00.
+pub fn fixed(value: f64, decimals: usize) -> String {
+    let text = format!("{value:.decimals$}");
+    match text.strip_prefix('-') {
+        Some(rest) if rest.bytes().all(|b| b == b'0' || b == b'.') => rest.to_owned(),
+        _ => text,
+    }
+}
+
+#[cfg(test)]
+mod fixed_tests {
+    use super::fixed;
+
+    #[test]
+    fn a_negative_that_rounds_to_zero_loses_its_minus() {
+        assert_eq!(fixed(-0.001, 2), "0.00");
+        assert_eq!(fixed(-0.0, 1), "0.0");
+        assert_eq!(fixed(-0.005, 2), "-0.01");
+        assert_eq!(fixed(-10.92, 2), "-10.92");
+        assert_eq!(fixed(3.14159, 3), "3.142");
+        assert_eq!(fixed(f64::NAN, 2), "NaN");
+    }
+}

@@ -217,8 +217,8 @@ pub fn markdown(table: &Table) -> String {
     out.push_str("\nSteady sideslip (mean over the last lap / period) and actuators:\n\n| case | steady sideslip [deg] | peak rudder [deg] | peak rudder after 100 s [deg] | peak shaft [rad/s] | rudder saturated after 100 s [s] |\n|---|---|---|---|---|---|\n");
     for (case, m) in cases.iter().zip(&table.cases) {
         out.push_str(&format!(
-            "| {case} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} |\n",
-            m.steady_sideslip_deg,
+            "| {case} | {} | {:.2} | {:.2} | {:.2} | {:.2} |\n",
+            crate::output::fixed(m.steady_sideslip_deg, 2),
             m.actuators.peak_rudder_deg,
             m.actuators.peak_rudder_after_transient_deg,
             m.actuators.peak_shaft_speed_rad_s,

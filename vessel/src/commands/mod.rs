@@ -41,8 +41,8 @@ pub fn print_metrics(m: &Metrics) {
     }
     let a = &m.actuators;
     println!(
-        "  steady sideslip {:.2} deg; peak rudder {:.2} deg ({:.2} after {:.0} s); peak shaft {:.2} rad/s; rudder saturated {:.2} s ({:.2} after {:.0} s)",
-        m.steady_sideslip_deg,
+        "  steady sideslip {} deg; peak rudder {:.2} deg ({:.2} after {:.0} s); peak shaft {:.2} rad/s; rudder saturated {:.2} s ({:.2} after {:.0} s)",
+        vessel::output::fixed(m.steady_sideslip_deg, 2),
         a.peak_rudder_deg,
         a.peak_rudder_after_transient_deg,
         a.transient_s,

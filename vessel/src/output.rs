@@ -186,7 +186,7 @@ mod fixed_tests {
         assert_eq!(fixed(-0.0, 1), "0.0");
         assert_eq!(fixed(-0.005, 2), "-0.01");
         assert_eq!(fixed(-10.92, 2), "-10.92");
-        assert_eq!(fixed(3.14159, 3), "3.142");
+        assert_eq!(fixed(1.23456, 3), "1.235");
         assert_eq!(fixed(f64::NAN, 2), "NaN");
     }
 }

@@ -97,6 +97,16 @@ fn first_column(doc: &str, heading: &str) -> Vec<String> {
         .collect()
 }
 
+/// Every column the table under `heading` names is in the file's `header`.
+fn assert_no_stale_columns(doc: &str, heading: &str, header: &[String], file: &str) {
+    let named = first_column(doc, heading);
+    let stale: Vec<_> = named.iter().filter(|n| !header.contains(n)).collect();
+    assert!(
+        stale.is_empty(),
+        "docs/outputs.md names {stale:?}, not in {file}"
+    );
+}
+
 #[test]
 fn every_column_and_field_vessel_sim_writes_is_on_the_page() {
     let doc = doc();
@@ -125,12 +135,7 @@ fn every_column_and_field_vessel_sim_writes_is_on_the_page() {
     }
     assert_eq!(undocumented(&keys, &doc), Vec::<&String>::new());
     // And the page names no column the trace does not have.
-    let named = first_column(&doc, "## `trace.csv`");
-    let stale: Vec<_> = named.iter().filter(|n| !header.contains(n)).collect();
-    assert!(
-        stale.is_empty(),
-        "docs/outputs.md names {stale:?}, not in trace.csv"
-    );
+    assert_no_stale_columns(&doc, "## `trace.csv`", &header, "trace.csv");
 }
 
 #[test]
@@ -141,10 +146,5 @@ fn every_column_and_field_vessel_sweep_writes_is_on_the_page() {
     assert_eq!(undocumented(&header, &doc), Vec::<&String>::new());
     let keys = run.json_keys("summary.json");
     assert_eq!(undocumented(&keys, &doc), Vec::<&String>::new());
-    let named = first_column(&doc, "## `vessel sweep`");
-    let stale: Vec<_> = named.iter().filter(|n| !header.contains(n)).collect();
-    assert!(
-        stale.is_empty(),
-        "docs/outputs.md names {stale:?}, not in draws.csv"
-    );
+    assert_no_stale_columns(&doc, "## `vessel sweep`", &header, "draws.csv");
 }

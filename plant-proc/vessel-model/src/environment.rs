@@ -225,9 +225,7 @@ impl EnvironmentConfig {
         }
         Ok(())
     }
-}
 
-impl EnvironmentConfig {
     /// The mean current, the mean wind and H_s against
     /// [`FULL_SCALE_LIMITS`], scaled up by Froude's law (M12).
     fn check_full_scale_limits(&self) -> Result<(), ModelError> {
@@ -860,8 +858,8 @@ mod tests {
 
     #[test]
     fn a_current_wind_or_sea_beyond_nature_is_refused_at_its_full_scale() {
-        // Each at its full-scale limit is taken; a tenth above it is refused, naming the
-        // field and the full-scale figure.
+        // Each at its full-scale limit is taken; above it, refused, naming the field and
+        // the full-scale figure.
         let at = |limit: f64, scale: f64| limit / scale * (1.0 - 1e-12);
         let (v, l) = (MODEL_SCALE.sqrt(), MODEL_SCALE);
         let mut c = EnvironmentConfig::default();

@@ -34,8 +34,8 @@ pub enum ModelError {
     #[error("vessel parameter `{0}` {1}")]
     BadParameter(&'static str, &'static str),
     #[error(
-        "has `{name}` = {value} {unit} at model scale, which is {full_scale:.0} {unit} at full \
-         scale (Froude's law, docs/model.md M12), beyond {limit} {unit}: {why}"
+        "`{name}` = {value} {unit} at model scale is {full_scale:.0} {unit} at full scale \
+         (Froude's law, docs/model.md M12), beyond {limit} {unit}: {why}"
     )]
     BeyondNature {
         name: &'static str,

@@ -62,3 +62,31 @@ fn main() {
         std::process::exit(1);
     }
 }
+
+#[cfg(test)]
+mod help_tests {
+    use clap::CommandFactory;
+    use vessel_model::environment::{FULL_SCALE_LIMITS, MODEL_SCALE};
+
+    /// The limits `vessel sim --help` quotes at the model are those the environment
+    /// refuses beyond, Froude-scaled (docs/model.md M12).
+    #[test]
+    fn sim_help_quotes_the_environment_s_limits() {
+        let mut cli = super::Cli::command();
+        let help = cli
+            .find_subcommand_mut("sim")
+            .expect("sim")
+            .render_long_help()
+            .to_string();
+        let scales = [MODEL_SCALE.sqrt(), MODEL_SCALE.sqrt(), MODEL_SCALE];
+        for ((name, limit, unit, _), scale) in FULL_SCALE_LIMITS.into_iter().zip(scales) {
+            let at_model = limit / scale;
+            // Four significant digits, as the help prints them.
+            let decimals = (3 - at_model.log10().floor() as i32).max(0) as usize;
+            let model = format!("at most {at_model:.decimals$} {unit}");
+            let full = format!("({limit} {unit} at full scale)");
+            assert!(help.contains(&model), "{name}: {model} not in {help}");
+            assert!(help.contains(&full), "{name}: {full} not in {help}");
+        }
+    }
+}

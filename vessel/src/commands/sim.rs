@@ -50,7 +50,8 @@ pub struct SimArgs {
     #[arg(long)]
     quadratic_rudder: bool,
     /// Constant ocean current on the simulated vessel: speed m/s and the direction it
-    /// flows towards, deg from north.
+    /// flows towards, deg from north. Model scale, at most 1.195 m/s (10 m/s at full
+    /// scale).
     #[arg(long, value_name = "SPEED,DIR_DEG", value_parser = parse_current)]
     current: Option<(f64, f64)>,
     /// Named sea state on the simulated vessel: calm, moderate (full scale: current
@@ -59,10 +60,12 @@ pub struct SimArgs {
     #[arg(long, value_parser = parse_enum::<SeaState>, value_name = "NAME")]
     sea_state: Option<SeaState>,
     /// Mean wind on the simulated vessel, m/s, and the direction it blows from, deg.
+    /// Model scale, at most 11.95 m/s (100 m/s at full scale).
     #[arg(long, value_name = "SPEED,FROM_DEG", value_parser = parse_wind)]
     wind: Option<(f64, f64)>,
     /// Waves on the simulated vessel: significant height m, peak period s, and the
-    /// direction they come from, deg (JONSWAP, long-crested).
+    /// direction they come from, deg (JONSWAP, long-crested). Model scale, H_s at most
+    /// 0.2857 m (20 m at full scale), no steeper than breaking.
     #[arg(long, value_name = "HS,TP,FROM_DEG", value_parser = parse_waves)]
     waves: Option<(f64, f64, f64)>,
     /// What the controller reads: truth (the exact state), or the sensors of lab, rtk or

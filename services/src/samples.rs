@@ -398,7 +398,8 @@ pub mod telemetry_flags {
     /// The allocation asked for more shaft speed than the limit.
     pub const SHAFT_SATURATED: u32 = 1 << 1;
     /// Steerage first (docs/controller.md C27): the rudder is held at its share of its
-    /// travel and the shaft turns faster than the surge force asks, for the moment.
+    /// travel and the shaft turns faster than the surge force asks, for the moment; or,
+    /// asked for thrust astern (from rest in a current, say), the shaft turns ahead.
     pub const STEERAGE_FIRST: u32 = 1 << 2;
     pub const ALL: u32 = RUDDER_SATURATED | SHAFT_SATURATED | STEERAGE_FIRST;
 }

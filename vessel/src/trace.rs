@@ -65,7 +65,8 @@ pub struct TraceRow {
     pub est_err_r: f64,
     pub dead_reckoning: bool,
     /// Steerage first held the rudder at its share of its travel and turned the shaft up
-    /// for the moment (docs/controller.md C27).
+    /// for the moment, or turned it ahead where the surge loop asked astern
+    /// (docs/controller.md C27).
     pub steerage_first: bool,
 }
 

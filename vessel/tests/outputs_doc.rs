@@ -2,21 +2,29 @@
 //! sensors, and in a sea whose circle turns infeasible at 196 s, so that every optional
 //! part is there) and `vessel sweep`, run as a user runs them, their files read back.
 
+// Only its TestDir here; the recording checks are for the tests that record.
+#[allow(dead_code)]
+mod common;
+
 use std::collections::BTreeSet;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::Command;
+
+use common::TestDir;
 
 fn doc() -> String {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../docs/outputs.md");
     std::fs::read_to_string(path).expect("docs/outputs.md")
 }
 
-/// Runs `vessel <args> --out <fresh folder>`; the folder, removed on drop.
-struct Run(PathBuf);
+/// The files `vessel <args> --out <its own folder>` wrote; the folder goes with it
+/// (kept when the test fails).
+struct Run(TestDir);
 
 impl Run {
     fn of(tag: &str, args: &[&str]) -> Self {
-        let out = std::env::temp_dir().join(format!("outputs-doc-{tag}-{}", std::process::id()));
+        let dir = TestDir::new(&format!("outputs-doc-{tag}"));
+        let out = dir.join("out");
         let status = Command::new(env!("CARGO_BIN_EXE_vessel"))
             .args(args)
             .arg("--out")
@@ -28,11 +36,12 @@ impl Run {
             "{}",
             String::from_utf8_lossy(&status.stderr)
         );
-        Self(out)
+        Self(dir)
     }
 
     fn text(&self, file: &str) -> String {
-        std::fs::read_to_string(self.0.join(file)).unwrap_or_else(|e| panic!("{file}: {e}"))
+        let path = self.0.join("out").join(file);
+        std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{file}: {e}"))
     }
 
     fn csv_header(&self, file: &str) -> Vec<String> {
@@ -46,12 +55,6 @@ impl Run {
         let mut keys = BTreeSet::new();
         collect_keys(&value, &mut keys);
         keys
-    }
-}
-
-impl Drop for Run {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
     }
 }
 

@@ -874,6 +874,44 @@ mod tests {
     }
 
     #[test]
+    fn a_bad_environment_names_the_mission_key_the_user_wrote() {
+        let cases = [
+            ("wind_speed = 50.0", "`wind_speed` = 50 m/s", "wind.speed"),
+            (
+                "current_speed = -0.1",
+                "`current_speed` must be",
+                "current.speed",
+            ),
+            (
+                "wave_height = 0.02",
+                "`wave_period` must be > 0 s",
+                "peak_period",
+            ),
+            (
+                "wave_height = 0.02\nwave_period = 0.2",
+                "`wave_height / wave_period` is a sea steeper",
+                "waves`",
+            ),
+            (
+                "current_speed_sigma = 0.01\ncurrent_time_constant = 0.0",
+                "`current_time_constant` must be > 0 s",
+                "current.time_constant",
+            ),
+        ];
+        for (environment, expected, model_name) in cases {
+            let text = format!(
+                "name = \"x\"\nduration = 1.0\n[reference]\n[controller]\n[plant]\n\
+                 [environment]\n{environment}\n"
+            );
+            let e = MissionConfig::parse(&text, Path::new("m.toml"))
+                .expect_err(environment)
+                .to_string();
+            assert!(e.contains(expected), "{environment}: {e}");
+            assert!(!e.contains(model_name), "{environment}: {e}");
+        }
+    }
+
+    #[test]
     fn bad_missions_name_the_field() {
         let p = Path::new("m.toml");
         let e = MissionConfig::parse(

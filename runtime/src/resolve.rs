@@ -46,6 +46,55 @@ impl From<mnl_tlc::ConfigError> for ConfigError {
     }
 }
 
+/// The environment model's field names and the `[environment]` keys of a mission file
+/// that set them (`vessel sim`'s --current, --wind and --waves set the same keys).
+const ENVIRONMENT_KEYS: [(&str, &str); 9] = [
+    ("current.speed", "current_speed"),
+    ("current.speed_sigma", "current_speed_sigma"),
+    ("current.direction_sigma", "current_direction_sigma_deg"),
+    ("current.time_constant", "current_time_constant"),
+    ("wind.speed", "wind_speed"),
+    ("waves.significant_height", "wave_height"),
+    ("waves.peak_period", "wave_period"),
+    ("waves", "wave_height / wave_period"),
+    (
+        "direction",
+        "current_towards_deg / wind_from_deg / waves_from_deg",
+    ),
+];
+
+/// An environment error named in the mission's keys rather than the model's fields,
+/// so that the user finds what to change; a field without a key (the hull's exposure,
+/// from the vessel's parameters) keeps its own name.
+fn in_mission_terms(e: vessel_model::ModelError) -> vessel_model::ModelError {
+    use vessel_model::ModelError::{BadEnvironment, BeyondNature};
+    let key = |name: &'static str| {
+        ENVIRONMENT_KEYS
+            .iter()
+            .find(|(field, _)| *field == name)
+            .map_or(name, |(_, key)| *key)
+    };
+    match e {
+        BadEnvironment(name, problem) => BadEnvironment(key(name), problem),
+        BeyondNature {
+            name,
+            value,
+            full_scale,
+            limit,
+            unit,
+            why,
+        } => BeyondNature {
+            name: key(name),
+            value,
+            full_scale,
+            limit,
+            unit,
+            why,
+        },
+        other => other,
+    }
+}
+
 fn read(what: &'static str, path: &Path) -> Result<String, ConfigError> {
     std::fs::read_to_string(path).map_err(|e| ConfigError::Read {
         what,
@@ -205,7 +254,7 @@ impl MissionConfig {
         if c.waves.gamma < 1.0 {
             c.waves.gamma = 1.0;
         }
-        c.validate()?;
+        c.validate().map_err(in_mission_terms)?;
         Ok(c)
     }
 

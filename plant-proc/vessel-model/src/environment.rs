@@ -192,7 +192,7 @@ impl EnvironmentConfig {
         for (name, value, zero_ok) in checks {
             let ok = value.is_finite() && (value > 0.0 || (zero_ok && value == 0.0));
             if !ok {
-                return Err(ModelError::BadParameter(
+                return Err(ModelError::BadEnvironment(
                     name,
                     "must be a finite number >= 0",
                 ));
@@ -200,19 +200,19 @@ impl EnvironmentConfig {
         }
         let varying = c.speed_sigma > 0.0 || c.direction_sigma > 0.0;
         if varying && c.time_constant <= 0.0 {
-            return Err(ModelError::BadParameter(
+            return Err(ModelError::BadEnvironment(
                 "current.time_constant",
                 "must be > 0 s when the current varies",
             ));
         }
         if w.significant_height > 0.0 && !(w.peak_period > 0.0 && w.gamma >= 1.0) {
-            return Err(ModelError::BadParameter(
-                "waves",
-                "peak_period must be > 0 s and gamma >= 1 when there are waves",
+            return Err(ModelError::BadEnvironment(
+                "waves.peak_period",
+                "must be > 0 s when there are waves (and gamma >= 1)",
             ));
         }
         if w.significant_height > 0.0 && steepness(w) > BREAKING_STEEPNESS {
-            return Err(ModelError::BadParameter(
+            return Err(ModelError::BadEnvironment(
                 "waves",
                 "is a sea steeper than water waves can be: 2 pi H_s / (g T_p^2) must stay below \
                  1/7, where they break (docs/model.md M11)",
@@ -221,7 +221,7 @@ impl EnvironmentConfig {
         self.check_full_scale_limits()?;
         let angles = [c.direction, self.wind.from, w.from];
         if angles.iter().any(|a| !a.is_finite()) {
-            return Err(ModelError::BadParameter("direction", "must be finite"));
+            return Err(ModelError::BadEnvironment("direction", "must be finite"));
         }
         Ok(())
     }

@@ -33,6 +33,8 @@ pub enum ModelError {
     NonFiniteState,
     #[error("vessel parameter `{0}` {1}")]
     BadParameter(&'static str, &'static str),
+    #[error("`{0}` {1}")]
+    BadEnvironment(&'static str, &'static str),
     #[error(
         "`{name}` = {value} {unit} at model scale is {full_scale:.0} {unit} at full scale \
          (Froude's law, docs/model.md M12), beyond {limit} {unit}: {why}"

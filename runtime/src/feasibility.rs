@@ -131,11 +131,15 @@ fn demand(
     let course = (p.velocity[1] - current[1]).atan2(p.velocity[0] - current[0]);
     let external = |beta: f64, nu: &Vector3<f64>| surroundings.mean_force(course - beta, nu);
     let within = |d: f64, w: f64| d.abs() <= vessel.rudder.limit && w.abs() <= vessel.shaft.limit;
-    let solve = |start| solve_turn_against(vessel, speed, 0.0, turn_rate, &external, start).ok();
+    let solve_with = |share: f64, start: Option<&SteadyTurn>| {
+        let force = |beta: f64, nu: &Vector3<f64>| share * external(beta, nu);
+        solve_turn_against(vessel, speed, 0.0, turn_rate, &force, start).ok()
+    };
     let turn = last
         .as_ref()
-        .and_then(|t| solve(Some(t)))
-        .or_else(|| solve(None));
+        .and_then(|t| solve_with(1.0, Some(t)))
+        .or_else(|| solve_with(1.0, None))
+        .or_else(|| by_continuation(solve_with));
     *last = turn;
     if matches!(turn, Some(t) if within(t.rudder_angle, t.shaft_speed)) {
         return None;
@@ -154,6 +158,30 @@ fn demand(
         shaft_speed: turn.map(|t| t.shaft_speed),
         environment_force,
     })
+}
+
+/// Smallest step of the force's share in [`by_continuation`].
+const MIN_SHARE_STEP: f64 = 1.0 / 256.0;
+
+/// The turn against the whole force, reached from the calm-water turn by raising the
+/// force's share step by step, each solve starting from the last. Newton's method from a
+/// cold start against a strong force can miss a turn that exists (at the first sample
+/// after the start ramp there is no last turn to start from); this finds it, or shows
+/// that the branch of turns from calm water ends before the whole force.
+fn by_continuation(
+    solve: impl Fn(f64, Option<&SteadyTurn>) -> Option<SteadyTurn>,
+) -> Option<SteadyTurn> {
+    let mut turn = solve(0.0, None)?;
+    let (mut share, mut step) = (0.0f64, 0.25f64);
+    while share < 1.0 {
+        let next = (share + step).min(1.0);
+        match solve(next, Some(&turn)) {
+            Some(t) => (turn, share, step) = (t, next, (2.0 * step).min(0.5)),
+            None if step > MIN_SHARE_STEP => step *= 0.5,
+            None => return None,
+        }
+    }
+    Some(turn)
 }
 
 /// How far a demand is beyond the vessel: the larger of its rudder and shaft ratios.
@@ -247,6 +275,26 @@ mod tests {
             forces: None,
         };
         assert!(check_path(&circle(11.0), 600.0, &vessel, &slower).is_empty());
+    }
+
+    /// Waves from 300 deg at H_s 2.3 m full scale on the paper's sine: the first sample
+    /// after the start ramp has no last turn to start from, and Newton's method from a
+    /// cold start against that drift missed a turn that exists (the same waves at 2.8 m
+    /// found it). Raised from calm water, the turn is found at every height up to 3.5 m.
+    #[test]
+    fn a_turn_a_cold_start_misses_is_found_from_calm_water() {
+        use vessel_model::environment::{EnvironmentConfig, WaveConfig};
+        let vessel = VesselParams::default();
+        let sine = Trajectory::new(&TrajectoryConfig::paper_sine()).unwrap();
+        for hs in [2.1, 2.3, 2.5, 2.8, 3.5] {
+            let environment = Environment::new(EnvironmentConfig {
+                waves: WaveConfig::fully_developed(hs, 300f64.to_radians()),
+                ..EnvironmentConfig::default()
+            })
+            .unwrap();
+            let found = check_path(&sine, 400.0, &vessel, &Surroundings::of(&environment));
+            assert!(found.is_empty(), "H_s {hs} m: {:?}", found.first());
+        }
     }
 
     /// The `moderate` sea's waves alone, no current and no wind: from ahead of the

@@ -6,6 +6,7 @@
 //! The samples themselves are the contract (`services`); the math is in the pure
 //! libraries (`vessel-model`, `mnl-tlc`, `trajectory`). See `docs/architecture.md`.
 
+pub mod capability;
 pub mod checkpoint;
 pub mod clock;
 pub mod driver;

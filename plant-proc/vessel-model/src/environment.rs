@@ -639,17 +639,37 @@ fn full_scale(sea: SeaState) -> (f64, f64, f64) {
     }
 }
 
+impl WaveConfig {
+    /// A fully developed Pierson-Moskowitz sea (gamma 1) of significant height `hs` m at
+    /// full scale, coming from `from` (rad from north), Froude-scaled to the model (M12).
+    pub fn fully_developed(hs: f64, from: f64) -> Self {
+        // Pierson-Moskowitz: H_s = 0.21 U^2 / g and omega_p = 0.877 g / U, so
+        // T_p = 2 pi / (0.877 sqrt(0.21 g)) sqrt(H_s) = 4.99 sqrt(H_s).
+        let peak_period = 5.0 * hs.sqrt();
+        Self {
+            significant_height: hs / MODEL_SCALE,
+            peak_period: peak_period / MODEL_SCALE.sqrt(),
+            from,
+            gamma: 1.0,
+        }
+    }
+}
+
 impl SeaState {
     /// The model-scale environment: wind and waves from north, the current setting east
     /// (across them), the current varying by 10 % and 10 deg over 30 full-scale minutes;
     /// the waves a fully developed Pierson-Moskowitz sea, T_p = 5 sqrt(H_s) (gamma 1).
     pub fn environment(self, seed: u64) -> EnvironmentConfig {
+        self.scaled(seed, 1.0)
+    }
+
+    /// The sea state with its full-scale current, wind and H_s each `factor` times its
+    /// own (the waves still fully developed), laid out as [`Self::environment`] lays it.
+    pub fn scaled(self, seed: u64, factor: f64) -> EnvironmentConfig {
         let (current, wind, hs) = full_scale(self);
+        let (current, wind, hs) = (factor * current, factor * wind, factor * hs);
         let speed = |v: f64| v / MODEL_SCALE.sqrt();
         let time = |t: f64| t / MODEL_SCALE.sqrt();
-        // Pierson-Moskowitz: H_s = 0.21 U^2 / g and omega_p = 0.877 g / U, so
-        // T_p = 2 pi / (0.877 sqrt(0.21 g)) sqrt(H_s) = 4.99 sqrt(H_s).
-        let peak_period = 5.0 * hs.sqrt();
         let varying = current > 0.0;
         EnvironmentConfig {
             seed,
@@ -665,12 +685,7 @@ impl SeaState {
                 from: 0.0,
                 gusts: wind > 0.0,
             },
-            waves: WaveConfig {
-                significant_height: hs / MODEL_SCALE,
-                peak_period: time(peak_period),
-                from: 0.0,
-                gamma: 1.0,
-            },
+            waves: WaveConfig::fully_developed(hs, 0.0),
             hull: HullExposure::default(),
         }
     }

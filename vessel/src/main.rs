@@ -5,7 +5,7 @@ mod bad_command_lines;
 mod commands;
 
 use clap::{Parser, Subcommand};
-use commands::{faults, iox2_config, launch, record, report, sim, sweep, tune};
+use commands::{capability, faults, iox2_config, launch, record, report, sim, sweep, tune};
 
 #[derive(Parser)]
 #[command(
@@ -40,6 +40,10 @@ enum Command {
     /// Tune the controller's bandwidths (Nelder-Mead) on training scenarios, write an
     /// overlay, and judge it against the default on held-out scenarios.
     Tune(tune::TuneArgs),
+    /// Capability of the mission's path: from each direction, the strongest current, wind,
+    /// waves and scaled `moderate` sea in which every turn of it stays within the rudder
+    /// and shaft (docs/controller.md C31); a table, capability.csv and a polar plot.
+    Capability(capability::CapabilityArgs),
     /// Print (or write) the iceoryx2 configuration with which iceoryx2's own `iox2` CLI
     /// sees a namespace's set.
     Iox2Config(iox2_config::Iox2ConfigArgs),
@@ -55,6 +59,7 @@ fn main() {
         Command::Faults(args) => faults::run(args),
         Command::Sweep(args) => sweep::run(args),
         Command::Tune(args) => tune::run(args),
+        Command::Capability(args) => capability::run(args),
         Command::Iox2Config(args) => iox2_config::run(args),
     };
     if let Err(e) = result {

@@ -630,6 +630,138 @@ pub fn histograms(
     Ok(())
 }
 
+/// One polar panel of [`capability`]: a value per direction (deg from north), and
+/// rings (a value and its label) drawn dashed in red.
+pub struct PolarPanel {
+    pub title: String,
+    pub directions_deg: Vec<f64>,
+    pub values: Vec<f64>,
+    pub rings: Vec<(f64, String)>,
+}
+
+/// A round step for `span` split in about four: 1, 2 or 5 times a power of ten.
+fn round_step(span: f64) -> f64 {
+    let rough = (span / 4.0).max(f64::MIN_POSITIVE);
+    let power = 10f64.powf(rough.log10().floor());
+    [1.0, 2.0, 5.0, 10.0]
+        .into_iter()
+        .map(|k| k * power)
+        .find(|step| *step >= rough)
+        .unwrap_or(10.0 * power)
+}
+
+/// The point at `radius` towards `deg` from north, as the chart draws it: north up,
+/// east to the right, as a chart of the sea is drawn.
+fn polar_point(radius: f64, deg: f64) -> (f64, f64) {
+    let (s, c) = deg.to_radians().sin_cos();
+    (radius * s, radius * c)
+}
+
+/// Capability polar plots (a DP capability plot's layout), a panel each, two a row.
+pub fn capability(
+    path: &Path,
+    title: &str,
+    panels: &[PolarPanel],
+) -> Result<(), Box<dyn std::error::Error>> {
+    font();
+    let rows = panels.len().div_ceil(2).max(1);
+    let root = BitMapBackend::new(path, (1200, 670 * rows as u32 + 40)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let root = root.titled(title, ("sans-serif", 22))?;
+    for (area, panel) in root.split_evenly((rows, 2)).iter().zip(panels) {
+        // A strip below each panel says what its lines are: a legend inside would
+        // cover the compass labels.
+        let (chart, strip) = area.split_vertically(640);
+        polar_panel(&chart, panel)?;
+        let rings: Vec<String> = panel
+            .rings
+            .iter()
+            .map(|(value, label)| format!("{label} {}", tick_label(*value, *value)))
+            .collect();
+        let key = format!(
+            "blue: the path stays feasible inside; red dashed: {}",
+            rings.join(", ")
+        );
+        strip.draw(&Text::new(key, (40, 4), ("sans-serif", 14)))?;
+    }
+    root.present()?;
+    Ok(())
+}
+
+fn polar_panel<DB: DrawingBackend>(
+    area: &DrawingArea<DB, plotters::coord::Shift>,
+    panel: &PolarPanel,
+) -> Result<(), Box<dyn std::error::Error>>
+where
+    DB::ErrorType: 'static,
+{
+    let top = panel
+        .values
+        .iter()
+        .chain(panel.rings.iter().map(|(r, _)| r))
+        .fold(0.0f64, |m, v| m.max(*v));
+    let step = round_step(top);
+    // A ring a little beyond the largest value, so that no curve runs on the last ring.
+    let outer = (1.05 * top / step).ceil().max(1.0) * step;
+    let edge = outer * 1.18;
+    let mut chart = ChartBuilder::on(area)
+        .margin(10)
+        .caption(&panel.title, ("sans-serif", 16))
+        .build_cartesian_2d(-edge..edge, -edge..edge)?;
+    let grid = RGBColor(200, 200, 200);
+    let circle = |r: f64| {
+        (0..=180)
+            .map(move |k| polar_point(r, 2.0 * k as f64))
+            .collect::<Vec<_>>()
+    };
+    let mut r = step;
+    while r <= outer + 1e-9 * step {
+        chart.draw_series(LineSeries::new(circle(r), grid.stroke_width(1)))?;
+        let label = tick_label(r, outer);
+        chart.draw_series(std::iter::once(Text::new(
+            label,
+            polar_point(r, 45.0),
+            ("sans-serif", 12)
+                .into_font()
+                .color(&RGBColor(110, 110, 110)),
+        )))?;
+        r += step;
+    }
+    for deg in (0..360).step_by(30) {
+        let deg = f64::from(deg);
+        chart.draw_series(LineSeries::new(
+            [(0.0, 0.0), polar_point(outer, deg)],
+            grid.stroke_width(1),
+        ))?;
+        let (x, y) = polar_point(outer * 1.09, deg);
+        chart.draw_series(std::iter::once(Text::new(
+            format!("{deg:.0}"),
+            (x - 0.03 * edge, y + 0.02 * edge),
+            ("sans-serif", 13),
+        )))?;
+    }
+    for (value, _) in &panel.rings {
+        chart.draw_series(DashedLineSeries::new(
+            circle(*value),
+            6,
+            4,
+            LIMIT.stroke_width(2),
+        ))?;
+    }
+    let mut points: Vec<(f64, f64)> = panel
+        .directions_deg
+        .iter()
+        .zip(&panel.values)
+        .map(|(d, v)| polar_point(*v, *d))
+        .collect();
+    if let Some(first) = points.first().copied() {
+        points.push(first);
+    }
+    chart.draw_series(LineSeries::new(points.clone(), VESSEL.stroke_width(2)))?;
+    chart.draw_series(points.iter().map(|p| Circle::new(*p, 3, VESSEL.filled())))?;
+    Ok(())
+}
+
 #[cfg(test)]
 mod tests {
     use super::range;

@@ -1,5 +1,6 @@
 //! The subcommands of `vessel`, one module each, and what they share.
 
+pub mod capability;
 pub mod faults;
 pub mod iox2_config;
 pub mod launch;

@@ -1,0 +1,271 @@
+//! `vessel capability`: how much sea the mission's path can take from each direction
+//! (docs/controller.md C31): a table, `capability.csv` and a polar plot.
+
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use anyhow::{bail, Context, Result};
+use clap::Args;
+use rayon::prelude::*;
+use runtime::capability::{strongest, Limit, Push};
+use runtime::mission::{parse_enum, Scenario};
+use runtime::MissionConfig;
+use tracing::info;
+use vessel::plots::{self, PolarPanel};
+use vessel_model::environment::SeaState;
+
+use super::progress_bar;
+
+/// Without a mission and without `--duration`: the paper's 2000 s.
+const PAPER_DURATION_S: f64 = 2000.0;
+
+/// What is pushed, in the table's order, with its column names and the named sea
+/// states' own values at full scale (drawn as rings).
+const PUSHES: [(Push, &str, &str, [f64; 2]); 4] = [
+    (Push::Current, "current_towards", "m/s", [0.5, 1.0]),
+    (Push::Wind, "wind_from", "m/s", [10.0, 15.0]),
+    (Push::Waves, "waves_from_hs", "m", [1.5, 3.0]),
+    (
+        Push::Sea(SeaState::Moderate),
+        "moderate_factor",
+        "x",
+        [1.0, 1.0],
+    ),
+];
+
+#[derive(Args)]
+pub struct CapabilityArgs {
+    /// Mission file whose path and vessel to judge; without it, the built-in default
+    /// mission. Its own environment is not used: each push is tried alone.
+    pub mission: Option<PathBuf>,
+    /// Trajectory: circle, sine, line, figure-eight, lawnmower, or path (with --path).
+    #[arg(long, value_parser = parse_enum::<Scenario>, value_name = "NAME")]
+    scenario: Option<Scenario>,
+    /// User path file (TOML with a [path] table); implies --scenario path.
+    #[arg(long, value_name = "FILE")]
+    path: Option<PathBuf>,
+    /// Seconds of the path to check (default: the mission's; without a mission 2000 s).
+    #[arg(long, value_name = "SECONDS")]
+    duration: Option<f64>,
+    /// Directions tried, evenly spaced from north.
+    #[arg(long, default_value_t = 24, value_parser = clap::value_parser!(u32).range(1..=360))]
+    directions: u32,
+    /// Worker threads; default: every core.
+    #[arg(long)]
+    jobs: Option<usize>,
+    /// Output folder (default: out/capability-<scenario>).
+    #[arg(long, value_name = "DIR")]
+    out: Option<PathBuf>,
+    /// Skip the PNG plot.
+    #[arg(long)]
+    no_plots: bool,
+}
+
+/// The limits from one direction, in [`PUSHES`]' order.
+struct Row {
+    direction_deg: f64,
+    limits: [Limit; 4],
+}
+
+impl CapabilityArgs {
+    fn mission(&self) -> Result<MissionConfig> {
+        if let Some(d) = self.duration {
+            if !(d.is_finite() && d > 0.0) {
+                bail!("--duration must be a positive number of seconds");
+            }
+        }
+        let base = MissionConfig::open(self.mission.as_deref())?;
+        let duration = self
+            .duration
+            .or(self.mission.is_none().then_some(PAPER_DURATION_S));
+        Ok(base.edited(|m| {
+            if let Some(path) = &self.path {
+                m.reference.scenario = Scenario::Path;
+                m.reference.path_file = std::env::current_dir().ok().map(|cwd| cwd.join(path));
+            } else if let Some(s) = self.scenario {
+                m.reference.scenario = s;
+            }
+            m.duration = duration.unwrap_or(m.duration);
+        })?)
+    }
+}
+
+pub fn run(args: CapabilityArgs) -> Result<()> {
+    let mission = args.mission()?;
+    let trajectory = trajectory::Trajectory::new(&mission.trajectory_config()?)?;
+    let vessel = mission.vessel_params()?;
+    let scenario = format!("{:?}", mission.reference.scenario).to_lowercase();
+    let out = args
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from(format!("out/capability-{scenario}")));
+    let jobs = args
+        .jobs
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(jobs)
+        .build()
+        .context("cannot start the worker threads")?;
+    let n = args.directions as usize;
+    let bar = progress_bar(
+        (n * PUSHES.len()) as u64,
+        &format!("capability on {jobs} threads"),
+    );
+    let done = AtomicUsize::new(0);
+    let started = std::time::Instant::now();
+    let limits: Vec<Limit> = pool.install(|| {
+        (0..n * PUSHES.len())
+            .into_par_iter()
+            .map(|task| {
+                let direction = (360.0 * (task / PUSHES.len()) as f64 / n as f64).to_radians();
+                let push = PUSHES[task % PUSHES.len()].0;
+                let limit = strongest(push, direction, &trajectory, mission.duration, &vessel);
+                bar.set_position(done.fetch_add(1, Ordering::Relaxed) as u64 + 1);
+                limit
+            })
+            .collect()
+    });
+    bar.finish_and_clear();
+    let rows: Vec<Row> = limits
+        .chunks(PUSHES.len())
+        .enumerate()
+        .map(|(k, l)| Row {
+            direction_deg: 360.0 * k as f64 / n as f64,
+            limits: [l[0], l[1], l[2], l[3]],
+        })
+        .collect();
+    let table = table(&rows);
+    println!("{table}\n{}", summary(&rows));
+    std::fs::create_dir_all(&out).with_context(|| format!("cannot create {}", out.display()))?;
+    write_csv(&out.join("capability.csv"), &rows)?;
+    std::fs::write(
+        out.join("capability.md"),
+        format!("{table}\n{}\n", summary(&rows)),
+    )?;
+    if !args.no_plots {
+        let title = format!("{scenario}: the strongest push the path takes, full scale");
+        plots::capability(&out.join("capability.png"), &title, &polar_panels(&rows))
+            .map_err(|e| anyhow::anyhow!("capability plot: {e}"))?;
+    }
+    info!(
+        "{} directions of {:.0} s of the {scenario} path in {:.1} s wall; results in {}",
+        n,
+        mission.duration,
+        started.elapsed().as_secs_f64(),
+        out.display()
+    );
+    Ok(())
+}
+
+/// A limit at model scale and at full scale, ">=" where nature's limit came first.
+fn cell(push: Push, limit: &Limit) -> String {
+    let at_least = if limit.beyond_nature { ">= " } else { "" };
+    match push {
+        Push::Sea(_) => format!("{at_least}{:.2}", limit.value),
+        _ => format!(
+            "{at_least}{:.4} ({:.2})",
+            limit.value,
+            push.full_scale(limit.value)
+        ),
+    }
+}
+
+/// The table, markdown: a row per direction.
+fn table(rows: &[Row]) -> String {
+    let mut s = String::from(
+        "| direction [deg] | current towards it [m/s] (full scale) | wind from it [m/s] (full scale) | waves from it, H_s [m] (full scale) | `moderate` sea from it, times |\n|---|---|---|---|---|\n",
+    );
+    for row in rows {
+        let cells: Vec<String> = PUSHES
+            .iter()
+            .zip(&row.limits)
+            .map(|((push, ..), limit)| cell(*push, limit))
+            .collect();
+        s += &format!("| {:.0} | {} |\n", row.direction_deg, cells.join(" | "));
+    }
+    s
+}
+
+/// The weakest direction of each push, and where the `moderate` sea is within reach.
+fn summary(rows: &[Row]) -> String {
+    let mut lines = Vec::new();
+    for (i, (push, name, unit, named)) in PUSHES.iter().enumerate() {
+        let weakest = rows
+            .iter()
+            .min_by(|a, b| a.limits[i].value.total_cmp(&b.limits[i].value))
+            .expect("at least one direction");
+        let within = rows
+            .iter()
+            .filter(|r| push.full_scale(r.limits[i].value) >= named[0])
+            .count();
+        lines.push(format!(
+            "{name}: weakest at {:.0} deg, {} {unit}; `moderate`'s {} {unit} (full scale) is within it from {within} of {} directions",
+            weakest.direction_deg,
+            cell(*push, &weakest.limits[i]),
+            named[0],
+            rows.len()
+        ));
+    }
+    lines.join("\n")
+}
+
+fn write_csv(path: &Path, rows: &[Row]) -> Result<()> {
+    let mut csv =
+        csv::Writer::from_path(path).with_context(|| format!("cannot write {}", path.display()))?;
+    let mut header = vec!["direction_deg".to_owned()];
+    for (push, name, unit, _) in PUSHES {
+        let unit = unit.replace('/', "_");
+        if matches!(push, Push::Sea(_)) {
+            header.push(name.to_owned());
+        } else {
+            header.push(format!("{name}_{unit}"));
+            header.push(format!("{name}_full_scale_{unit}"));
+        }
+        header.push(format!("{name}_beyond_nature"));
+    }
+    csv.write_record(&header)?;
+    for row in rows {
+        let mut record = vec![format!("{}", row.direction_deg)];
+        for ((push, ..), limit) in PUSHES.iter().zip(&row.limits) {
+            record.push(format!("{}", limit.value));
+            if !matches!(push, Push::Sea(_)) {
+                record.push(format!("{}", push.full_scale(limit.value)));
+            }
+            record.push(format!("{}", limit.beyond_nature));
+        }
+        csv.write_record(&record)?;
+    }
+    csv.flush()?;
+    Ok(())
+}
+
+/// One polar panel a push, full-scale values, the named sea states' values as rings.
+fn polar_panels(rows: &[Row]) -> Vec<PolarPanel> {
+    let labels = [
+        "current towards [deg], full-scale speed [m/s]",
+        "wind from [deg], full-scale speed [m/s]",
+        "waves from [deg], full-scale H_s [m]",
+        "moderate sea: wind and waves from [deg], current across; factor on it",
+    ];
+    PUSHES
+        .iter()
+        .zip(labels)
+        .enumerate()
+        .map(|(i, ((push, _, _, named), label))| PolarPanel {
+            title: label.to_owned(),
+            directions_deg: rows.iter().map(|r| r.direction_deg).collect(),
+            values: rows
+                .iter()
+                .map(|r| push.full_scale(r.limits[i].value))
+                .collect(),
+            rings: if matches!(push, Push::Sea(_)) {
+                vec![(1.0, "moderate".to_owned())]
+            } else {
+                vec![
+                    (named[0], "moderate".to_owned()),
+                    (named[1], "rough".to_owned()),
+                ]
+            },
+        })
+        .collect()
+}

@@ -1,6 +1,7 @@
 //! docs/outputs.md names every column and field the commands write: `vessel sim` (with
 //! sensors, and in a sea whose circle turns infeasible at 196 s, so that every optional
-//! part is there) and `vessel sweep`, run as a user runs them, their files read back.
+//! part is there), `vessel sweep` and `vessel capability`, run as a user runs them, their
+//! files read back.
 
 // Only its TestDir here; the recording checks are for the tests that record.
 #[allow(dead_code)]
@@ -150,4 +151,19 @@ fn every_column_and_field_vessel_sweep_writes_is_on_the_page() {
     let keys = run.json_keys("summary.json");
     assert_eq!(undocumented(&keys, &doc), Vec::<&String>::new());
     assert_no_stale_columns(&doc, "## `vessel sweep`", &header, "draws.csv");
+}
+
+#[test]
+fn every_column_vessel_capability_writes_is_on_the_page() {
+    let doc = doc();
+    let args = ["capability", "--directions", "4", "--duration", "300"];
+    let run = Run::of("capability", &args);
+    let header = run.csv_header("capability.csv");
+    assert_eq!(undocumented(&header, &doc), Vec::<&String>::new());
+    assert_no_stale_columns(&doc, "## `vessel capability`", &header, "capability.csv");
+    let rows = run.text("capability.csv").lines().count();
+    assert_eq!(rows, 1 + 4, "a header and a row per direction");
+    for file in ["capability.md", "capability.png"] {
+        assert!(run.0.join("out").join(file).is_file(), "{file}");
+    }
 }

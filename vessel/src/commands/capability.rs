@@ -8,9 +8,10 @@ use anyhow::{bail, Context, Result};
 use clap::Args;
 use rayon::prelude::*;
 use runtime::capability::{strongest, Limit, Push};
+use runtime::feasibility::{check_path, Surroundings};
 use runtime::mission::{parse_enum, Scenario};
 use runtime::MissionConfig;
-use tracing::info;
+use tracing::{info, warn};
 use vessel::plots::{self, PolarPanel};
 use vessel_model::environment::SeaState;
 
@@ -38,14 +39,15 @@ pub struct CapabilityArgs {
     /// Mission file whose path and vessel to judge; without it, the built-in default
     /// mission. Its own environment is not used: each push is tried alone.
     pub mission: Option<PathBuf>,
-    /// Trajectory: circle, sine, line, figure-eight, lawnmower, or path (with --path).
+    /// Trajectory: circle, sine, line, or path (with --path: the figure-eight and the
+    /// lawnmower survey of config/paths, or your own).
     #[arg(long, value_parser = parse_enum::<Scenario>, value_name = "NAME")]
     scenario: Option<Scenario>,
     /// User path file (TOML with a [path] table); implies --scenario path.
     #[arg(long, value_name = "FILE")]
     path: Option<PathBuf>,
     /// Seconds of the path to check (default: the mission's; without a mission 2000 s).
-    #[arg(long, value_name = "SECONDS")]
+    #[arg(long, value_name = "SECONDS", allow_negative_numbers = true)]
     duration: Option<f64>,
     /// Directions tried, evenly spaced from north.
     #[arg(long, default_value_t = 24, value_parser = clap::value_parser!(u32).range(1..=360))]
@@ -94,7 +96,7 @@ pub fn run(args: CapabilityArgs) -> Result<()> {
     let mission = args.mission()?;
     let trajectory = trajectory::Trajectory::new(&mission.trajectory_config()?)?;
     let vessel = mission.vessel_params()?;
-    let scenario = format!("{:?}", mission.reference.scenario).to_lowercase();
+    let scenario = path_name(&mission);
     let out = args
         .out
         .clone()
@@ -106,6 +108,19 @@ pub fn run(args: CapabilityArgs) -> Result<()> {
         .num_threads(jobs)
         .build()
         .context("cannot start the worker threads")?;
+    let calm = check_path(
+        &trajectory,
+        mission.duration,
+        &vessel,
+        &Surroundings::default(),
+    );
+    if let Some(first) = calm.first() {
+        warn!(
+            "the {scenario} path asks more than the vessel can turn even in calm water, in {} \
+             stretch(es); the first: {first}. Every limit below is 0.",
+            calm.len()
+        );
+    }
     let n = args.directions as usize;
     let bar = progress_bar(
         (n * PUSHES.len()) as u64,
@@ -155,6 +170,19 @@ pub fn run(args: CapabilityArgs) -> Result<()> {
         out.display()
     );
     Ok(())
+}
+
+/// The path's name: its scenario, or a path file's name.
+fn path_name(mission: &MissionConfig) -> String {
+    let file = mission
+        .reference
+        .path_file
+        .as_deref()
+        .and_then(Path::file_stem);
+    match (mission.reference.scenario, file) {
+        (Scenario::Path, Some(stem)) => stem.to_string_lossy().into_owned(),
+        (scenario, _) => format!("{scenario:?}").to_lowercase(),
+    }
 }
 
 /// A limit at model scale and at full scale, ">=" where nature's limit came first.

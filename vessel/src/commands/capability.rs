@@ -121,34 +121,10 @@ pub fn run(args: CapabilityArgs) -> Result<()> {
             calm.len()
         );
     }
-    let n = args.directions as usize;
-    let bar = progress_bar(
-        (n * PUSHES.len()) as u64,
-        &format!("capability on {jobs} threads"),
-    );
-    let done = AtomicUsize::new(0);
     let started = std::time::Instant::now();
-    let limits: Vec<Limit> = pool.install(|| {
-        (0..n * PUSHES.len())
-            .into_par_iter()
-            .map(|task| {
-                let direction = (360.0 * (task / PUSHES.len()) as f64 / n as f64).to_radians();
-                let push = PUSHES[task % PUSHES.len()].0;
-                let limit = strongest(push, direction, &trajectory, mission.duration, &vessel);
-                bar.set_position(done.fetch_add(1, Ordering::Relaxed) as u64 + 1);
-                limit
-            })
-            .collect()
-    });
-    bar.finish_and_clear();
-    let rows: Vec<Row> = limits
-        .chunks(PUSHES.len())
-        .enumerate()
-        .map(|(k, l)| Row {
-            direction_deg: 360.0 * k as f64 / n as f64,
-            limits: [l[0], l[1], l[2], l[3]],
-        })
-        .collect();
+    let judge =
+        |push, direction| strongest(push, direction, &trajectory, mission.duration, &vessel);
+    let rows = by_direction(&pool, args.directions as usize, judge);
     let table = table(&rows);
     println!("{table}\n{}", summary(&rows));
     std::fs::create_dir_all(&out).with_context(|| format!("cannot create {}", out.display()))?;
@@ -164,12 +140,47 @@ pub fn run(args: CapabilityArgs) -> Result<()> {
     }
     info!(
         "{} directions of {:.0} s of the {scenario} path in {:.1} s wall; results in {}",
-        n,
+        rows.len(),
         mission.duration,
         started.elapsed().as_secs_f64(),
         out.display()
     );
     Ok(())
+}
+
+/// Every push from `n` directions evenly spaced from north, on the pool, with a
+/// progress bar; a row a direction.
+fn by_direction(
+    pool: &rayon::ThreadPool,
+    n: usize,
+    judge: impl Fn(Push, f64) -> Limit + Sync,
+) -> Vec<Row> {
+    let tasks = n * PUSHES.len();
+    let bar = progress_bar(
+        tasks as u64,
+        &format!("capability on {} threads", pool.current_num_threads()),
+    );
+    let done = AtomicUsize::new(0);
+    let limits: Vec<Limit> = pool.install(|| {
+        (0..tasks)
+            .into_par_iter()
+            .map(|task| {
+                let direction = (360.0 * (task / PUSHES.len()) as f64 / n as f64).to_radians();
+                let limit = judge(PUSHES[task % PUSHES.len()].0, direction);
+                bar.set_position(done.fetch_add(1, Ordering::Relaxed) as u64 + 1);
+                limit
+            })
+            .collect()
+    });
+    bar.finish_and_clear();
+    limits
+        .chunks(PUSHES.len())
+        .enumerate()
+        .map(|(k, l)| Row {
+            direction_deg: 360.0 * k as f64 / n as f64,
+            limits: [l[0], l[1], l[2], l[3]],
+        })
+        .collect()
 }
 
 /// The path's name: its scenario, or a path file's name.

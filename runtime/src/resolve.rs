@@ -302,6 +302,10 @@ impl MissionConfig {
             for s in &stretches[1..] {
                 tracing::warn!("  also {s}");
             }
+            tracing::info!(
+                "`vessel capability` with this mission draws how much current, wind and \
+                 sea the path takes from each direction (docs/controller.md C31)"
+            );
         }
         Ok(stretches)
     }

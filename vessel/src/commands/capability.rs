@@ -9,16 +9,13 @@ use clap::Args;
 use rayon::prelude::*;
 use runtime::capability::{strongest, Limit, Push};
 use runtime::feasibility::{check_path, Surroundings};
-use runtime::mission::{parse_enum, Scenario};
+use runtime::mission::Scenario;
 use runtime::MissionConfig;
 use tracing::{info, warn};
 use vessel::plots::{self, PolarPanel};
 use vessel_model::environment::SeaState;
 
-use super::progress_bar;
-
-/// Without a mission and without `--duration`: the paper's 2000 s.
-const PAPER_DURATION_S: f64 = 2000.0;
+use super::{progress_bar, worker_pool, PathArgs};
 
 /// What is pushed, in the table's order, with its column names and the named sea
 /// states' own values at full scale (drawn as rings).
@@ -36,19 +33,9 @@ const PUSHES: [(Push, &str, &str, [f64; 2]); 4] = [
 
 #[derive(Args)]
 pub struct CapabilityArgs {
-    /// Mission file whose path and vessel to judge; without it, the built-in default
-    /// mission. Its own environment is not used: each push is tried alone.
-    pub mission: Option<PathBuf>,
-    /// Trajectory: circle, sine, line, or path (with --path: the figure-eight and the
-    /// lawnmower survey of config/paths, or your own).
-    #[arg(long, value_parser = parse_enum::<Scenario>, value_name = "NAME")]
-    scenario: Option<Scenario>,
-    /// User path file (TOML with a [path] table); implies --scenario path.
-    #[arg(long, value_name = "FILE")]
-    path: Option<PathBuf>,
-    /// Seconds of the path to check (default: the mission's; without a mission 2000 s).
-    #[arg(long, value_name = "SECONDS", allow_negative_numbers = true)]
-    duration: Option<f64>,
+    // The mission whose path and vessel to judge (its environment is not used).
+    #[command(flatten)]
+    target: PathArgs,
     /// Directions tried, evenly spaced from north.
     #[arg(long, default_value_t = 24, value_parser = clap::value_parser!(u32).range(1..=360))]
     directions: u32,
@@ -71,24 +58,14 @@ struct Row {
 
 impl CapabilityArgs {
     fn mission(&self) -> Result<MissionConfig> {
-        if let Some(d) = self.duration {
-            if !(d.is_finite() && d > 0.0) {
-                bail!("--duration must be a positive number of seconds");
-            }
-        }
-        let base = MissionConfig::open(self.mission.as_deref())?;
-        let duration = self
+        if self
+            .target
             .duration
-            .or(self.mission.is_none().then_some(PAPER_DURATION_S));
-        Ok(base.edited(|m| {
-            if let Some(path) = &self.path {
-                m.reference.scenario = Scenario::Path;
-                m.reference.path_file = std::env::current_dir().ok().map(|cwd| cwd.join(path));
-            } else if let Some(s) = self.scenario {
-                m.reference.scenario = s;
-            }
-            m.duration = duration.unwrap_or(m.duration);
-        })?)
+            .is_some_and(|d| !(d.is_finite() && d > 0.0))
+        {
+            bail!("--duration must be a positive number of seconds");
+        }
+        Ok(self.target.base()?.edited(|m| self.target.edit(m))?)
     }
 }
 
@@ -101,13 +78,7 @@ pub fn run(args: CapabilityArgs) -> Result<()> {
         .out
         .clone()
         .unwrap_or_else(|| PathBuf::from(format!("out/capability-{scenario}")));
-    let jobs = args
-        .jobs
-        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(jobs)
-        .build()
-        .context("cannot start the worker threads")?;
+    let pool = worker_pool(args.jobs)?;
     let calm = check_path(
         &trajectory,
         mission.duration,

@@ -10,8 +10,73 @@ pub mod sim;
 pub mod sweep;
 pub mod tune;
 
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result};
+use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
+use runtime::mission::{parse_enum, Scenario};
+use runtime::MissionConfig;
 use vessel::metrics::Metrics;
+
+/// Without a mission and without `--duration`: the paper's runs, 2000 s (the slowest
+/// loop needs about that long to settle).
+pub const PAPER_DURATION_S: f64 = 2000.0;
+
+/// The mission and its path, as `vessel sim` and `vessel capability` take them.
+#[derive(Args)]
+pub struct PathArgs {
+    /// Mission file; without it, the built-in default mission. Every option below
+    /// overrides the mission.
+    pub mission: Option<PathBuf>,
+    /// Trajectory: circle (R = 11 m at 0.13 m/s), sine (amplitude 12 m, wavelength
+    /// 74 m), line, or path (with --path: the figure-eight and the lawnmower survey of
+    /// config/paths, or your own).
+    #[arg(long, value_parser = parse_enum::<Scenario>, value_name = "NAME")]
+    pub scenario: Option<Scenario>,
+    /// User path file (TOML with a [path] table); implies --scenario path.
+    #[arg(long, value_name = "FILE")]
+    pub path: Option<PathBuf>,
+    /// Mission time, s (default: the mission's; without a mission, the paper's 2000 s).
+    #[arg(long, value_name = "SECONDS", allow_negative_numbers = true)]
+    pub duration: Option<f64>,
+}
+
+impl PathArgs {
+    /// The mission file (or the built-in default), not yet edited.
+    pub fn base(&self) -> Result<MissionConfig> {
+        Ok(MissionConfig::open(self.mission.as_deref())?)
+    }
+
+    /// The path and duration options, as edits on a mission.
+    pub fn edit(&self, m: &mut MissionConfig) {
+        let duration = self
+            .duration
+            .or(self.mission.is_none().then_some(PAPER_DURATION_S));
+        if let Some(path) = &self.path {
+            m.reference.scenario = Scenario::Path;
+            m.reference.path_file = Some(from_cwd(path));
+        } else if let Some(s) = self.scenario {
+            m.reference.scenario = s;
+        }
+        m.duration = duration.unwrap_or(m.duration);
+    }
+}
+
+/// A path typed on the command line is relative to the working directory, not to the
+/// mission file's folder.
+pub fn from_cwd(path: &Path) -> PathBuf {
+    std::env::current_dir().map_or_else(|_| path.to_owned(), |cwd| cwd.join(path))
+}
+
+/// A pool of `jobs` worker threads; default: one a core.
+pub fn worker_pool(jobs: Option<usize>) -> Result<rayon::ThreadPool> {
+    let jobs = jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(jobs)
+        .build()
+        .context("cannot start the worker threads")
+}
 
 pub fn progress_bar(len: u64, message: &str) -> ProgressBar {
     let bar = ProgressBar::new(len);

@@ -16,27 +16,12 @@ use vessel_model::environment::SeaState;
 use vessel_model::sensors::SensorSet;
 use vessel_model::DampingSet;
 
-use super::{print_metrics, progress_bar};
-
-/// Without a mission and without `--duration`: the paper's runs, 2000 s (the slowest
-/// loop needs about that long to settle).
-const PAPER_DURATION_S: f64 = 2000.0;
+use super::{from_cwd, print_metrics, progress_bar, PathArgs};
 
 #[derive(Args)]
 pub struct SimArgs {
-    /// Mission file whose reference, controller and plant to simulate; without it, the
-    /// built-in default mission. Every option below overrides the mission.
-    pub mission: Option<PathBuf>,
-    /// Trajectory to track: circle (R = 11 m at 0.13 m/s), sine (amplitude 12 m,
-    /// wavelength 74 m), line, or path (with --path).
-    #[arg(long, value_parser = parse_enum::<Scenario>, value_name = "NAME")]
-    scenario: Option<Scenario>,
-    /// User path file (TOML with a [path] table); implies --scenario path.
-    #[arg(long, value_name = "FILE")]
-    path: Option<PathBuf>,
-    /// Simulated time, s (default: the mission's; without a mission, the paper's 2000 s).
-    #[arg(long, value_name = "SECONDS", allow_negative_numbers = true)]
-    duration: Option<f64>,
+    #[command(flatten)]
+    pub target: PathArgs,
     /// Factor on the simulated vessel's I_z; the controller keeps its own model.
     #[arg(long, value_name = "K", allow_negative_numbers = true)]
     iz_scale: Option<f64>,
@@ -156,29 +141,13 @@ fn parse_waves(text: &str) -> Result<(f64, f64, f64), String> {
     parse_numbers(text, ["HS", "TP", "FROM_DEG"], 2).map(|[h, t, d]| (h, t, d))
 }
 
-/// A path typed on the command line is relative to the working directory, not to the
-/// mission file's folder.
-fn from_cwd(path: &Path) -> PathBuf {
-    std::env::current_dir().map_or_else(|_| path.to_owned(), |cwd| cwd.join(path))
-}
-
 impl SimArgs {
     /// The mission with every option of the command line applied.
     pub fn mission(&self) -> Result<MissionConfig> {
-        let base = MissionConfig::open(self.mission.as_deref())?;
-        let duration = self
-            .duration
-            .or(self.mission.is_none().then_some(PAPER_DURATION_S));
-        let mission = base.edited(|m| {
+        let mission = self.target.base()?.edited(|m| {
+            self.target.edit(m);
             let (r, c, p) = (&mut m.reference, &mut m.controller, &mut m.plant);
-            if let Some(path) = &self.path {
-                r.scenario = Scenario::Path;
-                r.path_file = Some(from_cwd(path));
-            } else if let Some(s) = self.scenario {
-                r.scenario = s;
-            }
             r.ramp_duration = self.ramp.or(r.ramp_duration);
-            m.duration = duration.unwrap_or(m.duration);
             c.lateral_force &= !self.no_lateral_force;
             c.open_loop |= self.open_loop;
             c.type2 |= self.type2;
@@ -218,7 +187,7 @@ impl SimArgs {
     }
 
     fn name(&self, mission: &MissionConfig) -> String {
-        match (&self.mission, self.path.is_some()) {
+        match (&self.target.mission, self.target.path.is_some()) {
             (Some(_), _) => mission.name.clone(),
             (None, true) => "path".into(),
             (None, false) => format!("{:?}", mission.reference.scenario).to_lowercase(),

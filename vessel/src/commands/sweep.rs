@@ -11,7 +11,7 @@ use vessel::sweep::{self, Group, Outcome, SweepPlan};
 use vessel::{output, plots};
 use vessel_model::environment::SeaState;
 
-use super::progress_bar;
+use super::{progress_bar, worker_pool};
 
 #[derive(Args)]
 pub struct SweepArgs {
@@ -68,13 +68,8 @@ pub fn run(args: SweepArgs) -> Result<()> {
         sea_states: args.sea_states.clone(),
         controller_file,
     };
-    let jobs = args
-        .jobs
-        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(jobs)
-        .build()
-        .context("cannot start the worker threads")?;
+    let pool = worker_pool(args.jobs)?;
+    let jobs = pool.current_num_threads();
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("cannot create {}", args.out.display()))?;
     let bar = progress_bar(args.draws as u64, &format!("sweep on {jobs} threads"));

@@ -38,6 +38,18 @@ impl Push {
         }
     }
 
+    /// This push in a named sea state, at full scale: its current, wind or H_s, and for
+    /// the sea state scaled, 1 in that sea state itself (None in another).
+    pub fn in_sea_state(self, sea: SeaState) -> Option<f64> {
+        let (current, wind, hs) = sea.full_scale();
+        match self {
+            Self::Current => Some(current),
+            Self::Wind => Some(wind),
+            Self::Waves => Some(hs),
+            Self::Sea(own) => (own == sea).then_some(1.0),
+        }
+    }
+
     /// The strongest value nature makes (`FULL_SCALE_LIMITS`), at model scale; for a
     /// scaled sea state, the factor at which its first part reaches its limit.
     pub fn natural_limit(self) -> f64 {

@@ -630,15 +630,6 @@ pub enum SeaState {
     Rough,
 }
 
-/// Full-scale current, wind and significant wave height of a sea state.
-fn full_scale(sea: SeaState) -> (f64, f64, f64) {
-    match sea {
-        SeaState::Calm => (0.0, 0.0, 0.0),
-        SeaState::Moderate => (0.5, 10.0, 1.5),
-        SeaState::Rough => (1.0, 15.0, 3.0),
-    }
-}
-
 impl WaveConfig {
     /// A fully developed Pierson-Moskowitz sea (gamma 1) of significant height `hs` m at
     /// full scale, coming from `from` (rad from north), Froude-scaled to the model (M12).
@@ -656,6 +647,16 @@ impl WaveConfig {
 }
 
 impl SeaState {
+    /// Its mean current (m/s), mean wind (m/s) and significant wave height (m) at full
+    /// scale.
+    pub fn full_scale(self) -> (f64, f64, f64) {
+        match self {
+            Self::Calm => (0.0, 0.0, 0.0),
+            Self::Moderate => (0.5, 10.0, 1.5),
+            Self::Rough => (1.0, 15.0, 3.0),
+        }
+    }
+
     /// The model-scale environment: wind and waves from north, the current setting east
     /// (across them), the current varying by 10 % and 10 deg over 30 full-scale minutes;
     /// the waves a fully developed Pierson-Moskowitz sea, T_p = 5 sqrt(H_s) (gamma 1).
@@ -666,7 +667,7 @@ impl SeaState {
     /// The sea state with its full-scale current, wind and H_s each `factor` times its
     /// own (the waves still fully developed), laid out as [`Self::environment`] lays it.
     pub fn scaled(self, seed: u64, factor: f64) -> EnvironmentConfig {
-        let (current, wind, hs) = full_scale(self);
+        let (current, wind, hs) = self.full_scale();
         let (current, wind, hs) = (factor * current, factor * wind, factor * hs);
         let speed = |v: f64| v / MODEL_SCALE.sqrt();
         let time = |t: f64| t / MODEL_SCALE.sqrt();

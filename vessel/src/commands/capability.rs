@@ -17,19 +17,16 @@ use vessel_model::environment::SeaState;
 
 use super::{progress_bar, worker_pool, PathArgs};
 
-/// What is pushed, in the table's order, with its column names and the named sea
-/// states' own values at full scale (drawn as rings).
-const PUSHES: [(Push, &str, &str, [f64; 2]); 4] = [
-    (Push::Current, "current_towards", "m/s", [0.5, 1.0]),
-    (Push::Wind, "wind_from", "m/s", [10.0, 15.0]),
-    (Push::Waves, "waves_from_hs", "m", [1.5, 3.0]),
-    (
-        Push::Sea(SeaState::Moderate),
-        "moderate_factor",
-        "x",
-        [1.0, 1.0],
-    ),
+/// What is pushed, in the table's order, with its column name and unit.
+const PUSHES: [(Push, &str, &str); 4] = [
+    (Push::Current, "current_towards", "m/s"),
+    (Push::Wind, "wind_from", "m/s"),
+    (Push::Waves, "waves_from_hs", "m"),
+    (Push::Sea(SeaState::Moderate), "moderate_factor", "x"),
 ];
+
+/// The named sea states whose values are drawn as rings.
+const NAMED: [(SeaState, &str); 2] = [(SeaState::Moderate, "moderate"), (SeaState::Rough, "rough")];
 
 #[derive(Args)]
 pub struct CapabilityArgs {
@@ -196,25 +193,31 @@ fn table(rows: &[Row]) -> String {
     s
 }
 
-/// The weakest direction of each push, and where the `moderate` sea is within reach.
+/// The weakest direction of each push, and from how many the `moderate` sea's share of
+/// it is within reach.
 fn summary(rows: &[Row]) -> String {
     let mut lines = Vec::new();
-    for (i, (push, name, unit, named)) in PUSHES.iter().enumerate() {
+    for (i, (push, name, unit)) in PUSHES.iter().enumerate() {
         let weakest = rows
             .iter()
             .min_by(|a, b| a.limits[i].value.total_cmp(&b.limits[i].value))
             .expect("at least one direction");
-        let within = rows
-            .iter()
-            .filter(|r| push.full_scale(r.limits[i].value) >= named[0])
-            .count();
-        lines.push(format!(
-            "{name}: weakest at {:.0} deg, {} {unit}; `moderate`'s {} {unit} (full scale) is within it from {within} of {} directions",
+        let mut line = format!(
+            "{name}: weakest at {:.0} deg, {} {unit}",
             weakest.direction_deg,
             cell(*push, &weakest.limits[i]),
-            named[0],
-            rows.len()
-        ));
+        );
+        if let Some(moderate) = push.in_sea_state(SeaState::Moderate) {
+            let within = rows
+                .iter()
+                .filter(|r| push.full_scale(r.limits[i].value) >= moderate)
+                .count();
+            line += &format!(
+                "; `moderate`'s {moderate} {unit} (full scale) is within it from {within} of {} directions",
+                rows.len()
+            );
+        }
+        lines.push(line);
     }
     lines.join("\n")
 }
@@ -223,7 +226,7 @@ fn write_csv(path: &Path, rows: &[Row]) -> Result<()> {
     let mut csv =
         csv::Writer::from_path(path).with_context(|| format!("cannot write {}", path.display()))?;
     let mut header = vec!["direction_deg".to_owned()];
-    for (push, name, unit, _) in PUSHES {
+    for (push, name, unit) in PUSHES {
         let unit = unit.replace('/', "_");
         if matches!(push, Push::Sea(_)) {
             header.push(name.to_owned());
@@ -261,21 +264,17 @@ fn polar_panels(rows: &[Row]) -> Vec<PolarPanel> {
         .iter()
         .zip(labels)
         .enumerate()
-        .map(|(i, ((push, _, _, named), label))| PolarPanel {
+        .map(|(i, ((push, ..), label))| PolarPanel {
             title: label.to_owned(),
             directions_deg: rows.iter().map(|r| r.direction_deg).collect(),
             values: rows
                 .iter()
                 .map(|r| push.full_scale(r.limits[i].value))
                 .collect(),
-            rings: if matches!(push, Push::Sea(_)) {
-                vec![(1.0, "moderate".to_owned())]
-            } else {
-                vec![
-                    (named[0], "moderate".to_owned()),
-                    (named[1], "rough".to_owned()),
-                ]
-            },
+            rings: NAMED
+                .iter()
+                .filter_map(|(sea, name)| Some((push.in_sea_state(*sea)?, (*name).to_owned())))
+                .collect(),
         })
         .collect()
 }

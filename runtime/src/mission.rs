@@ -58,6 +58,11 @@ pub struct ReferenceSection {
     /// C2 speed ramp from rest, s; 0 is full speed from t = 0; none: what the trajectory
     /// (or the path file) says.
     pub ramp_duration: Option<f64>,
+    /// Cruise speed along the path, m/s; none: the scenario's (the paper's 0.13 m/s) or
+    /// the path file's.
+    pub speed: Option<f64>,
+    /// Radius of the circle, m (`scenario = "circle"` only); none: the paper's 11 m.
+    pub radius: Option<f64>,
     /// Publication rate in realtime mode, Hz.
     #[serde(default = "default_rate")]
     pub rate_hz: f64,
@@ -716,6 +721,20 @@ impl MissionConfig {
         {
             return Err(("reference.ramp_duration", "must be >= 0 s".into()));
         }
+        if r.speed.is_some_and(|u| !(u.is_finite() && u > 0.0)) {
+            return Err(("reference.speed", "must be > 0 m/s".into()));
+        }
+        if r.radius
+            .is_some_and(|radius| !(radius.is_finite() && radius > 0.0))
+        {
+            return Err(("reference.radius", "must be > 0 m".into()));
+        }
+        if r.radius.is_some() && r.scenario != Scenario::Circle {
+            return Err((
+                "reference.radius",
+                "sizes the circle only (scenario = \"circle\")".into(),
+            ));
+        }
         if r.scenario == Scenario::Path && r.path_file.is_none() {
             return Err((
                 "reference.path_file",
@@ -871,6 +890,38 @@ mod tests {
             assert!(e.contains(field) && e.contains(limit), "{field}: {e}");
             assert_eq!(e.lines().count(), 1, "{e}");
         }
+    }
+
+    #[test]
+    fn the_reference_sizes_the_circle_and_sets_any_path_s_speed() {
+        let mission = |reference: &str| {
+            let text = format!(
+                "name = \"x\"\nduration = 1.0\n[reference]\n{reference}\n[controller]\n[plant]\n"
+            );
+            MissionConfig::parse(&text, Path::new("m.toml"))
+        };
+        let m = mission("scenario = \"circle\"\nspeed = 0.2\nradius = 22.0").unwrap();
+        let c = m.trajectory_config().unwrap();
+        assert_eq!(c.speed, 0.2);
+        assert!(matches!(c.shape, trajectory::Shape::Circle { radius, .. } if radius == 22.0));
+        // The start ramp follows the speed: faster takes longer from rest.
+        let paper = mission("scenario = \"circle\"")
+            .unwrap()
+            .trajectory_config()
+            .unwrap();
+        assert!(c.ramp_duration > paper.ramp_duration, "{c:?}");
+        let sine = mission("scenario = \"sine\"\nspeed = 0.1").unwrap();
+        assert_eq!(sine.trajectory_config().unwrap().speed, 0.1);
+        for (bad, field) in [
+            ("scenario = \"sine\"\nradius = 5.0", "reference.radius"),
+            ("scenario = \"circle\"\nradius = -5.0", "reference.radius"),
+            ("speed = 0.0", "reference.speed"),
+        ] {
+            let e = mission(bad).expect_err(bad).to_string();
+            assert!(e.contains(field), "{bad}: {e}");
+        }
+        let fast = mission("speed = 50.0").unwrap().trajectory_config();
+        assert!(fast.is_err(), "beyond the contract's speed: {fast:?}");
     }
 
     #[test]

@@ -160,6 +160,12 @@ impl MissionConfig {
                 })?
             }
         };
+        config.speed = r.speed.unwrap_or(config.speed);
+        if let (Some(radius), trajectory::Shape::Circle { radius: own, .. }) =
+            (r.radius, &mut config.shape)
+        {
+            *own = radius;
+        }
         match r.ramp_duration {
             Some(ramp) => config.ramp_duration = ramp,
             // A path file may set its own; otherwise the start the vessel can follow.

@@ -37,6 +37,12 @@ pub struct PathArgs {
     /// User path file (TOML with a [path] table); implies --scenario path.
     #[arg(long, value_name = "FILE")]
     pub path: Option<PathBuf>,
+    /// Cruise speed along the path, m/s (default: the mission's; the paper's 0.13 m/s).
+    #[arg(long, value_name = "M_S", allow_negative_numbers = true)]
+    pub speed: Option<f64>,
+    /// Radius of the circle, m (default: the mission's; the paper's 11 m).
+    #[arg(long, value_name = "METRES", allow_negative_numbers = true)]
+    pub radius: Option<f64>,
     /// Mission time, s (default: the mission's; without a mission, the paper's 2000 s).
     #[arg(long, value_name = "SECONDS", allow_negative_numbers = true)]
     pub duration: Option<f64>,
@@ -59,6 +65,8 @@ impl PathArgs {
         } else if let Some(s) = self.scenario {
             m.reference.scenario = s;
         }
+        m.reference.speed = self.speed.or(m.reference.speed);
+        m.reference.radius = self.radius.or(m.reference.radius);
         m.duration = duration.unwrap_or(m.duration);
     }
 }

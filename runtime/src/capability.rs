@@ -58,14 +58,10 @@ impl Push {
             Self::Current => current / MODEL_SCALE.sqrt(),
             Self::Wind => wind / MODEL_SCALE.sqrt(),
             Self::Waves => hs / MODEL_SCALE,
+            // Both at full scale: the factor is the same at the model.
             Self::Sea(sea) => {
-                let one = sea.scaled(0, 1.0);
-                let parts = [
-                    (one.current.speed, current / MODEL_SCALE.sqrt()),
-                    (one.wind.speed, wind / MODEL_SCALE.sqrt()),
-                    (one.waves.significant_height, hs / MODEL_SCALE),
-                ];
-                parts
+                let (c, w, h) = sea.full_scale();
+                [(c, current), (w, wind), (h, hs)]
                     .iter()
                     .filter(|(part, _)| *part > 0.0)
                     .map(|(part, limit)| limit / part)

@@ -57,6 +57,10 @@ fn values_that_cannot_run_get_one_error_line() {
         (&["sim", "--iz-scale", "0"][..], "`plant.iz_scale`"),
         (&["sim", "--x-g", "0.5"][..], "`rigid_body.x_g`"),
         (&["sim", "--waves", "5,1,0"][..], "steeper than water waves"),
+        (
+            &["capability", "--sea-state", "calm"][..],
+            "calm has nothing to scale",
+        ),
     ] {
         let (ok, _, stderr) = vessel(args);
         assert!(!ok, "{args:?} ran");

@@ -157,12 +157,23 @@ fn every_column_and_field_vessel_sweep_writes_is_on_the_page() {
 fn every_column_vessel_capability_writes_is_on_the_page() {
     let doc = doc();
     let args = ["capability", "--directions", "4", "--duration", "300"];
+    let args = [&args[..], &["--sea-state", "rough"]].concat();
     let run = Run::of("capability", &args);
     let header = run.csv_header("capability.csv");
     assert_eq!(undocumented(&header, &doc), Vec::<&String>::new());
     assert_no_stale_columns(&doc, "## `vessel capability`", &header, "capability.csv");
     let rows = run.text("capability.csv").lines().count();
     assert_eq!(rows, 1 + 4, "a header and a row per direction");
+    let first = run
+        .text("capability.csv")
+        .lines()
+        .nth(1)
+        .unwrap_or("")
+        .to_owned();
+    assert!(
+        first.starts_with("0,rough,"),
+        "the sea scaled is named: {first}"
+    );
     for file in ["capability.md", "capability.png"] {
         assert!(run.0.join("out").join(file).is_file(), "{file}");
     }

@@ -9,7 +9,7 @@ use clap::Args;
 use rayon::prelude::*;
 use runtime::capability::{strongest, Limit, Push};
 use runtime::feasibility::{check_path, Surroundings};
-use runtime::mission::Scenario;
+use runtime::mission::{parse_enum, Scenario};
 use runtime::MissionConfig;
 use tracing::{info, warn};
 use vessel::plots::{self, PolarPanel};
@@ -17,13 +17,16 @@ use vessel_model::environment::SeaState;
 
 use super::{progress_bar, worker_pool, PathArgs};
 
-/// What is pushed, in the table's order, with its column name and unit.
-const PUSHES: [(Push, &str, &str); 4] = [
-    (Push::Current, "current_towards", "m/s"),
-    (Push::Wind, "wind_from", "m/s"),
-    (Push::Waves, "waves_from_hs", "m"),
-    (Push::Sea(SeaState::Moderate), "moderate_factor", "x"),
-];
+/// What is pushed, in the table's order, with its column name and unit: the three
+/// parts alone, then the named sea state `sea` scaled as a whole.
+fn pushes(sea: SeaState) -> [(Push, &'static str, &'static str); 4] {
+    [
+        (Push::Current, "current_towards", "m/s"),
+        (Push::Wind, "wind_from", "m/s"),
+        (Push::Waves, "waves_from_hs", "m"),
+        (Push::Sea(sea), "sea_factor", "x"),
+    ]
+}
 
 /// The named sea states whose values are drawn as rings.
 const NAMED: [(SeaState, &str); 2] = [(SeaState::Moderate, "moderate"), (SeaState::Rough, "rough")];
@@ -36,6 +39,9 @@ pub struct CapabilityArgs {
     /// Directions tried, evenly spaced from north.
     #[arg(long, default_value_t = 24, value_parser = clap::value_parser!(u32).range(1..=360))]
     directions: u32,
+    /// The named sea state scaled as a whole in the last column: moderate or rough.
+    #[arg(long, value_parser = parse_enum::<SeaState>, value_name = "NAME", default_value = "moderate")]
+    sea_state: SeaState,
     /// Worker threads; default: every core.
     #[arg(long)]
     jobs: Option<usize>,
@@ -47,7 +53,7 @@ pub struct CapabilityArgs {
     no_plots: bool,
 }
 
-/// The limits from one direction, in [`PUSHES`]' order.
+/// The limits from one direction, in [`pushes`]' order.
 struct Row {
     direction_deg: f64,
     limits: [Limit; 4],
@@ -61,6 +67,9 @@ impl CapabilityArgs {
             .is_some_and(|d| !(d.is_finite() && d > 0.0))
         {
             bail!("--duration must be a positive number of seconds");
+        }
+        if self.sea_state == SeaState::Calm {
+            bail!("--sea-state calm has nothing to scale: name moderate or rough");
         }
         Ok(self.target.base()?.edited(|m| self.target.edit(m))?)
     }
@@ -92,19 +101,22 @@ pub fn run(args: CapabilityArgs) -> Result<()> {
     let started = std::time::Instant::now();
     let judge =
         |push, direction| strongest(push, direction, &trajectory, mission.duration, &vessel);
-    let rows = by_direction(&pool, args.directions as usize, judge);
-    let table = table(&rows);
-    println!("{table}\n{}", summary(&rows));
+    let pushes = pushes(args.sea_state);
+    let rows = by_direction(&pool, args.directions as usize, &pushes, judge);
+    let table = table(&rows, &pushes);
+    let summary = summary(&rows, &pushes);
+    println!("{table}\n{summary}");
     std::fs::create_dir_all(&out).with_context(|| format!("cannot create {}", out.display()))?;
-    write_csv(&out.join("capability.csv"), &rows)?;
-    std::fs::write(
-        out.join("capability.md"),
-        format!("{table}\n{}\n", summary(&rows)),
-    )?;
+    write_csv(&out.join("capability.csv"), &rows, &pushes)?;
+    std::fs::write(out.join("capability.md"), format!("{table}\n{summary}\n"))?;
     if !args.no_plots {
         let title = format!("{scenario}: the strongest push the path takes, full scale");
-        plots::capability(&out.join("capability.png"), &title, &polar_panels(&rows))
-            .map_err(|e| anyhow::anyhow!("capability plot: {e}"))?;
+        plots::capability(
+            &out.join("capability.png"),
+            &title,
+            &polar_panels(&rows, &pushes),
+        )
+        .map_err(|e| anyhow::anyhow!("capability plot: {e}"))?;
     }
     info!(
         "{} directions of {:.0} s of the {scenario} path in {:.1} s wall; results in {}",
@@ -121,9 +133,10 @@ pub fn run(args: CapabilityArgs) -> Result<()> {
 fn by_direction(
     pool: &rayon::ThreadPool,
     n: usize,
+    pushes: &[(Push, &str, &str); 4],
     judge: impl Fn(Push, f64) -> Limit + Sync,
 ) -> Vec<Row> {
-    let tasks = n * PUSHES.len();
+    let tasks = n * pushes.len();
     let bar = progress_bar(
         tasks as u64,
         &format!("capability on {} threads", pool.current_num_threads()),
@@ -133,8 +146,8 @@ fn by_direction(
         (0..tasks)
             .into_par_iter()
             .map(|task| {
-                let direction = (360.0 * (task / PUSHES.len()) as f64 / n as f64).to_radians();
-                let limit = judge(PUSHES[task % PUSHES.len()].0, direction);
+                let direction = (360.0 * (task / pushes.len()) as f64 / n as f64).to_radians();
+                let limit = judge(pushes[task % pushes.len()].0, direction);
                 bar.set_position(done.fetch_add(1, Ordering::Relaxed) as u64 + 1);
                 limit
             })
@@ -142,7 +155,7 @@ fn by_direction(
     });
     bar.finish_and_clear();
     limits
-        .chunks(PUSHES.len())
+        .chunks(pushes.len())
         .enumerate()
         .map(|(k, l)| Row {
             direction_deg: 360.0 * k as f64 / n as f64,
@@ -177,13 +190,27 @@ fn cell(push: Push, limit: &Limit) -> String {
     }
 }
 
+/// A named sea state as the user writes it.
+fn sea_name(sea: SeaState) -> String {
+    format!("{sea:?}").to_lowercase()
+}
+
+/// The sea state `pushes` scales as a whole.
+fn scaled_sea(pushes: &[(Push, &str, &str); 4]) -> SeaState {
+    match pushes[3].0 {
+        Push::Sea(sea) => sea,
+        _ => unreachable!("the last push is a sea state"),
+    }
+}
+
 /// The table, markdown: a row per direction.
-fn table(rows: &[Row]) -> String {
-    let mut s = String::from(
-        "| direction [deg] | current towards it [m/s] (full scale) | wind from it [m/s] (full scale) | waves from it, H_s [m] (full scale) | `moderate` sea from it, times |\n|---|---|---|---|---|\n",
+fn table(rows: &[Row], pushes: &[(Push, &str, &str); 4]) -> String {
+    let mut s = format!(
+        "| direction [deg] | current towards it [m/s] (full scale) | wind from it [m/s] (full scale) | waves from it, H_s [m] (full scale) | `{}` sea from it, times |\n|---|---|---|---|---|\n",
+        sea_name(scaled_sea(pushes))
     );
     for row in rows {
-        let cells: Vec<String> = PUSHES
+        let cells: Vec<String> = pushes
             .iter()
             .zip(&row.limits)
             .map(|((push, ..), limit)| cell(*push, limit))
@@ -193,11 +220,12 @@ fn table(rows: &[Row]) -> String {
     s
 }
 
-/// The weakest direction of each push, and from how many the `moderate` sea's share of
+/// The weakest direction of each push, and from how many the scaled sea state's share of
 /// it is within reach.
-fn summary(rows: &[Row]) -> String {
+fn summary(rows: &[Row], pushes: &[(Push, &str, &str); 4]) -> String {
+    let sea = scaled_sea(pushes);
     let mut lines = Vec::new();
-    for (i, (push, name, unit)) in PUSHES.iter().enumerate() {
+    for (i, (push, name, unit)) in pushes.iter().enumerate() {
         let weakest = rows
             .iter()
             .min_by(|a, b| a.limits[i].value.total_cmp(&b.limits[i].value))
@@ -207,13 +235,17 @@ fn summary(rows: &[Row]) -> String {
             weakest.direction_deg,
             cell(*push, &weakest.limits[i]),
         );
-        if let Some(moderate) = push.in_sea_state(SeaState::Moderate) {
+        if let Some(own) = push.in_sea_state(sea) {
             let within = rows
                 .iter()
-                .filter(|r| push.full_scale(r.limits[i].value) >= moderate)
+                .filter(|r| push.full_scale(r.limits[i].value) >= own)
                 .count();
+            let what = match push {
+                Push::Sea(_) => format!("`{}` itself", sea_name(sea)),
+                _ => format!("`{}`'s {own} {unit} (full scale)", sea_name(sea)),
+            };
             line += &format!(
-                "; `moderate`'s {moderate} {unit} (full scale) is within it from {within} of {} directions",
+                "; {what} is within it from {within} of {} directions",
                 rows.len()
             );
         }
@@ -222,11 +254,11 @@ fn summary(rows: &[Row]) -> String {
     lines.join("\n")
 }
 
-fn write_csv(path: &Path, rows: &[Row]) -> Result<()> {
+fn write_csv(path: &Path, rows: &[Row], pushes: &[(Push, &str, &str); 4]) -> Result<()> {
     let mut csv =
         csv::Writer::from_path(path).with_context(|| format!("cannot write {}", path.display()))?;
-    let mut header = vec!["direction_deg".to_owned()];
-    for (push, name, unit) in PUSHES {
+    let mut header = vec!["direction_deg".to_owned(), "sea_state".to_owned()];
+    for &(push, name, unit) in pushes {
         let unit = unit.replace('/', "_");
         if matches!(push, Push::Sea(_)) {
             header.push(name.to_owned());
@@ -238,8 +270,11 @@ fn write_csv(path: &Path, rows: &[Row]) -> Result<()> {
     }
     csv.write_record(&header)?;
     for row in rows {
-        let mut record = vec![format!("{}", row.direction_deg)];
-        for ((push, ..), limit) in PUSHES.iter().zip(&row.limits) {
+        let mut record = vec![
+            format!("{}", row.direction_deg),
+            sea_name(scaled_sea(pushes)),
+        ];
+        for ((push, ..), limit) in pushes.iter().zip(&row.limits) {
             record.push(format!("{}", limit.value));
             if !matches!(push, Push::Sea(_)) {
                 record.push(format!("{}", push.full_scale(limit.value)));
@@ -253,14 +288,18 @@ fn write_csv(path: &Path, rows: &[Row]) -> Result<()> {
 }
 
 /// One polar panel a push, full-scale values, the named sea states' values as rings.
-fn polar_panels(rows: &[Row]) -> Vec<PolarPanel> {
+fn polar_panels(rows: &[Row], pushes: &[(Push, &str, &str); 4]) -> Vec<PolarPanel> {
+    let sea = format!(
+        "{} sea: wind and waves from [deg], current across; factor on it",
+        sea_name(scaled_sea(pushes))
+    );
     let labels = [
         "current towards [deg], full-scale speed [m/s]",
         "wind from [deg], full-scale speed [m/s]",
         "waves from [deg], full-scale H_s [m]",
-        "moderate sea: wind and waves from [deg], current across; factor on it",
+        &sea,
     ];
-    PUSHES
+    pushes
         .iter()
         .zip(labels)
         .enumerate()

@@ -61,6 +61,10 @@ fn values_that_cannot_run_get_one_error_line() {
             &["capability", "--sea-state", "calm"][..],
             "calm has nothing to scale",
         ),
+        (
+            &["capability", "--jobs", "0"][..],
+            "--jobs must be at least 1",
+        ),
     ] {
         let (ok, _, stderr) = vessel(args);
         assert!(!ok, "{args:?} ran");

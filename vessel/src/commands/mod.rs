@@ -12,7 +12,7 @@ pub mod tune;
 
 use std::path::{Path, PathBuf};
 
-use anyhow::{Context, Result};
+use anyhow::{bail, Context, Result};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use runtime::mission::{parse_enum, Scenario};
@@ -79,6 +79,10 @@ pub fn from_cwd(path: &Path) -> PathBuf {
 
 /// A pool of `jobs` worker threads; default: one a core.
 pub fn worker_pool(jobs: Option<usize>) -> Result<rayon::ThreadPool> {
+    // rayon reads 0 as "one a core": a user who wrote 0 meant something else.
+    if jobs == Some(0) {
+        bail!("--jobs must be at least 1 (leave it out for one a core)");
+    }
     let jobs = jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
     rayon::ThreadPoolBuilder::new()
         .num_threads(jobs)

@@ -5,6 +5,7 @@
 use std::path::Path;
 
 use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
 
 /// DejaVu Sans, embedded (its licence: `assets/fonts/LICENSE-DejaVu.txt`): the plots need
 /// no fontconfig, FreeType or system font.
@@ -631,7 +632,7 @@ pub fn histograms(
 }
 
 /// One polar panel of [`capability`]: a value per direction (deg from north), and
-/// rings (a value and its label) drawn dashed in red.
+/// rings (a value and its label) drawn dashed in red and named on the ring.
 pub struct PolarPanel {
     pub title: String,
     pub directions_deg: Vec<f64>,
@@ -688,6 +689,19 @@ pub fn capability(
     Ok(())
 }
 
+/// The bearing (deg) of the panel's directions at which its curve is farthest from the
+/// ring of `radius`, clear of the grid's value labels at 45 deg, and the curve's value
+/// there.
+fn ring_label_bearing(panel: &PolarPanel, radius: f64) -> (f64, f64) {
+    panel
+        .directions_deg
+        .iter()
+        .zip(&panel.values)
+        .filter(|(d, _)| (**d - 45.0).abs() > 20.0)
+        .max_by(|a, b| (a.1 - radius).abs().total_cmp(&(b.1 - radius).abs()))
+        .map_or((200.0, 0.0), |(d, v)| (*d, *v))
+}
+
 fn polar_panel<DB: DrawingBackend>(
     area: &DrawingArea<DB, plotters::coord::Shift>,
     panel: &PolarPanel,
@@ -740,13 +754,32 @@ where
             ("sans-serif", 13),
         )))?;
     }
-    for (value, _) in &panel.rings {
+    for (value, label) in &panel.rings {
         chart.draw_series(DashedLineSeries::new(
             circle(*value),
             6,
             4,
             LIMIT.stroke_width(2),
         ))?;
+        // Named on the ring itself, so that two rings can be told apart, where the
+        // curve is farthest from it, and on the side of the ring away from the curve.
+        let (bearing, curve) = ring_label_bearing(panel, *value);
+        let (x, y) = polar_point(*value, bearing);
+        let outward = curve < *value;
+        let anchor = Pos::new(
+            if (x >= 0.0) == outward {
+                HPos::Left
+            } else {
+                HPos::Right
+            },
+            if (y >= 0.0) == outward {
+                VPos::Bottom
+            } else {
+                VPos::Top
+            },
+        );
+        let font = ("sans-serif", 13).into_font().color(&LIMIT).pos(anchor);
+        chart.draw_series(std::iter::once(Text::new(label.clone(), (x, y), font)))?;
     }
     let mut points: Vec<(f64, f64)> = panel
         .directions_deg

@@ -41,7 +41,7 @@ enum Command {
     /// overlay, and judge it against the default on held-out scenarios.
     Tune(tune::TuneArgs),
     /// Capability of the mission's path: from each direction, the strongest current, wind,
-    /// waves and scaled `moderate` sea in which every turn of it stays within the rudder
+    /// waves and scaled sea state (`moderate`, or --sea-state) in which every turn of it stays within the rudder
     /// and shaft (docs/controller.md C31); a table, capability.csv and a polar plot. The
     /// mission's own environment is not used: each push is tried alone, on calm water.
     Capability(capability::CapabilityArgs),

@@ -41,9 +41,10 @@ enum Command {
     /// overlay, and judge it against the default on held-out scenarios.
     Tune(tune::TuneArgs),
     /// Capability of the mission's path: from each direction, the strongest current, wind,
-    /// waves and scaled sea state (`moderate`, or --sea-state) in which every turn of it stays within the rudder
-    /// and shaft (docs/controller.md C31); a table, capability.csv and a polar plot. The
-    /// mission's own environment is not used: each push is tried alone, on calm water.
+    /// waves and scaled sea state (`moderate`, or --sea-state) in which every turn of it
+    /// stays within the rudder and shaft (docs/controller.md C31); a table,
+    /// capability.csv and a polar plot. The mission's own environment is not used: each
+    /// push is tried alone, on calm water.
     Capability(capability::CapabilityArgs),
     /// Print (or write) the iceoryx2 configuration with which iceoryx2's own `iox2` CLI
     /// sees a namespace's set.

@@ -29,7 +29,7 @@ fn pushes(sea: SeaState) -> [(Push, &'static str, &'static str); 4] {
 }
 
 /// The named sea states whose values are drawn as rings.
-const NAMED: [(SeaState, &str); 2] = [(SeaState::Moderate, "moderate"), (SeaState::Rough, "rough")];
+const NAMED: [SeaState; 2] = [SeaState::Moderate, SeaState::Rough];
 
 #[derive(Args)]
 pub struct CapabilityArgs {
@@ -101,20 +101,20 @@ pub fn run(args: CapabilityArgs) -> Result<()> {
     let started = std::time::Instant::now();
     let judge =
         |push, direction| strongest(push, direction, &trajectory, mission.duration, &vessel);
-    let pushes = pushes(args.sea_state);
-    let rows = by_direction(&pool, args.directions as usize, &pushes, judge);
-    let table = table(&rows, &pushes);
-    let summary = summary(&rows, &pushes);
+    let sea = args.sea_state;
+    let rows = by_direction(&pool, args.directions as usize, &pushes(sea), judge);
+    let table = table(&rows, sea);
+    let summary = summary(&rows, sea);
     println!("{table}\n{summary}");
     std::fs::create_dir_all(&out).with_context(|| format!("cannot create {}", out.display()))?;
-    write_csv(&out.join("capability.csv"), &rows, &pushes)?;
+    write_csv(&out.join("capability.csv"), &rows, sea)?;
     std::fs::write(out.join("capability.md"), format!("{table}\n{summary}\n"))?;
     if !args.no_plots {
         let title = format!("{scenario}: the strongest push the path takes, full scale");
         plots::capability(
             &out.join("capability.png"),
             &title,
-            &polar_panels(&rows, &pushes),
+            &polar_panels(&rows, sea),
         )
         .map_err(|e| anyhow::anyhow!("capability plot: {e}"))?;
     }
@@ -195,22 +195,14 @@ fn sea_name(sea: SeaState) -> String {
     format!("{sea:?}").to_lowercase()
 }
 
-/// The sea state `pushes` scales as a whole.
-fn scaled_sea(pushes: &[(Push, &str, &str); 4]) -> SeaState {
-    match pushes[3].0 {
-        Push::Sea(sea) => sea,
-        _ => unreachable!("the last push is a sea state"),
-    }
-}
-
 /// The table, markdown: a row per direction.
-fn table(rows: &[Row], pushes: &[(Push, &str, &str); 4]) -> String {
+fn table(rows: &[Row], sea: SeaState) -> String {
     let mut s = format!(
         "| direction [deg] | current towards it [m/s] (full scale) | wind from it [m/s] (full scale) | waves from it, H_s [m] (full scale) | `{}` sea from it, times |\n|---|---|---|---|---|\n",
-        sea_name(scaled_sea(pushes))
+        sea_name(sea)
     );
     for row in rows {
-        let cells: Vec<String> = pushes
+        let cells: Vec<String> = pushes(sea)
             .iter()
             .zip(&row.limits)
             .map(|((push, ..), limit)| cell(*push, limit))
@@ -222,10 +214,9 @@ fn table(rows: &[Row], pushes: &[(Push, &str, &str); 4]) -> String {
 
 /// The weakest direction of each push, and from how many the scaled sea state's share of
 /// it is within reach.
-fn summary(rows: &[Row], pushes: &[(Push, &str, &str); 4]) -> String {
-    let sea = scaled_sea(pushes);
+fn summary(rows: &[Row], sea: SeaState) -> String {
     let mut lines = Vec::new();
-    for (i, (push, name, unit)) in pushes.iter().enumerate() {
+    for (i, (push, name, unit)) in pushes(sea).iter().enumerate() {
         let weakest = rows
             .iter()
             .min_by(|a, b| a.limits[i].value.total_cmp(&b.limits[i].value))
@@ -254,11 +245,12 @@ fn summary(rows: &[Row], pushes: &[(Push, &str, &str); 4]) -> String {
     lines.join("\n")
 }
 
-fn write_csv(path: &Path, rows: &[Row], pushes: &[(Push, &str, &str); 4]) -> Result<()> {
+fn write_csv(path: &Path, rows: &[Row], sea: SeaState) -> Result<()> {
+    let pushes = pushes(sea);
     let mut csv =
         csv::Writer::from_path(path).with_context(|| format!("cannot write {}", path.display()))?;
     let mut header = vec!["direction_deg".to_owned(), "sea_state".to_owned()];
-    for &(push, name, unit) in pushes {
+    for (push, name, unit) in pushes {
         let unit = unit.replace('/', "_");
         if matches!(push, Push::Sea(_)) {
             header.push(name.to_owned());
@@ -270,10 +262,7 @@ fn write_csv(path: &Path, rows: &[Row], pushes: &[(Push, &str, &str); 4]) -> Res
     }
     csv.write_record(&header)?;
     for row in rows {
-        let mut record = vec![
-            format!("{}", row.direction_deg),
-            sea_name(scaled_sea(pushes)),
-        ];
+        let mut record = vec![format!("{}", row.direction_deg), sea_name(sea)];
         for ((push, ..), limit) in pushes.iter().zip(&row.limits) {
             record.push(format!("{}", limit.value));
             if !matches!(push, Push::Sea(_)) {
@@ -288,18 +277,18 @@ fn write_csv(path: &Path, rows: &[Row], pushes: &[(Push, &str, &str); 4]) -> Res
 }
 
 /// One polar panel a push, full-scale values, the named sea states' values as rings.
-fn polar_panels(rows: &[Row], pushes: &[(Push, &str, &str); 4]) -> Vec<PolarPanel> {
-    let sea = format!(
+fn polar_panels(rows: &[Row], sea: SeaState) -> Vec<PolarPanel> {
+    let scaled = format!(
         "{} sea: wind and waves from [deg], current across; factor on it",
-        sea_name(scaled_sea(pushes))
+        sea_name(sea)
     );
     let labels = [
         "current towards [deg], full-scale speed [m/s]",
         "wind from [deg], full-scale speed [m/s]",
         "waves from [deg], full-scale H_s [m]",
-        &sea,
+        &scaled,
     ];
-    pushes
+    pushes(sea)
         .iter()
         .zip(labels)
         .enumerate()
@@ -312,7 +301,7 @@ fn polar_panels(rows: &[Row], pushes: &[(Push, &str, &str); 4]) -> Vec<PolarPane
                 .collect(),
             rings: NAMED
                 .iter()
-                .filter_map(|(sea, name)| Some((push.in_sea_state(*sea)?, (*name).to_owned())))
+                .filter_map(|named| Some((push.in_sea_state(*named)?, sea_name(*named))))
                 .collect(),
         })
         .collect()

@@ -70,6 +70,20 @@ impl Push {
         }
     }
 
+    /// This push in an environment: its model-scale value and its direction (rad from
+    /// north), None where the environment has none of it (or for a scaled sea state,
+    /// which an environment holds only as its parts). The waves are given by their H_s,
+    /// whatever their period.
+    pub fn in_environment(self, environment: &EnvironmentConfig) -> Option<(f64, f64)> {
+        let (value, direction) = match self {
+            Self::Current => (environment.current.speed, environment.current.direction),
+            Self::Wind => (environment.wind.speed, environment.wind.from),
+            Self::Waves => (environment.waves.significant_height, environment.waves.from),
+            Self::Sea(_) => return None,
+        };
+        (value > 0.0).then_some((value, direction))
+    }
+
     /// The mean environment of `value` from `direction` (rad from north).
     pub fn environment(self, value: f64, direction: f64) -> EnvironmentConfig {
         let calm = EnvironmentConfig::default();
@@ -241,6 +255,21 @@ mod tests {
                 assert!((starboard / port - 1.0).abs() < 0.01, "{push:?} {deg}");
             }
         }
+    }
+
+    /// A mission's weather read back as pushes: a push from the environment it makes is
+    /// the same push, and calm water holds none.
+    #[test]
+    fn a_push_is_found_again_in_the_environment_it_makes() {
+        for push in [Push::Current, Push::Wind, Push::Waves] {
+            let (value, direction) = (0.01, 2.0);
+            let found = push.in_environment(&push.environment(value, direction));
+            let (v, d) = found.unwrap_or_else(|| panic!("{push:?} not found"));
+            assert!((v / value - 1.0).abs() < 1e-12 && (d - direction).abs() < 1e-12);
+            assert_eq!(push.in_environment(&EnvironmentConfig::default()), None);
+        }
+        let sea = SeaState::Moderate.environment(0);
+        assert_eq!(Push::Sea(SeaState::Moderate).in_environment(&sea), None);
     }
 
     #[test]

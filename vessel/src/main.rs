@@ -43,8 +43,8 @@ enum Command {
     /// Capability of the mission's path: from each direction, the strongest current, wind,
     /// waves and scaled sea state (`moderate`, or --sea-state) in which every turn of it
     /// stays within the rudder and shaft (docs/controller.md C31); a table,
-    /// capability.csv and a polar plot. The mission's own environment is not used: each
-    /// push is tried alone, on calm water.
+    /// capability.csv and a polar plot. Each push is tried alone, on calm water; the
+    /// mission's own weather, if it has any, is measured against the limits and marked.
     Capability(capability::CapabilityArgs),
     /// Print (or write) the iceoryx2 configuration with which iceoryx2's own `iox2` CLI
     /// sees a namespace's set.

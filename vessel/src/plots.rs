@@ -638,6 +638,8 @@ pub struct PolarPanel {
     pub directions_deg: Vec<f64>,
     pub values: Vec<f64>,
     pub rings: Vec<(f64, String)>,
+    /// The mission's own value, at its direction (deg, value): drawn as a black cross.
+    pub mark: Option<(f64, f64)>,
 }
 
 /// A round step for `span` split in about four: 1, 2 or 5 times a power of ten.
@@ -679,8 +681,13 @@ pub fn capability(
             .iter()
             .map(|(value, label)| format!("{label} {}", tick_label(*value, *value)))
             .collect();
+        let mark = if panel.mark.is_some() {
+            "; cross: the mission's"
+        } else {
+            ""
+        };
         let key = format!(
-            "blue: the path stays feasible inside; red dashed: {}",
+            "blue: feasible inside; red dashed: {}{mark}",
             rings.join(", ")
         );
         strip.draw(&Text::new(key, (40, 4), ("sans-serif", 14)))?;
@@ -702,6 +709,12 @@ fn ring_label_bearing(panel: &PolarPanel, radius: f64) -> (f64, f64) {
         .map_or((200.0, 0.0), |(d, v)| (*d, *v))
 }
 
+type PolarChart<'a, DB> = ChartContext<
+    'a,
+    DB,
+    Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
+>;
+
 fn polar_panel<DB: DrawingBackend>(
     area: &DrawingArea<DB, plotters::coord::Shift>,
     panel: &PolarPanel,
@@ -722,18 +735,65 @@ where
         .margin(10)
         .caption(&panel.title, ("sans-serif", 16))
         .build_cartesian_2d(-edge..edge, -edge..edge)?;
+    polar_grid(&mut chart, step, outer, edge)?;
+    for (value, label) in &panel.rings {
+        chart.draw_series(DashedLineSeries::new(
+            polar_circle(*value),
+            6,
+            4,
+            LIMIT.stroke_width(2),
+        ))?;
+        let (at, anchor) = ring_label_place(panel, *value);
+        let font = ("sans-serif", 13).into_font().color(&LIMIT).pos(anchor);
+        chart.draw_series(std::iter::once(Text::new(label.clone(), at, font)))?;
+    }
+    let mut points: Vec<(f64, f64)> = panel
+        .directions_deg
+        .iter()
+        .zip(&panel.values)
+        .map(|(d, v)| polar_point(*v, *d))
+        .collect();
+    if let Some(first) = points.first().copied() {
+        points.push(first);
+    }
+    chart.draw_series(LineSeries::new(points.clone(), VESSEL.stroke_width(2)))?;
+    chart.draw_series(points.iter().map(|p| Circle::new(*p, 3, VESSEL.filled())))?;
+    if let Some((deg, value)) = panel.mark {
+        let at = polar_point(value, deg);
+        chart.draw_series(std::iter::once(Cross::new(at, 7, BLACK.stroke_width(3))))?;
+        let font = ("sans-serif", 13)
+            .into_font()
+            .color(&BLACK)
+            .pos(Pos::new(HPos::Left, VPos::Bottom));
+        chart.draw_series(std::iter::once(Text::new("  mission", at, font)))?;
+    }
+    Ok(())
+}
+
+/// A circle of `radius` about the centre, as points.
+fn polar_circle(radius: f64) -> Vec<(f64, f64)> {
+    (0..=180)
+        .map(|k| polar_point(radius, 2.0 * k as f64))
+        .collect()
+}
+
+/// The grid: a ring every `step` out to `outer`, labelled at 45 deg, and a spoke every
+/// 30 deg, labelled with its bearing outside `outer`.
+fn polar_grid<DB: DrawingBackend>(
+    chart: &mut PolarChart<'_, DB>,
+    step: f64,
+    outer: f64,
+    edge: f64,
+) -> Result<(), Box<dyn std::error::Error>>
+where
+    DB::ErrorType: 'static,
+{
     let grid = RGBColor(200, 200, 200);
-    let circle = |r: f64| {
-        (0..=180)
-            .map(move |k| polar_point(r, 2.0 * k as f64))
-            .collect::<Vec<_>>()
-    };
     let mut r = step;
     while r <= outer + 1e-9 * step {
-        chart.draw_series(LineSeries::new(circle(r), grid.stroke_width(1)))?;
-        let label = tick_label(r, outer);
+        chart.draw_series(LineSeries::new(polar_circle(r), grid.stroke_width(1)))?;
         chart.draw_series(std::iter::once(Text::new(
-            label,
+            tick_label(r, outer),
             polar_point(r, 45.0),
             ("sans-serif", 12)
                 .into_font()
@@ -754,45 +814,26 @@ where
             ("sans-serif", 13),
         )))?;
     }
-    for (value, label) in &panel.rings {
-        chart.draw_series(DashedLineSeries::new(
-            circle(*value),
-            6,
-            4,
-            LIMIT.stroke_width(2),
-        ))?;
-        // Named on the ring itself, so that two rings can be told apart, where the
-        // curve is farthest from it, and on the side of the ring away from the curve.
-        let (bearing, curve) = ring_label_bearing(panel, *value);
-        let (x, y) = polar_point(*value, bearing);
-        let outward = curve < *value;
-        let anchor = Pos::new(
-            if (x >= 0.0) == outward {
-                HPos::Left
-            } else {
-                HPos::Right
-            },
-            if (y >= 0.0) == outward {
-                VPos::Bottom
-            } else {
-                VPos::Top
-            },
-        );
-        let font = ("sans-serif", 13).into_font().color(&LIMIT).pos(anchor);
-        chart.draw_series(std::iter::once(Text::new(label.clone(), (x, y), font)))?;
-    }
-    let mut points: Vec<(f64, f64)> = panel
-        .directions_deg
-        .iter()
-        .zip(&panel.values)
-        .map(|(d, v)| polar_point(*v, *d))
-        .collect();
-    if let Some(first) = points.first().copied() {
-        points.push(first);
-    }
-    chart.draw_series(LineSeries::new(points.clone(), VESSEL.stroke_width(2)))?;
-    chart.draw_series(points.iter().map(|p| Circle::new(*p, 3, VESSEL.filled())))?;
     Ok(())
+}
+
+/// Where a ring's name goes: on the ring, so that two rings can be told apart, where the
+/// curve is farthest from it, anchored on the side of the ring away from the curve.
+fn ring_label_place(panel: &PolarPanel, radius: f64) -> ((f64, f64), Pos) {
+    let (bearing, curve) = ring_label_bearing(panel, radius);
+    let (x, y) = polar_point(radius, bearing);
+    let outward = curve < radius;
+    let horizontal = if (x >= 0.0) == outward {
+        HPos::Left
+    } else {
+        HPos::Right
+    };
+    let vertical = if (y >= 0.0) == outward {
+        VPos::Bottom
+    } else {
+        VPos::Top
+    };
+    ((x, y), Pos::new(horizontal, vertical))
 }
 
 #[cfg(test)]

@@ -141,3 +141,46 @@ fn metrics_json_names_the_stretches_a_path_asks_too_much_of() {
     }
     assert!(run(&["--duration", "600"]).is_empty());
 }
+
+/// `vessel capability` with a mission that has weather measures each part against the
+/// limit from its own direction and checks all of it at once: 0.05 m/s across the
+/// circle is within what the circle takes (about 0.051 m/s, C31), and 0.03 m/s more
+/// of it is not.
+#[test]
+fn capability_measures_the_mission_s_own_weather_against_the_limits() {
+    let dir = std::env::temp_dir().join(format!("vessel-capability-own-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let run = |speed: f64| {
+        let mission = dir.join(format!("m{speed}.toml"));
+        let text = format!(
+            "name = \"own\"\nduration = 600.0\n[environment]\ncurrent_speed = {speed}\n\
+             current_towards_deg = 135\n"
+        );
+        std::fs::write(&mission, text).unwrap();
+        let args = [mission.to_str().unwrap(), "--directions", "4"];
+        let (ok, stdout, stderr) = vessel(&[&["capability"][..], &args].concat());
+        assert!(ok, "{stderr}");
+        stdout
+    };
+    let within = run(0.05);
+    assert!(
+        within.contains("current towards 135 deg, 0.0500"),
+        "{within}"
+    );
+    assert!(within.contains("the path is feasible"), "{within}");
+    let share = |text: &str| -> f64 {
+        let line = text
+            .lines()
+            .find(|l| l.contains("current towards 135"))
+            .unwrap();
+        let (before, _) = line.split_once(" % of the").unwrap();
+        before.rsplit(' ').next().unwrap().parse().unwrap()
+    };
+    assert!((90.0..100.0).contains(&share(&within)), "{within}");
+    let beyond = run(0.08);
+    assert!(share(&beyond) > 100.0, "{beyond}");
+    assert!(beyond.contains("the path is infeasible in"), "{beyond}");
+    let calm = vessel(&["capability", "--directions", "4", "--duration", "300"]).1;
+    assert!(!calm.contains("own weather"), "{calm}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -13,7 +13,7 @@ use runtime::mission::{parse_enum, Scenario};
 use runtime::MissionConfig;
 use tracing::{info, warn};
 use vessel::plots::{self, PolarPanel};
-use vessel_model::environment::SeaState;
+use vessel_model::environment::{EnvironmentConfig, SeaState};
 
 use super::{progress_bar, worker_pool, PathArgs};
 
@@ -33,7 +33,7 @@ const NAMED: [SeaState; 2] = [SeaState::Moderate, SeaState::Rough];
 
 #[derive(Args)]
 pub struct CapabilityArgs {
-    // The mission whose path and vessel to judge (its environment is not used).
+    // The mission whose path and vessel to judge; its own weather is set against the limits.
     #[command(flatten)]
     target: PathArgs,
     /// Directions tried, evenly spaced from north.
@@ -103,8 +103,9 @@ pub fn run(args: CapabilityArgs) -> Result<()> {
         |push, direction| strongest(push, direction, &trajectory, mission.duration, &vessel);
     let sea = args.sea_state;
     let rows = by_direction(&pool, args.directions as usize, &pushes(sea), judge);
+    let own = own_weather(&mission.environment_config()?, &judge);
     let table = table(&rows, sea);
-    let summary = summary(&rows, sea);
+    let summary = summary(&rows, sea) + &own_summary(&mission, &own)?;
     println!("{table}\n{summary}");
     std::fs::create_dir_all(&out).with_context(|| format!("cannot create {}", out.display()))?;
     write_csv(&out.join("capability.csv"), &rows, sea)?;
@@ -114,7 +115,7 @@ pub fn run(args: CapabilityArgs) -> Result<()> {
         plots::capability(
             &out.join("capability.png"),
             &title,
-            &polar_panels(&rows, sea),
+            &polar_panels(&rows, sea, &own),
         )
         .map_err(|e| anyhow::anyhow!("capability plot: {e}"))?;
     }
@@ -188,6 +189,75 @@ fn cell(push: Push, limit: &Limit) -> String {
             push.full_scale(limit.value)
         ),
     }
+}
+
+/// One part of the mission's own weather against the path's limit from its direction.
+struct OwnPart {
+    push: Push,
+    value: f64,
+    direction: f64,
+    limit: Limit,
+}
+
+/// The current, wind and waves of the mission's own environment, each with the limit
+/// the path takes from its direction; none in calm water.
+fn own_weather(
+    environment: &EnvironmentConfig,
+    judge: &impl Fn(Push, f64) -> Limit,
+) -> Vec<OwnPart> {
+    [Push::Current, Push::Wind, Push::Waves]
+        .into_iter()
+        .filter_map(|push| {
+            let (value, direction) = push.in_environment(environment)?;
+            let limit = judge(push, direction);
+            Some(OwnPart {
+                push,
+                value,
+                direction,
+                limit,
+            })
+        })
+        .collect()
+}
+
+/// Lines on the mission's own weather: each part's share of what the path takes from
+/// its direction, then the check of all of it at once (C20). Empty in calm water.
+fn own_summary(mission: &MissionConfig, own: &[OwnPart]) -> Result<String> {
+    if own.is_empty() {
+        return Ok(String::new());
+    }
+    let mut s = String::from("\n\nThe mission's own weather, each part alone:");
+    for part in own {
+        let (what, unit) = match part.push {
+            Push::Current => ("current towards", "m/s"),
+            Push::Wind => ("mean wind from", "m/s"),
+            _ => ("waves (H_s) from", "m"),
+        };
+        let share = match (part.limit.value > 0.0, part.limit.beyond_nature) {
+            (false, _) => "the path takes none of it".to_owned(),
+            (true, beyond) => format!(
+                "{}{:.0} % of the {} {unit} the path takes from there",
+                if beyond { "at most " } else { "" },
+                100.0 * part.value / part.limit.value,
+                cell(part.push, &part.limit)
+            ),
+        };
+        s += &format!(
+            "\n  {what} {:.0} deg, {:.4} ({:.2}) {unit}: {share}",
+            part.direction.to_degrees().rem_euclid(360.0),
+            part.value,
+            part.push.full_scale(part.value)
+        );
+    }
+    let stretches = mission.path_feasibility()?;
+    s += &match stretches.first() {
+        None => "\nAll of it at once: the path is feasible (docs/controller.md C20)".to_owned(),
+        Some(first) => format!(
+            "\nAll of it at once: the path is infeasible in {} stretch(es); the first: {first}",
+            stretches.len()
+        ),
+    };
+    Ok(s)
 }
 
 /// A named sea state as the user writes it.
@@ -276,8 +346,9 @@ fn write_csv(path: &Path, rows: &[Row], sea: SeaState) -> Result<()> {
     Ok(())
 }
 
-/// One polar panel a push, full-scale values, the named sea states' values as rings.
-fn polar_panels(rows: &[Row], sea: SeaState) -> Vec<PolarPanel> {
+/// One polar panel a push, full-scale values, the named sea states' values as rings,
+/// the mission's own part of the push as a mark.
+fn polar_panels(rows: &[Row], sea: SeaState, own: &[OwnPart]) -> Vec<PolarPanel> {
     let scaled = format!(
         "{} sea: wind and waves from [deg], current across; factor on it",
         sea_name(sea)
@@ -303,6 +374,10 @@ fn polar_panels(rows: &[Row], sea: SeaState) -> Vec<PolarPanel> {
                 .iter()
                 .filter_map(|named| Some((push.in_sea_state(*named)?, sea_name(*named))))
                 .collect(),
+            mark: own.iter().find(|part| part.push == *push).map(|part| {
+                let deg = part.direction.to_degrees().rem_euclid(360.0);
+                (deg, push.full_scale(part.value))
+            }),
         })
         .collect()
 }

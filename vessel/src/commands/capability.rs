@@ -233,14 +233,22 @@ fn own_summary(mission: &MissionConfig, own: &[OwnPart]) -> Result<String> {
             Push::Wind => ("mean wind from", "m/s"),
             _ => ("waves (H_s) from", "m"),
         };
-        let share = match (part.limit.value > 0.0, part.limit.beyond_nature) {
-            (false, _) => "the path takes none of it".to_owned(),
-            (true, beyond) => format!(
-                "{}{:.0} % of the {} {unit} the path takes from there",
-                if beyond { "at most " } else { "" },
-                100.0 * part.value / part.limit.value,
-                cell(part.push, &part.limit)
-            ),
+        let percent = 100.0 * part.value / part.limit.value;
+        let limit = &part.limit;
+        let share = if limit.value <= 0.0 {
+            "the path takes none of it".to_owned()
+        } else if limit.beyond_nature {
+            let top = cell(
+                part.push,
+                &Limit {
+                    beyond_nature: false,
+                    ..*limit
+                },
+            );
+            format!("at most {percent:.0} %: the path takes all nature makes ({top} {unit})")
+        } else {
+            let top = cell(part.push, limit);
+            format!("{percent:.0} % of the {top} {unit} the path takes from there")
         };
         s += &format!(
             "\n  {what} {:.0} deg, {:.4} ({:.2}) {unit}: {share}",

@@ -646,6 +646,17 @@ impl WaveConfig {
     }
 }
 
+/// The name a mission and the command line give it (`calm`, `moderate`, `rough`).
+impl std::fmt::Display for SeaState {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Self::Calm => "calm",
+            Self::Moderate => "moderate",
+            Self::Rough => "rough",
+        })
+    }
+}
+
 impl SeaState {
     /// Its mean current (m/s), mean wind (m/s) and significant wave height (m) at full
     /// scale.

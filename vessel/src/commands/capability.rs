@@ -268,16 +268,10 @@ fn own_summary(mission: &MissionConfig, own: &[OwnPart]) -> Result<String> {
     Ok(s)
 }
 
-/// A named sea state as the user writes it.
-fn sea_name(sea: SeaState) -> String {
-    format!("{sea:?}").to_lowercase()
-}
-
 /// The table, markdown: a row per direction.
 fn table(rows: &[Row], sea: SeaState) -> String {
     let mut s = format!(
-        "| direction [deg] | current towards it [m/s] (full scale) | wind from it [m/s] (full scale) | waves from it, H_s [m] (full scale) | `{}` sea from it, times |\n|---|---|---|---|---|\n",
-        sea_name(sea)
+        "| direction [deg] | current towards it [m/s] (full scale) | wind from it [m/s] (full scale) | waves from it, H_s [m] (full scale) | `{sea}` sea from it, times |\n|---|---|---|---|---|\n",
     );
     for row in rows {
         let cells: Vec<String> = pushes(sea)
@@ -310,8 +304,8 @@ fn summary(rows: &[Row], sea: SeaState) -> String {
                 .filter(|r| push.full_scale(r.limits[i].value) >= own)
                 .count();
             let what = match push {
-                Push::Sea(_) => format!("`{}` itself", sea_name(sea)),
-                _ => format!("`{}`'s {own} {unit} (full scale)", sea_name(sea)),
+                Push::Sea(_) => format!("`{sea}` itself"),
+                _ => format!("`{sea}`'s {own} {unit} (full scale)"),
             };
             line += &format!(
                 "; {what} is within it from {within} of {} directions",
@@ -340,7 +334,7 @@ fn write_csv(path: &Path, rows: &[Row], sea: SeaState) -> Result<()> {
     }
     csv.write_record(&header)?;
     for row in rows {
-        let mut record = vec![format!("{}", row.direction_deg), sea_name(sea)];
+        let mut record = vec![format!("{}", row.direction_deg), sea.to_string()];
         for ((push, ..), limit) in pushes.iter().zip(&row.limits) {
             record.push(format!("{}", limit.value));
             if !matches!(push, Push::Sea(_)) {
@@ -357,10 +351,7 @@ fn write_csv(path: &Path, rows: &[Row], sea: SeaState) -> Result<()> {
 /// One polar panel a push, full-scale values, the named sea states' values as rings,
 /// the mission's own part of the push as a mark.
 fn polar_panels(rows: &[Row], sea: SeaState, own: &[OwnPart]) -> Vec<PolarPanel> {
-    let scaled = format!(
-        "{} sea: wind and waves from [deg], current across; factor on it",
-        sea_name(sea)
-    );
+    let scaled = format!("{sea} sea: wind and waves from [deg], current across; factor on it");
     let labels = [
         "current towards [deg], full-scale speed [m/s]",
         "wind from [deg], full-scale speed [m/s]",
@@ -380,7 +371,7 @@ fn polar_panels(rows: &[Row], sea: SeaState, own: &[OwnPart]) -> Vec<PolarPanel>
                 .collect(),
             rings: NAMED
                 .iter()
-                .filter_map(|named| Some((push.in_sea_state(*named)?, sea_name(*named))))
+                .filter_map(|named| Some((push.in_sea_state(*named)?, named.to_string())))
                 .collect(),
             mark: own.iter().find(|part| part.push == *push).map(|part| {
                 let deg = part.direction.to_degrees().rem_euclid(360.0);

@@ -169,7 +169,7 @@ pub fn every_error_table(groups: &[Group]) -> String {
             s += &format!(
                 "| {} | {} | {norm} | {} |\n",
                 format!("{:?}", g.scenario).to_lowercase(),
-                format!("{:?}", g.sea_state).to_lowercase(),
+                g.sea_state,
                 cells.join(" | ")
             );
         }
@@ -233,7 +233,7 @@ fn write_draws(path: &Path, outcomes: &[Outcome]) -> Result<()> {
         let drawn = [
             d.index.to_string(),
             format!("{:?}", d.scenario).to_lowercase(),
-            format!("{:?}", d.sea_state).to_lowercase(),
+            d.sea_state.to_string(),
             d.sea_seed.to_string(),
             d.mass_scale.to_string(),
             d.iz_scale.to_string(),
@@ -305,9 +305,10 @@ fn report_worst(args: &SweepArgs, plan: &SweepPlan, outcomes: &[Outcome]) -> Res
     let mission_file = args.out.join("worst-mission.toml");
     std::fs::write(&mission_file, toml::to_string_pretty(&mission)?)?;
     println!(
-        "worst draw: #{} ({}), y_b rms {:.3} m, peak {:.3} m{}; rerun it alone: vessel sim {}",
+        "worst draw: #{} ({}, {}), y_b rms {:.3} m, peak {:.3} m{}; rerun it alone: vessel sim {}",
         d.index,
-        format!("{:?}, {:?}", d.scenario, d.sea_state).to_lowercase(),
+        format!("{:?}", d.scenario).to_lowercase(),
+        d.sea_state,
         worst.y_b_rms(),
         worst.y_b_inf(),
         worst

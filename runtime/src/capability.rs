@@ -274,11 +274,7 @@ mod tests {
 
     #[test]
     fn a_path_infeasible_in_calm_water_takes_no_push_and_a_scaled_sea_is_its_parts() {
-        let mut config = TrajectoryConfig::paper_circle();
-        if let trajectory::Shape::Circle { radius, .. } = &mut config.shape {
-            *radius = 1.5;
-        }
-        let tight = Trajectory::new(&config).unwrap();
+        let tight = Trajectory::new(&TrajectoryConfig::circle(1.5, 0.13)).unwrap();
         let limit = strongest(Push::Wind, 0.0, &tight, 600.0, &VesselParams::default());
         assert_eq!(limit.value, 0.0);
         // The `moderate` sea once over, turned to come from the east: M12's own sea,

@@ -237,11 +237,7 @@ mod tests {
     use trajectory::TrajectoryConfig;
 
     fn circle(radius: f64) -> Trajectory {
-        let mut config = TrajectoryConfig::paper_circle();
-        if let trajectory::Shape::Circle { radius: r, .. } = &mut config.shape {
-            *r = radius;
-        }
-        Trajectory::new(&config).unwrap()
+        Trajectory::new(&TrajectoryConfig::circle(radius, 0.13)).unwrap()
     }
 
     #[test]

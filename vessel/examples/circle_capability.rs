@@ -8,21 +8,12 @@
 
 use rayon::prelude::*;
 use runtime::capability::{strongest, Push};
-use trajectory::{Shape, Trajectory, TrajectoryConfig};
+use trajectory::{Trajectory, TrajectoryConfig};
 use vessel_model::environment::SeaState;
 use vessel_model::VesselParams;
 
 const RADII_M: [f64; 5] = [5.5, 11.0, 16.5, 22.0, 33.0];
 const SPEEDS_M_S: [f64; 7] = [0.08, 0.13, 0.2, 0.25, 0.3, 0.35, 0.4];
-
-fn circle(radius: f64, speed: f64) -> Trajectory {
-    let mut config = TrajectoryConfig::paper_circle();
-    config.speed = speed;
-    if let Shape::Circle { radius: r, .. } = &mut config.shape {
-        *r = radius;
-    }
-    Trajectory::new(&config).expect("a valid circle")
-}
 
 fn main() {
     let vessel = VesselParams::default();
@@ -33,7 +24,8 @@ fn main() {
     let limits: Vec<(f64, f64)> = cells
         .par_iter()
         .map(|&(radius, speed)| {
-            let path = circle(radius, speed);
+            let path =
+                Trajectory::new(&TrajectoryConfig::circle(radius, speed)).expect("a valid circle");
             // Two laps at least, and the paper's 2000 s where that is longer.
             let duration = (2.0 * std::f64::consts::TAU * radius / speed).max(2000.0);
             let limit = |push| strongest(push, 0.0, &path, duration, &vessel).value;

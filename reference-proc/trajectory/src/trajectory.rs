@@ -47,11 +47,17 @@ pub struct TrajectoryConfig {
 impl TrajectoryConfig {
     /// The paper's circle: R = 11 m, V = 0.13 m/s, full speed from t = 0.
     pub fn paper_circle() -> Self {
+        Self::circle(11.0, 0.13)
+    }
+
+    /// A circle of `radius` m at `speed` m/s, turned as the paper's (to starboard), full
+    /// speed from t = 0.
+    pub fn circle(radius: f64, speed: f64) -> Self {
         Self {
-            speed: 0.13,
+            speed,
             ramp_duration: 0.0,
             shape: Shape::Circle {
-                radius: 11.0,
+                radius,
                 turn: Turn::Starboard,
             },
         }
